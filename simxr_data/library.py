@@ -1,0 +1,228 @@
+"""Motion library: a folder of MotionClip sequences plus ``index.parquet``.
+
+Layout::
+
+    LIB/
+      index.parquet        one row per sequence (see INDEX_SCHEMA)
+      clips/<id>.npz       one MotionClip each (simxr_data.motion), <= 450 frames
+
+Every entry is a *sequence*: importers resample clips to 30 fps and split them
+into pieces of at most 450 frames before adding them. The train/test split is
+by sequence, 8:2, from a seeded permutation of the sorted ids, recomputed
+whenever the library changes (the same ids and seed always give the same split).
+
+Writes are atomic: clips are written under temporary names and renamed, then
+the index is rewritten under a temporary name and renamed. A clip file that is
+not in the index (left by a killed run) is ignored and overwritten later.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Iterable, Iterator
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from .atomic import atomic_path, temporary_sibling
+from .errors import InputError
+from .motion import MotionClip
+
+INDEX_NAME = "index.parquet"
+CLIPS_DIR = "clips"
+DEFAULT_SPLIT_SEED = 0
+TEST_FRACTION = 0.2
+
+INDEX_SCHEMA = pa.schema(
+    [
+        ("id", pa.string()),  # unique sequence id, also the clip's file stem
+        ("source", pa.string()),  # importer: bvh, amass, builtin, adt
+        ("source_file", pa.string()),  # file the sequence came from ("" for builtin)
+        ("source_checksum", pa.string()),  # sha256 of that file (or of the generator spec)
+        ("frames", pa.int64()),
+        ("fps", pa.float64()),
+        ("duration", pa.float64()),  # seconds, (frames - 1) / fps
+        ("split", pa.string()),  # train | test
+        ("activity", pa.string()),
+        ("subject", pa.string()),
+        ("file", pa.string()),  # clip path relative to the library folder
+        ("checksum", pa.string()),  # sha256 of the clip file's bytes
+    ]
+)
+
+
+@dataclass(frozen=True)
+class LibraryEntry:
+    """A sequence to add: its id, the clip, and where it came from."""
+
+    id: str
+    clip: MotionClip
+    source: str
+    source_file: str = ""
+    source_checksum: str = ""
+
+
+def sha256_bytes(data: bytes) -> str:
+    return hashlib.sha256(data).hexdigest()
+
+
+def sha256_file(path: str | Path) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            h.update(block)
+    return h.hexdigest()
+
+
+def assign_split(ids: Iterable[str], seed: int = DEFAULT_SPLIT_SEED, test_fraction: float = TEST_FRACTION) -> dict[str, str]:
+    """Seeded train/test assignment by sequence: ``round(test_fraction * n)`` go to test."""
+    ordered = sorted(set(ids))
+    order = np.random.default_rng(seed).permutation(len(ordered))
+    n_test = int(round(test_fraction * len(ordered)))
+    test = {ordered[i] for i in order[:n_test]}
+    return {i: ("test" if i in test else "train") for i in ordered}
+
+
+class MotionLibrary:
+    """A motion library folder. Open an existing one or create an empty one."""
+
+    def __init__(self, root: str | Path):
+        self.root = Path(root)
+        self.index_path = self.root / INDEX_NAME
+        if not self.index_path.exists():
+            raise InputError(self.root, f"not a motion library (no {INDEX_NAME}); create one with `simxr-data import`")
+        try:
+            self._table = pq.read_table(self.index_path)
+        except Exception as exc:  # pyarrow raises several types for corrupt files
+            raise InputError(self.index_path, f"cannot read the library index: {exc}") from None
+        meta = self._table.schema.metadata or {}
+        self.split_seed = int(meta.get(b"simxr.split_seed", DEFAULT_SPLIT_SEED))
+
+    # ------------------------------------------------------------ creation
+    @classmethod
+    def open_or_create(cls, root: str | Path, split_seed: int = DEFAULT_SPLIT_SEED) -> MotionLibrary:
+        """Open ``root`` if it is a library; create it if missing or empty.
+
+        ``split_seed`` applies to a new library; an existing one keeps its own
+        (change it with :meth:`resplit`).
+
+        A folder that exists with other content is refused (nothing is written).
+        """
+        root = Path(root)
+        if root.exists() and not root.is_dir():
+            raise InputError(root, "output exists and is not a folder")
+        if root.is_dir() and not (root / INDEX_NAME).exists():
+            others = [p.name for p in root.iterdir()]
+            if others:
+                raise InputError(
+                    root, f"output folder exists with other content ({', '.join(sorted(others)[:3])}"
+                    f"{', ...' if len(others) > 3 else ''}) and is not a motion library; "
+                    "choose an empty or new folder"
+                )
+        if not (root / INDEX_NAME).exists():
+            (root / CLIPS_DIR).mkdir(parents=True, exist_ok=True)
+            _write_table(root / INDEX_NAME, INDEX_SCHEMA.empty_table(), split_seed)
+        return cls(root)
+
+    # ------------------------------------------------------------ reading
+    def __len__(self) -> int:
+        return self._table.num_rows
+
+    @property
+    def ids(self) -> list[str]:
+        return self._table.column("id").to_pylist()
+
+    def index(self) -> pa.Table:
+        return self._table
+
+    def rows(self) -> Iterator[dict]:
+        yield from self._table.to_pylist()
+
+    def load(self, clip_id: str) -> MotionClip:
+        rows = self._table.filter(pa.compute.equal(self._table["id"], clip_id)).to_pylist()
+        if not rows:
+            raise KeyError(clip_id)
+        return MotionClip.load(self.root / rows[0]["file"])
+
+    def clips(self, split: str | None = None) -> Iterator[tuple[str, MotionClip]]:
+        """(id, clip) pairs in index order, optionally of one split."""
+        for row in self.rows():
+            if split is None or row["split"] == split:
+                yield row["id"], MotionClip.load(self.root / row["file"])
+
+    # ------------------------------------------------------------ writing
+    def add(self, entries: Iterable[LibraryEntry]) -> tuple[int, int]:
+        """Add sequences; returns (added, skipped).
+
+        An id already in the index with the same source checksum is skipped,
+        so re-running an import adds nothing twice; an id with a different
+        source checksum is replaced (the source file changed).
+        """
+        existing = {r["id"]: r for r in self.rows()}
+        new_rows: dict[str, dict] = {}
+        staged: list[tuple[Path, Path]] = []
+        skipped = 0
+        try:
+            for entry in entries:
+                old = existing.get(entry.id)
+                if (old is not None and old["source_checksum"] == entry.source_checksum) or entry.id in new_rows:
+                    skipped += 1
+                    continue
+                data = entry.clip.to_npz_bytes()
+                rel = f"{CLIPS_DIR}/{entry.id}.npz"
+                final = self.root / rel
+                tmp = temporary_sibling(final)
+                tmp.write_bytes(data)
+                staged.append((tmp, final))
+                clip, meta = entry.clip, entry.clip.metadata
+                new_rows[entry.id] = {
+                    "id": entry.id,
+                    "source": entry.source,
+                    "source_file": entry.source_file,
+                    "source_checksum": entry.source_checksum,
+                    "frames": clip.num_frames,
+                    "fps": clip.fps,
+                    "duration": clip.duration,
+                    "split": "",
+                    "activity": str(meta.get("activity", "")),
+                    "subject": str(meta.get("subject", "")),
+                    "file": rel,
+                    "checksum": sha256_bytes(data),
+                }
+            for tmp, final in staged:
+                os.replace(tmp, final)
+        finally:
+            for tmp, _ in staged:
+                if tmp.exists():
+                    tmp.unlink()
+        if new_rows:
+            rows = [r for i, r in existing.items() if i not in new_rows] + list(new_rows.values())
+            self._write_rows(rows)
+        return len(new_rows), skipped
+
+    def _write_rows(self, rows: list[dict]) -> None:
+        rows = sorted(rows, key=lambda r: r["id"])
+        split = assign_split([r["id"] for r in rows], self.split_seed)
+        for r in rows:
+            r["split"] = split[r["id"]]
+        table = pa.Table.from_pylist(rows, schema=INDEX_SCHEMA)
+        self._table = _write_table(self.index_path, table, self.split_seed)
+
+    def resplit(self, seed: int) -> None:
+        """Recompute the train/test split with another seed."""
+        self.split_seed = seed
+        self._write_rows(list(self.rows()))
+
+
+def _write_table(path: Path, table: pa.Table, split_seed: int) -> pa.Table:
+    """Write the index atomically, recording the split seed in the schema metadata."""
+    table = table.replace_schema_metadata(
+        {"simxr.split_seed": str(split_seed), "simxr.index_version": "1"}
+    )
+    with atomic_path(path) as tmp:
+        pq.write_table(table, tmp)
+    return table
