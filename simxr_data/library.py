@@ -113,20 +113,26 @@ class MotionLibrary:
         A folder that exists with other content is refused (nothing is written).
         """
         root = Path(root)
-        if root.exists() and not root.is_dir():
-            raise InputError(root, "output exists and is not a folder")
-        if root.is_dir() and not (root / INDEX_NAME).exists():
-            others = [p.name for p in root.iterdir()]
-            if others:
-                raise InputError(
-                    root, f"output folder exists with other content ({', '.join(sorted(others)[:3])}"
-                    f"{', ...' if len(others) > 3 else ''}) and is not a motion library; "
-                    "choose an empty or new folder"
-                )
+        cls.check_writable(root)
         if not (root / INDEX_NAME).exists():
             (root / CLIPS_DIR).mkdir(parents=True, exist_ok=True)
             _write_table(root / INDEX_NAME, INDEX_SCHEMA.empty_table(), split_seed)
         return cls(root)
+
+    @staticmethod
+    def check_writable(root: str | Path) -> None:
+        """Raise unless ``root`` is missing, an empty folder, or a motion library."""
+        root = Path(root)
+        if root.exists() and not root.is_dir():
+            raise InputError(root, "output exists and is not a folder")
+        if root.is_dir() and not (root / INDEX_NAME).exists():
+            others = sorted(p.name for p in root.iterdir())
+            if others:
+                raise InputError(
+                    root, f"output folder exists with other content ({', '.join(others[:3])}"
+                    f"{', ...' if len(others) > 3 else ''}) and is not a motion library; "
+                    "choose an empty or new folder"
+                )
 
     # ------------------------------------------------------------ reading
     def __len__(self) -> int:

@@ -36,6 +36,15 @@ MAX_SEQUENCE_FRAMES = 450
 MIN_SEQUENCE_FRAMES = 30
 
 
+def _json_scalar(value: Any) -> Any:
+    """numpy scalars and arrays in metadata become plain JSON values."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"metadata value of type {type(value).__name__} is not JSON serialisable")
+
+
 @dataclass(frozen=True)
 class MotionClip:
     """One person's motion. ``T`` frames at ``fps``; see the module doc for frames."""
@@ -80,7 +89,7 @@ class MotionClip:
         """Frames ``start:stop`` as a new clip (metadata records the range)."""
         meta = dict(self.metadata)
         offset = int(meta.get("frame_offset", 0))
-        meta["frame_offset"] = offset + start
+        meta["frame_offset"] = offset + int(start)
         return replace(
             self,
             root_translation=self.root_translation[start:stop],
@@ -162,7 +171,7 @@ class MotionClip:
             root_translation=self.root_translation,
             local_quats=self.local_quats,
             offsets=self.skeleton.offsets,
-            metadata_json=np.array(json.dumps(self.metadata, sort_keys=True)),
+            metadata_json=np.array(json.dumps(self.metadata, sort_keys=True, default=_json_scalar)),
         )
         return buf.getvalue()
 

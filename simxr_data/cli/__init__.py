@@ -1,0 +1,29 @@
+"""``simxr-data``: the dataset toolkit's command line.
+
+Each command lives in its own module as a thin shell over a library function;
+this module only assembles the group.
+"""
+
+from __future__ import annotations
+
+import click
+
+from .base import SimxrGroup
+from .motion_cmds import import_command, info_command
+from .rig_cmds import rig_group
+
+
+@click.group(cls=SimxrGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="simxr")
+def main() -> None:
+    """Turn human motion into what a worn XR headset's cameras see.
+
+    Motion comes from CMU BVH, AMASS npz or the built-in generator and is kept
+    as a motion library (a folder of SMPL-24 clips plus index.parquet).
+    """
+
+
+main.add_command(import_command)
+main.add_command(info_command)
+
+main.add_command(rig_group)

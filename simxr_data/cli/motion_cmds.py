@@ -1,0 +1,96 @@
+"""``simxr-data import`` and ``simxr-data info``: build and inspect motion libraries."""
+
+from __future__ import annotations
+
+from collections import Counter
+from pathlib import Path
+
+import click
+
+from ..builtin.generator import ACTIVITY_NAMES, DEFAULT_DURATION
+from ..importers.pipeline import SOURCES, BuiltinSpec, import_motions
+from ..library import MotionLibrary
+from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES, MIN_SEQUENCE_FRAMES
+
+
+def _activities(value: str) -> tuple[str, ...]:
+    names = tuple(a.strip() for a in value.split(",") if a.strip()) if value != "all" else ACTIVITY_NAMES
+    unknown = [a for a in names if a not in ACTIVITY_NAMES]
+    if unknown:
+        raise click.BadParameter(f"unknown activities {', '.join(unknown)}; choose from {', '.join(ACTIVITY_NAMES)}")
+    return names
+
+
+@click.command("import")
+@click.argument("inputs", nargs=-1, type=click.Path(path_type=Path))
+@click.option("--source", type=click.Choice(SOURCES), default="builtin", show_default=True,
+              help="builtin: the procedural generator (no inputs); bvh: CMU BVH files or folders; "
+                   "amass: AMASS-style npz files or folders.")
+@click.option("--out", required=True, type=click.Path(path_type=Path),
+              help="Motion library folder (created; an existing library is extended).")
+@click.option("--activities", default="all", show_default=True,
+              help=f"builtin: comma-separated activities ({', '.join(ACTIVITY_NAMES)}) or 'all'.")
+@click.option("--clips-per-activity", default=2, show_default=True, type=click.IntRange(1),
+              help="builtin: clips generated per activity (seeds SEED, SEED+1, ...).")
+@click.option("--duration", default=DEFAULT_DURATION, show_default=True, type=click.FloatRange(2.0),
+              help="builtin: seconds per generated clip.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="builtin: first generator seed.")
+@click.option("--fps", default=CANONICAL_FPS, show_default=True, type=click.FloatRange(1.0),
+              help="Frame rate of the library (clips are resampled with slerp).")
+@click.option("--max-frames", default=MAX_SEQUENCE_FRAMES, show_default=True, type=click.IntRange(2),
+              help="Clips are split into sequences of at most this many frames.")
+@click.option("--min-frames", default=MIN_SEQUENCE_FRAMES, show_default=True, type=click.IntRange(1),
+              help="Clips shorter than this are dropped.")
+@click.option("--split-seed", default=0, show_default=True, type=click.IntRange(0),
+              help="Seed of the 8:2 train/test split by sequence (new libraries).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def import_command(inputs, source, out, activities, clips_per_activity, duration, seed, fps,
+                   max_frames, min_frames, split_seed, quiet):  # fmt: skip
+    """Import motion into a motion library (SMPL-24 sequences at 30 fps + index.parquet).
+
+    \b
+    Examples:
+      simxr-data import --out motions/                       # built-in generator
+      simxr-data import --source bvh cmu/ --out motions/     # CMU BVH (both conventions)
+      simxr-data import --source amass AMASS/CMU --out motions/
+    """
+    if source == "builtin" and inputs:
+        raise click.UsageError("--source builtin takes no inputs (did you mean --source bvh?)")
+    if source != "builtin" and not inputs:
+        raise click.UsageError(f"--source {source} needs input files or folders")
+    spec = BuiltinSpec(_activities(activities), clips_per_activity, seed, duration) if source == "builtin" else None
+    report = import_motions(source, out, inputs, builtin=spec, fps=fps, max_frames=max_frames,
+                            min_frames=min_frames, split_seed=split_seed, progress=not quiet)  # fmt: skip
+    click.echo(
+        f"{report.clips} clips -> {report.sequences} sequences ({report.frames} frames, "
+        f"{report.frames / fps / 60:.1f} min): {report.added} added, {report.skipped} already in {out} "
+        f"[{report.seconds:.1f} s]"
+    )
+    for item in report.dropped:
+        click.echo(f"warning: dropped {item}", err=True)
+
+
+@click.command("info")
+@click.argument("library", type=click.Path(path_type=Path))
+@click.option("--check", is_flag=True, help="Also check every sequence's kinematics (ground, sliding, ranges).")
+def info_command(library, check):
+    """Summarise a motion library: sequences, frames, splits, sources, activities."""
+    lib = MotionLibrary(library)
+    rows = list(lib.rows())
+    frames = sum(r["frames"] for r in rows)
+    click.echo(f"{library}: {len(rows)} sequences, {frames} frames ({sum(r['duration'] for r in rows) / 60:.1f} min)")
+    for title, key in (("split", "split"), ("source", "source")):
+        counts = Counter(r[key] for r in rows)
+        click.echo(f"  {title}: " + ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+    acts = Counter(r["activity"].split(":")[0] for r in rows)
+    click.echo("  activities: " + ", ".join(f"{k or '?'} {v}" for k, v in acts.most_common(12)))
+    if check:
+        from ..quality import check_clip
+
+        bad = 0
+        for clip_id, clip in lib.clips():
+            problems = check_clip(clip).problems()
+            if problems:
+                bad += 1
+                click.echo(f"  {clip_id}: " + "; ".join(problems))
+        click.echo(f"  kinematic check: {len(rows) - bad} clean, {bad} with problems")

@@ -1,0 +1,84 @@
+"""``simxr-data rig``: show, check and import camera rigs (thin shells over simxr_data.rig)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+from .base import SimxrGroup
+
+
+@click.group("rig", cls=SimxrGroup)
+def rig_group() -> None:
+    """Camera rigs: the cameras of a headset and how it is worn (camera_rigs/README.md)."""
+
+
+@rig_group.command("show")
+@click.argument("rig")
+@click.option(
+    "--png",
+    "png",
+    type=click.Path(dir_okay=False, path_type=Path),
+    default=None,
+    help="where to write the diagram [default: ./<rig name>_rig.png]",
+)
+def show_command(rig: str, png: Path | None) -> None:
+    """Print RIG's cameras, FOV per axis, baselines and axis angles; draw its frusta.
+
+    RIG is a rig file (YAML) or a shipped rig name: quest2, aria, unrealego.
+    """
+    from ..cameras.diagram import draw_rig, rig_summary
+    from ..rig import load_rig
+
+    loaded = load_rig(rig)
+    click.echo(rig_summary(loaded))
+    out = draw_rig(loaded, png or Path(f"{loaded.name}_rig.png"))
+    click.echo(f"diagram: {out}")
+
+
+@rig_group.command("check")
+@click.argument("rig")
+def check_command(rig: str) -> None:
+    """Validate RIG, a rig file or shipped rig name (exit 2 with a one-line error if bad)."""
+    from ..rig import load_rig
+
+    loaded = load_rig(rig)
+    click.echo(f"ok: {loaded.name}: {len(loaded.cameras)} cameras ({', '.join(loaded.labels)})")
+
+
+@rig_group.command("import-aria")
+@click.argument("calibration", type=click.Path(exists=True, dir_okay=False, path_type=Path))
+@click.option(
+    "--out",
+    "out",
+    required=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="rig file to write (YAML)",
+)
+@click.option(
+    "--camera",
+    "cameras",
+    multiple=True,
+    help="camera label to include (repeatable) [default: both SLAM cameras]",
+)
+@click.option("--subtype", default=None, help="device subtype DVT-S or DVT-L [default: from file]")
+@click.option("--record", default=0, show_default=True, help="line of an online .jsonl file")
+@click.option("--name", default=None, help="rig name [default: aria-<serial>]")
+def import_aria_command(
+    calibration: Path,
+    out: Path,
+    cameras: tuple[str, ...],
+    subtype: str | None,
+    record: int,
+    name: str | None,
+) -> None:
+    """Turn an Aria device calibration (factory JSON or MPS online calibration) into a rig."""
+    from ..aria_calibration import DEFAULT_CAMERAS, rig_from_aria_calibration
+    from ..rig import save_rig
+
+    rig = rig_from_aria_calibration(
+        calibration, cameras or DEFAULT_CAMERAS, subtype=subtype, record=record, name=name
+    )
+    save_rig(rig, out)
+    click.echo(f"wrote {out}: {rig.name}, {len(rig.cameras)} cameras ({', '.join(rig.labels)})")
