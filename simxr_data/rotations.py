@@ -63,9 +63,3 @@ def geodesic_angle(r1: np.ndarray, r2: np.ndarray) -> np.ndarray:
     rel = np.swapaxes(r1, -1, -2) @ r2
     cos = (np.trace(rel, axis1=-2, axis2=-1) - 1.0) / 2.0
     return np.arccos(np.clip(cos, -1.0, 1.0))
-
-
-def yaw_matrix(yaw: np.ndarray) -> np.ndarray:
-    """Rotations about world z by ``yaw`` (rad), [...] -> [..., 3, 3]."""
-    yaw = np.asarray(yaw, dtype=np.float64)
-    return Rotation.from_euler("z", yaw.reshape(-1)).as_matrix().reshape(*yaw.shape, 3, 3)

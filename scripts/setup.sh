@@ -1,0 +1,23 @@
+#!/usr/bin/env bash
+# Set up simxr on a fresh Debian/Ubuntu machine (Python >= 3.10, run as root).
+#   bash scripts/setup.sh          # the toolkit
+#   bash scripts/setup.sh --dev    # plus the test dependencies
+# Order matters: torch first (the pinned CPU build, so no CUDA build is pulled
+# in), then the project, then PyOpenGL >= 3.1.5 over pyrender's pin (its
+# OSMesa backend needs OSMesaCreateContextAttribs).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+PY=${PYTHON:-python3}
+EXTRAS=""
+[[ "${1:-}" == "--dev" ]] && EXTRAS="[dev]"
+
+if command -v apt-get >/dev/null 2>&1; then
+  export DEBIAN_FRONTEND=noninteractive
+  apt-get update -qq
+  # OSMesa/EGL for headless rendering, ffmpeg for preview videos.
+  apt-get install -y -qq --no-install-recommends libosmesa6 libgl1 libegl1 libglu1-mesa ffmpeg >/dev/null
+fi
+"$PY" -m pip install -q --disable-pip-version-check "torch==2.13.0"
+"$PY" -m pip install -q --disable-pip-version-check -e ".${EXTRAS}"
+"$PY" -m pip install -q --disable-pip-version-check "PyOpenGL==3.1.10"
+echo "simxr set up: $("$PY" -c 'import simxr_data, torch; print("torch", torch.__version__)')"

@@ -1,0 +1,14 @@
+"""``simxr-bench``: the benchmark's command line (thin shells over library functions)."""
+
+from __future__ import annotations
+
+import click
+
+from simxr_data.cli.base import SimxrGroup
+
+
+@click.group(cls=SimxrGroup, context_settings={"help_option_names": ["-h", "--help"]})
+@click.version_option(package_name="simxr")
+def main() -> None:
+    """Simulate a MuJoCo humanoid driven by head-mounted sensors; train and evaluate
+    SimXR, KinPoly-v and UnrealEgo with Succ, G-MPJPE, MPJPE, PA-MPJPE, acc and vel."""

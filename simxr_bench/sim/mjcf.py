@@ -1,0 +1,244 @@
+"""Generate the MuJoCo humanoid (MJCF text) from an SMPL-24 skeleton.
+
+The model, as PHC / SMPLSim build theirs (../shared/reference/NOTES.md):
+
+* 24 bodies named as :data:`simxr_data.skeleton.JOINT_NAMES`, each placed at
+  its skeleton offset; every body frame is aligned with the world in the rest
+  pose (x forward, y left, z up), so a hinge angle vector is a local joint
+  rotation expressed in Euler angles;
+* a free joint on the Pelvis, three hinges on each of the other 23 bodies
+  (``<Body>_x``, ``_y``, ``_z``, in the order the spec gives; 69 actuated DoF);
+* collision geoms: a sphere for the pelvis and the head, capsules for limbs,
+  spine, neck, clavicles and hands, boxes for the feet and toes whose soles
+  lie ``ANKLE_HEIGHT`` below the ankles, so a grounded reference stands on
+  the floor; uniform density scaled so the body weighs ``spec.total_mass``;
+* one position actuator per hinge with PHC's gains and torque limits; its
+  damping ``kv = kd + kp dt`` is integrated implicitly (``implicitfast``),
+  which is the stable-PD law tau = -kp (q + dt qdot - q*) - kd (qdot + dt qddot)
+  of SMPLSim;
+* a ground plane at z = 0 with friction, self-collision between bodies more
+  than ``spec.exclude_tree_distance`` edges apart in the kinematic tree.
+
+:func:`humanoid_xml` returns the text; :func:`write_humanoid` writes it to a
+file that ``python -m mujoco.viewer --mjcf FILE`` opens.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from xml.sax.saxutils import quoteattr
+
+import numpy as np
+
+from simxr_data.atomic import atomic_write_bytes
+from simxr_data.skeleton import (
+    ANKLE_HEIGHT,
+    HEEL_BACK,
+    JOINT_INDEX,
+    JOINT_NAMES,
+    NUM_JOINTS,
+    PARENTS,
+    TOE_TIP_AHEAD,
+    Skeleton,
+)
+
+from .spec import DEFAULT_SPEC, HumanoidSpec
+
+_CAPSULE_RADIUS = {  # m, by joint base name (the body from this joint to its child)
+    "Hip": 0.06, "Knee": 0.05, "Torso": 0.075, "Spine": 0.075, "Neck": 0.042,
+    "Thorax": 0.05, "Shoulder": 0.045, "Elbow": 0.04, "Wrist": 0.032,
+}  # fmt: skip
+PELVIS_RADIUS = 0.09
+HEAD_RADIUS = 0.1
+HAND_RADIUS = 0.035
+CHEST_RADIUS = 0.1
+FOOT_HALF_WIDTH = 0.045
+FOOT_HEIGHT = 0.06
+TOE_HEIGHT = 0.03
+
+
+@dataclass(frozen=True)
+class Geom:
+    """One collision geom in its body's frame (metres)."""
+
+    kind: str  # sphere | capsule | box
+    size: tuple[float, ...]  # sphere (r,), capsule (r,), box half-extents (x, y, z)
+    pos: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    fromto: tuple[float, ...] | None = None  # capsule end points
+
+    def volume(self) -> float:
+        """Volume in m^3 (used for the mass)."""
+        if self.kind == "sphere":
+            return 4.0 / 3.0 * np.pi * self.size[0] ** 3
+        if self.kind == "capsule":
+            r = self.size[0]
+            a, b = np.array(self.fromto[:3]), np.array(self.fromto[3:])
+            return float(np.pi * r * r * np.linalg.norm(b - a) + 4.0 / 3.0 * np.pi * r**3)
+        return float(8.0 * np.prod(self.size))
+
+
+def _base(name: str) -> str:
+    return name[2:] if name[:2] in ("L_", "R_") else name
+
+
+def _children(j: int) -> list[int]:
+    return [c for c in range(NUM_JOINTS) if PARENTS[c] == j]
+
+
+def _capsule_along(offset: np.ndarray, radius: float, start: float = 0.1, stop: float = 0.9) -> Geom:
+    a, b = start * offset, stop * offset
+    return Geom("capsule", (radius,), fromto=tuple(float(v) for v in (*a, *b)))
+
+
+def body_geoms(skeleton: Skeleton) -> dict[str, Geom]:
+    """The collision geom of every body, sized from the skeleton's offsets."""
+    off = skeleton.offsets
+    geoms: dict[str, Geom] = {"Pelvis": Geom("sphere", (PELVIS_RADIUS,), pos=(-0.005, 0.0, -0.02))}
+    for j, name in enumerate(JOINT_NAMES[1:], start=1):
+        base = _base(name)
+        kids = _children(j)
+        if base == "Ankle":  # foot: heel to the toe joint, sole ANKLE_HEIGHT below the ankle
+            toe = off[kids[0]]
+            x0, x1 = -HEEL_BACK, float(toe[0])
+            geoms[name] = Geom(
+                "box", ((x1 - x0) / 2, FOOT_HALF_WIDTH, FOOT_HEIGHT / 2),
+                pos=((x0 + x1) / 2, float(toe[1]) / 2, -ANKLE_HEIGHT + FOOT_HEIGHT / 2),
+            )  # fmt: skip
+        elif base == "Toe":  # toe joint to the toe tip, sole on the same plane
+            sole = -(ANKLE_HEIGHT + off[j, 2])
+            geoms[name] = Geom(
+                "box", (TOE_TIP_AHEAD / 2 + 0.01, FOOT_HALF_WIDTH, TOE_HEIGHT / 2),
+                pos=(TOE_TIP_AHEAD / 2 - 0.01, 0.0, sole + TOE_HEIGHT / 2),
+            )  # fmt: skip
+        elif base == "Chest":  # a left-right capsule across the ribcage
+            centre = 0.45 * off[JOINT_INDEX["Neck"]]
+            half = 0.07
+            geoms[name] = Geom(
+                "capsule", (CHEST_RADIUS,),
+                fromto=(centre[0], centre[1] + half, centre[2], centre[0], centre[1] - half, centre[2]),
+            )  # fmt: skip
+        elif base == "Head":
+            geoms[name] = Geom("sphere", (HEAD_RADIUS,), pos=(0.02, 0.0, 0.09))
+        elif base == "Hand":  # fingers: a sphere beyond the hand joint, along the forearm
+            d = off[j] / np.linalg.norm(off[j])
+            geoms[name] = Geom("sphere", (HAND_RADIUS,), pos=tuple(float(v) for v in 0.04 * d))
+        else:
+            geoms[name] = _capsule_along(off[kids[0]], _CAPSULE_RADIUS[base])
+    return geoms
+
+
+def tree_distance(a: int, b: int) -> int:
+    """Number of edges between joints ``a`` and ``b`` in the kinematic tree."""
+
+    def chain(j: int) -> list[int]:
+        out = [j]
+        while PARENTS[out[-1]] >= 0:
+            out.append(PARENTS[out[-1]])
+        return out
+
+    ca, cb = chain(a), chain(b)
+    common = next(j for j in ca if j in cb)
+    return ca.index(common) + cb.index(common)
+
+
+def excluded_pairs(max_distance: int) -> list[tuple[str, str]]:
+    """Body pairs that never collide: within ``max_distance`` tree edges, parent-child
+    pairs aside (MuJoCo filters those itself)."""
+    pairs = []
+    for a in range(NUM_JOINTS):
+        for b in range(a + 1, NUM_JOINTS):
+            d = tree_distance(a, b)
+            if 1 < d <= max_distance:
+                pairs.append((JOINT_NAMES[a], JOINT_NAMES[b]))
+    return pairs
+
+
+def _fmt(values) -> str:
+    return " ".join(f"{float(v):.6g}" for v in values)
+
+
+def _geom_xml(name: str, g: Geom, density: float, contype: int) -> str:
+    attrs = f'name="{name}_geom" type="{g.kind}" size="{_fmt(g.size)}" density="{density:.6g}" ' \
+            f'contype="{contype}" conaffinity="1" material="body"'  # fmt: skip
+    if g.fromto is not None:
+        attrs += f' fromto="{_fmt(g.fromto)}"'
+    else:
+        attrs += f' pos="{_fmt(g.pos)}"'
+    return f"<geom {attrs}/>"
+
+
+def humanoid_xml(skeleton: Skeleton | None = None, spec: HumanoidSpec = DEFAULT_SPEC) -> str:
+    """The humanoid's MJCF text for ``skeleton`` (default: PHC's mean shape)."""
+    skeleton = skeleton or Skeleton()
+    geoms = body_geoms(skeleton)
+    density = spec.total_mass / sum(g.volume() for g in geoms.values())
+    contype = 1 if spec.self_collision else 2
+    pelvis_z = skeleton.standing_pelvis_height()
+
+    def body(j: int, indent: str) -> list[str]:
+        name = JOINT_NAMES[j]
+        pos = (0.0, 0.0, pelvis_z) if j == 0 else skeleton.offsets[j]
+        lines = [f'{indent}<body name="{name}" pos="{_fmt(pos)}">']
+        inner = indent + "  "
+        if j == 0:
+            lines.append(f'{inner}<freejoint name="root"/>')
+        else:
+            group = spec.groups[name]
+            for axis in spec.order(name):
+                vec = {"x": "1 0 0", "y": "0 1 0", "z": "0 0 1"}[axis]
+                lines.append(
+                    f'{inner}<joint name="{name}_{axis}" type="hinge" axis="{vec}" '
+                    f'armature="{group.armature:.6g}" limited="false"/>'
+                )
+        lines.append(inner + _geom_xml(name, geoms[name], density, contype))
+        for c in _children(j):
+            lines += body(c, inner)
+        lines.append(f"{indent}</body>")
+        return lines
+
+    actuators = []
+    for name in JOINT_NAMES[1:]:
+        g = spec.groups[name]
+        kv = g.kd + g.kp * spec.timestep
+        for axis in spec.order(name):
+            actuators.append(
+                f'    <position name="{name}_{axis}" joint="{name}_{axis}" kp="{g.kp:.6g}" kv="{kv:.6g}" '
+                f'forcerange="{-g.torque_limit:.6g} {g.torque_limit:.6g}" forcelimited="true" ctrllimited="false"/>'
+            )
+    excludes = [f'    <exclude body1="{a}" body2="{b}"/>' for a, b in excluded_pairs(spec.exclude_tree_distance)]
+    meta = quoteattr(f"simxr humanoid: {NUM_JOINTS} bodies, mass {spec.total_mass:g} kg")
+    return "\n".join(
+        [
+            f"<mujoco model={meta}>",
+            '  <compiler angle="radian" autolimits="true"/>',
+            f'  <option timestep="{spec.timestep:.10g}" integrator="implicitfast" cone="pyramidal" '
+            f'solver="Newton" iterations="{spec.solver_iterations}" tolerance="{spec.solver_tolerance:g}"/>',
+            "  <visual><global offwidth=\"640\" offheight=\"480\"/></visual>",
+            "  <asset>",
+            '    <texture name="grid" type="2d" builtin="checker" rgb1=".25 .3 .35" rgb2=".35 .4 .45" width="512" height="512"/>',
+            '    <material name="grid" texture="grid" texrepeat="8 8" reflectance="0.1"/>',
+            '    <material name="body" rgba="0.8 0.6 0.45 1"/>',
+            "  </asset>",
+            "  <worldbody>",
+            '    <light name="sun" pos="0 0 6" dir="0 0 -1" directional="true"/>',
+            f'    <geom name="floor" type="plane" size="50 50 0.1" material="grid" friction="{spec.friction:g} 0.005 0.0001" contype="1" conaffinity="1"/>',
+            *body(0, "    "),
+            "  </worldbody>",
+            "  <contact>",
+            *excludes,
+            "  </contact>",
+            "  <actuator>",
+            *actuators,
+            "  </actuator>",
+            "</mujoco>",
+            "",
+        ]
+    )
+
+
+def write_humanoid(path: str | Path, skeleton: Skeleton | None = None, spec: HumanoidSpec = DEFAULT_SPEC) -> Path:
+    """Write the MJCF to ``path`` (atomically) and return the path."""
+    path = Path(path)
+    atomic_write_bytes(path, humanoid_xml(skeleton, spec).encode("utf-8"))
+    return path

@@ -1,0 +1,92 @@
+"""The humanoid's physical parameters as plain data (no MuJoCo here).
+
+Gains and torque limits per joint group follow PHC / SMPLSim's SMPL humanoid
+(../shared/reference/NOTES.md, "PHC humanoid"); body sizes are ours, derived
+from the skeleton (see :mod:`simxr_bench.sim.mjcf`). Units: N m / rad for
+``kp``, N m s / rad for ``kd``, N m for torque limits, kg m^2 for armature,
+kg for mass, seconds for time.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from simxr_data.skeleton import JOINT_NAMES
+
+#: Policy (control) rate and physics substeps: 30 Hz x 15 = 450 Hz physics.
+CONTROL_HZ = 30.0
+SUBSTEPS = 15
+GRAVITY = 9.81  # m/s^2
+
+
+@dataclass(frozen=True)
+class JointGroup:
+    """PD gains, torque limit and armature shared by the three hinges of a joint."""
+
+    kp: float  # N m / rad
+    kd: float  # N m s / rad
+    torque_limit: float  # N m, symmetric
+    armature: float = 0.02  # kg m^2, added rotor inertia (stabilises stiff PD at 450 Hz)
+
+
+def _phc_groups() -> dict[str, JointGroup]:
+    """PHC's gains by joint name (NOTES.md): legs 800/80, toes 500/50, spine 1000/100,
+    neck to elbow 500/50, wrist and hand 300/30; limits 500 N m, neck/head 250,
+    elbow to hand 150."""
+    groups: dict[str, JointGroup] = {}
+    for name in JOINT_NAMES[1:]:
+        base = name[2:] if name[:2] in ("L_", "R_") else name
+        if base in ("Hip", "Knee", "Ankle"):
+            groups[name] = JointGroup(800.0, 80.0, 500.0)
+        elif base == "Toe":
+            groups[name] = JointGroup(500.0, 50.0, 500.0)
+        elif base in ("Torso", "Spine", "Chest"):
+            groups[name] = JointGroup(1000.0, 100.0, 500.0)
+        elif base in ("Neck", "Head"):
+            groups[name] = JointGroup(500.0, 50.0, 250.0)
+        elif base in ("Thorax", "Shoulder"):
+            groups[name] = JointGroup(500.0, 50.0, 500.0)
+        elif base == "Elbow":
+            groups[name] = JointGroup(500.0, 50.0, 150.0)
+        elif base in ("Wrist", "Hand"):
+            groups[name] = JointGroup(300.0, 30.0, 150.0)
+        else:  # pragma: no cover - every SMPL-24 name is covered above
+            raise KeyError(name)
+    return groups
+
+
+@dataclass(frozen=True)
+class HumanoidSpec:
+    """Everything that shapes the generated MJCF besides the skeleton.
+
+    ``hinge_order`` gives, per joint, the order of its three hinge axes (a
+    permutation of "xyz"); MuJoCo composes them intrinsically, so the local
+    rotation is R = R_a(q0) R_b(q1) R_c(q2) for order "abc". The middle axis
+    is the one that must stay away from +-90 deg (gimbal lock).
+    """
+
+    total_mass: float = 70.0  # kg, body density is scaled to reach it
+    groups: dict[str, JointGroup] = field(default_factory=_phc_groups)
+    hinge_order: dict[str, str] = field(default_factory=dict)  # default "xyz" for all
+    friction: float = 1.0  # ground-body sliding friction coefficient
+    timestep: float = 1.0 / (CONTROL_HZ * SUBSTEPS)  # s
+    solver_iterations: int = 20
+    solver_tolerance: float = 1e-6
+    self_collision: bool = True
+    #: bodies closer than this many edges in the kinematic tree never collide
+    #: with each other (parent-child pairs, siblings, grandparents)
+    exclude_tree_distance: int = 2
+
+    def order(self, joint: str) -> str:
+        order = self.hinge_order.get(joint, "xyz")
+        if sorted(order) != ["x", "y", "z"]:
+            raise ValueError(f"hinge order of {joint} must be a permutation of 'xyz', got {order!r}")
+        return order
+
+    @property
+    def control_dt(self) -> float:
+        """Seconds per control step (policy period)."""
+        return self.timestep * SUBSTEPS
+
+
+DEFAULT_SPEC = HumanoidSpec()
