@@ -18,3 +18,6 @@ class InputError(ValueError):
         self.path = None if path is None else Path(path)
         self.problem = " ".join(str(problem).split())  # always one line
         super().__init__(self.problem if path is None else f"{path}: {self.problem}")
+
+    def __reduce__(self):  # picklable, so worker processes can report it
+        return (type(self), (self.path, self.problem))

@@ -2,8 +2,8 @@
 
 The generator describes motion as :class:`Controls` (plain arrays over
 frames); :func:`pose_from_controls` turns them into a MotionClip: Euler bends
-for the spine and neck, analytic two-bone IK for legs (ankle targets) and arms
-(wrist targets). Frames: world Z up; "body-local" vectors are in the
+for the spine and neck, analytic IK with hinge knees and elbows for legs
+(ankle targets) and arms (wrist targets). Frames: world Z up; "body-local" vectors are in the
 pelvis-heading frame (x forward, y left, z up); hand targets are relative to
 the shoulder joint in the chest frame. Angles in radians.
 """
@@ -23,6 +23,7 @@ from ..skeleton import JOINT_INDEX as J, NUM_JOINTS, PARENTS, Skeleton
 # back, out and down. It is never parallel to a reachable hand direction used
 # by the activities, so the arm plane is always defined.
 _ELBOW_POLE = np.array([-0.7, 0.55, -0.45])
+_KNEE_AXIS = np.array([0.0, 1.0, 0.0])  # flexion swings the shin backwards
 
 
 @dataclass
@@ -60,30 +61,32 @@ def _euler(rpy: np.ndarray) -> np.ndarray:
     return mats.reshape(*shape, 3, 3)
 
 
-def two_bone_ik(
+def hinge_ik(
     root: np.ndarray, target: np.ndarray, upper: np.ndarray, lower: np.ndarray,
-    pole: np.ndarray, rest_pole_axis: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
-    """Global rotations of a two-bone chain reaching ``target``.
+    hinge_axis: np.ndarray, pole: np.ndarray, max_bend: float = np.radians(150.0),
+) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Global rotations of a two-bone chain whose middle joint is a pure hinge.
 
     ``upper``/``lower`` are the rest offsets of the middle and end joints
-    (rest frames = world axes); the middle joint juts towards ``pole``;
-    ``rest_pole_axis`` is the rest-frame axis that should point that way.
-    Returns (R_upper [T,3,3], R_lower [T,3,3], reached end position [T,3]).
+    (rest frames = world axes); the middle joint bends by theta in [0,
+    ``max_bend``] about ``hinge_axis`` (in its rest frame) so that the chain
+    spans the root-target distance, and the chain is turned so the end lies on
+    the target and the middle joint juts towards ``pole``. Unreachable targets
+    are approached as closely as the bend range allows.
+    Returns (R_upper [T,3,3], R_lower [T,3,3]) with R_lower = R_upper Rot(axis, theta).
     """
-    a, b = np.linalg.norm(upper), np.linalg.norm(lower)
-    d_vec = target - root
-    dist = np.linalg.norm(d_vec, axis=-1, keepdims=True)
-    dist_c = np.clip(dist, abs(a - b) + 1e-3, (a + b) * 0.999)
-    u = d_vec / np.maximum(dist, 1e-9)
-    end = root + u * dist_c
-    cos_a = np.clip((a * a + dist_c**2 - b * b) / (2 * a * dist_c), -1.0, 1.0)
-    v = pole - np.sum(pole * u, axis=-1, keepdims=True) * u
-    v /= np.linalg.norm(v, axis=-1, keepdims=True)
-    mid = root + a * (cos_a * u + np.sqrt(1 - cos_a**2) * v)
-    r_upper = align_two_vectors(upper, rest_pole_axis, mid - root, v)
-    r_lower = align_two_vectors(lower, rest_pole_axis, end - mid, v)
-    return r_upper, r_lower, end
+    a = hinge_axis / np.linalg.norm(hinge_axis)
+    # |upper + R(theta) lower|^2 = L + 2K + 2 M cos(theta - phi)
+    L, K = upper @ upper + lower @ lower, (a @ upper) * (a @ lower)
+    P, Q = upper @ lower - K, upper @ np.cross(a, lower)
+    M, phi = np.hypot(P, Q), np.arctan2(Q, P)
+    dist2 = np.sum((target - root) ** 2, axis=-1)
+    theta = phi + np.arccos(np.clip((dist2 - L - 2 * K) / (2 * M), -1.0, 1.0))
+    theta = np.clip(theta, 0.0, max_bend)
+    bend = Rotation.from_rotvec(theta[:, None] * a).as_matrix()
+    chain = upper + bend @ lower  # root -> end in the upper bone's rest frame
+    r_upper = align_two_vectors(chain, np.broadcast_to(upper, chain.shape), target - root, pole)
+    return r_upper, r_upper @ bend
 
 
 def pose_from_controls(c: Controls, fps: float, skeleton: Skeleton, metadata: dict) -> MotionClip:
@@ -115,9 +118,7 @@ def pose_from_controls(c: Controls, fps: float, skeleton: Skeleton, metadata: di
         foot_rot = _euler(np.stack([np.zeros(n), c.foot_pitch[k], c.foot_yaw[k]], axis=-1))
         # Knees point where the foot points, slightly outwards.
         knee_pole = foot_rot @ np.array([1.0, 0.08 if side == "L" else -0.08, 0.0])
-        r_hip, r_knee, _ = two_bone_ik(
-            pos[:, hip], c.foot_pos[k], off[knee], off[ankle], knee_pole, np.array([1.0, 0.0, 0.0])
-        )
+        r_hip, r_knee = hinge_ik(pos[:, hip], c.foot_pos[k], off[knee], off[ankle], _KNEE_AXIS, knee_pole)
         glob[:, hip] = r_hip
         place(knee)
         glob[:, knee] = r_knee
@@ -136,7 +137,8 @@ def pose_from_controls(c: Controls, fps: float, skeleton: Skeleton, metadata: di
         sign = 1.0 if side == "L" else -1.0
         pole = chest @ (_ELBOW_POLE * np.array([1.0, sign, 1.0]))
         target = pos[:, shoulder] + np.einsum("tij,tj->ti", chest, c.hand_target[k])
-        r_sh, r_el, _ = two_bone_ik(pos[:, shoulder], target, off[elbow], off[wrist], pole, np.array([-1.0, 0.0, 0.0]))
+        elbow_axis = np.array([0.0, 0.0, -sign])  # flexion brings the forearm forward
+        r_sh, r_el = hinge_ik(pos[:, shoulder], target, off[elbow], off[wrist], elbow_axis, pole)
         glob[:, shoulder] = r_sh
         place(elbow)
         glob[:, elbow] = r_el

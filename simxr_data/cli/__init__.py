@@ -9,6 +9,7 @@ from __future__ import annotations
 import click
 
 from .base import SimxrGroup
+from .adt_cmds import fit_smpl_command
 from .motion_cmds import import_command, info_command
 from .rig_cmds import rig_group
 
@@ -25,5 +26,6 @@ def main() -> None:
 
 main.add_command(import_command)
 main.add_command(info_command)
+main.add_command(fit_smpl_command)
 
 main.add_command(rig_group)

@@ -1,0 +1,180 @@
+"""``fit-smpl``: ADT sequences -> fitted SMPL-24 clips in a motion library.
+
+Per sequence: read (world convention), resample the skeleton to 30 fps over
+the time the skeleton and the device trajectory overlap, drop frames where
+tracking was lost (NaN joints), fit each contiguous run of frames
+(:mod:`simxr_data.adt.fit`), split into sequences of at most 450 frames and
+add them to the library. Beside the clips the library gets
+``fits/<id>.npy`` (residual [T, 51] in metres, NaN where unobserved) and
+``fit_summary.parquet`` (one row per sequence). Several input sequences are
+fitted in parallel processes.
+"""
+
+from __future__ import annotations
+
+import multiprocessing
+import time
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..atomic import atomic_path
+from ..errors import InputError
+from ..library import LibraryEntry, MotionLibrary, sha256_file
+from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES, MotionClip
+from .correspondence import CORE
+from .fit import FitConfig, fit_sequence
+from .reader import AdtSequence, find_sequences, read_sequence
+
+ADT_LICENCE = "Aria Digital Twin dataset licence (Project Aria); see the dataset's terms"
+# Real captures are scarce: keep every tracked run of at least this many frames.
+ADT_MIN_FRAMES = 3
+
+
+@dataclass
+class FitReport:
+    sequences: int = 0
+    fitted_frames: int = 0
+    added: int = 0
+    skipped: list[str] = field(default_factory=list)  # "sequence: reason"
+    summary: list[dict] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+def resample_joints(seq: AdtSequence, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """Joints at ``fps`` over the skeleton/trajectory overlap: (t_ns [T], joints [T, 51, 3]).
+
+    Linear interpolation in time; a sample is NaN if either neighbour is.
+    """
+    start, stop = seq.overlap_ns()
+    t = start + np.arange(int((stop - start) * 1e-9 * fps) + 1) * (1e9 / fps)
+    idx = np.clip(np.searchsorted(seq.skeleton_t_ns, t, side="right") - 1, 0, len(seq.skeleton_t_ns) - 2)
+    t0, t1 = seq.skeleton_t_ns[idx], seq.skeleton_t_ns[idx + 1]
+    w = ((t - t0) / np.maximum(t1 - t0, 1))[:, None, None]
+    joints = (1 - w) * seq.joints[idx] + w * seq.joints[idx + 1]
+    return t.astype(np.int64), joints
+
+
+def valid_runs(joints: np.ndarray, min_frames: int) -> list[tuple[int, int]]:
+    """Contiguous frame ranges where every fitted (core) joint is tracked."""
+    ok = np.isfinite(joints[:, CORE]).all(axis=(1, 2))
+    runs, start = [], None
+    for i, good in enumerate(np.append(ok, False)):
+        if good and start is None:
+            start = i
+        elif not good and start is not None:
+            if i - start >= min_frames:
+                runs.append((start, i))
+            start = None
+    return runs
+
+
+@dataclass(frozen=True)
+class _FittedRun:
+    clip: MotionClip
+    residual: np.ndarray  # [T, 51]
+    t_ns: np.ndarray  # [T]
+
+
+def fit_one(folder: Path, fps: float, min_frames: int, cfg: FitConfig) -> tuple[str, list[_FittedRun]]:
+    """Fit one ADT sequence folder (raises InputError on bad input)."""
+    seq = read_sequence(folder)
+    t_ns, joints = resample_joints(seq, fps)
+    runs = valid_runs(joints, min_frames)
+    if not runs:
+        raise InputError(folder, f"no run of {min_frames}+ frames with all joints tracked (NaN joints: lost tracking)")
+    out = []
+    for a, b in runs:
+        fit = fit_sequence(joints[a:b], cfg)
+        meta = {
+            "source_file": folder.name, "subject": seq.skeleton_name, "activity": "", "licence": ADT_LICENCE,
+            "device_serial": seq.serial, "start_ns": int(t_ns[a]), "fit_error_mm": round(fit.core_error() * 1000, 2),
+        }  # fmt: skip
+        clip = MotionClip(fps, fit.root_translation, fit.local_quats, fit.skeleton, meta)
+        out.append(_FittedRun(clip, fit.residual, t_ns[a:b]))
+    return seq.name, out
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)  # one process per core
+
+
+def _fit_or_error(folder: Path, fps: float, min_frames: int, cfg: FitConfig):
+    try:
+        return fit_one(folder, fps, min_frames, cfg)
+    except InputError as err:
+        return err
+
+
+def fit_adt(
+    path: str | Path, out: str | Path, fps: float = CANONICAL_FPS, workers: int = 2,
+    max_frames: int = MAX_SEQUENCE_FRAMES, min_frames: int = ADT_MIN_FRAMES,
+    cfg: FitConfig | None = None, progress=None,
+) -> FitReport:  # fmt: skip
+    """Fit every ADT sequence under ``path`` and add the clips to the library ``out``."""
+    t0 = time.perf_counter()
+    cfg = cfg or FitConfig()
+    folders = find_sequences(path)
+    single = len(folders) == 1 and Path(path) == folders[0]
+    MotionLibrary.check_writable(out)
+    report = FitReport(sequences=len(folders))
+    results: list[tuple[Path, str, list[_FittedRun]]] = []
+    jobs = [(f, fps, min_frames, cfg) for f in folders]
+    if workers > 1 and len(folders) > 1:
+        # spawn, not fork: forking a process whose torch thread pool is running can hang or crash
+        pool = ProcessPoolExecutor(max_workers=min(workers, len(folders)), initializer=_one_thread,
+                                   mp_context=multiprocessing.get_context("spawn"))
+        outcomes = [pool.submit(_fit_or_error, *job) for job in jobs]
+        outcomes = [f.result() for f in outcomes]
+        pool.shutdown()
+    else:
+        outcomes = [_fit_or_error(*job) for job in jobs]
+    for folder, outcome in zip(folders, outcomes):
+        if isinstance(outcome, InputError):
+            if single:
+                raise outcome
+            report.skipped.append(f"{folder.name}: {outcome.problem}")
+            continue
+        results.append((folder, *outcome))
+        if progress:
+            progress(folder.name)
+    entries, residuals = [], {}
+    for folder, name, runs in results:
+        checksum = sha256_file(next(folder.glob("Skeleton_*.json")))
+        for r, run in enumerate(runs):
+            for k, piece in enumerate(run.clip.split_sequences(max_frames, min_frames)):
+                clip_id = f"adt_{name}_{r:02d}_{k:03d}"
+                entries.append(LibraryEntry(clip_id, piece, "adt", folder.name, checksum))
+                offset = piece.metadata["frame_offset"]
+                residuals[clip_id] = run.residual[offset : offset + piece.num_frames]
+                err = residuals[clip_id][:, CORE]
+                report.summary.append({
+                    "id": clip_id, "sequence": name, "frames": piece.num_frames,
+                    "mean_error_mm": float(np.nanmean(err) * 1000), "median_error_mm": float(np.nanmedian(err) * 1000),
+                    "max_error_mm": float(np.nanmax(err) * 1000),
+                })  # fmt: skip
+                report.fitted_frames += piece.num_frames
+    library = MotionLibrary.open_or_create(out)
+    report.added, _ = library.add(entries)
+    _write_fit_files(Path(out), residuals, report.summary)
+    report.seconds = time.perf_counter() - t0
+    return report
+
+
+def _write_fit_files(root: Path, residuals: dict[str, np.ndarray], summary: list[dict]) -> None:
+    (root / "fits").mkdir(exist_ok=True)
+    for clip_id, res in residuals.items():
+        with atomic_path(root / "fits" / f"{clip_id}.npy") as tmp:
+            with open(tmp, "wb") as f:
+                np.save(f, res.astype(np.float32))
+    path = root / "fit_summary.parquet"
+    old = pq.read_table(path).to_pylist() if path.exists() else []
+    rows = {r["id"]: r for r in old + summary}
+    with atomic_path(path) as tmp:
+        pq.write_table(pa.Table.from_pylist(sorted(rows.values(), key=lambda r: r["id"])), tmp)
