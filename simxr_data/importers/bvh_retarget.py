@@ -24,11 +24,22 @@ Method, per SMPL-24 joint ``j`` (table :data:`CONVENTIONS`):
    applied, R_j = R_bvh[source] C_j, then per frame the smallest rotation that
    makes the SMPL segment point exactly along the BVH segment. The bone
    directions therefore match the BVH's, the twist comes from the BVH joint.
-3. Local rotations follow from the global ones. The root is placed so that
+3. ``reach`` (spine and neck, where the two skeletons pivot at different
+   heights): the joint turns (by ``reach_share`` of the needed turn) so that a
+   descendant lands where the BVH puts it, measured from a common anchor and
+   scaled to SMPL length.
+4. Feet: the exporters' rest feet are pitched; a per-convention constant
+   (``foot_pitch_deg``) levels them.
+5. Local rotations follow from the global ones. The root is placed so that
    the midpoint of the SMPL hip joints follows the BVH hip joints' midpoint,
    scaled by the leg-length ratio (SMPL / BVH) so that steps keep their
    length relative to the legs; after resampling the clip is shifted
    vertically so that its feet touch z = 0 (:func:`ground_clip`).
+
+How well this holds is tested against the BVH's own FK on every CMU clip in
+../shared (tests/test_bvh_import.py): per-bone directions scaled to SMPL
+lengths agree within 3 cm mean for hips, knees, ankles, shoulders, elbows,
+wrists, head and chest.
 """
 
 from __future__ import annotations
@@ -85,15 +96,6 @@ class Convention:
                     names |= {seg[2], seg[3]}
         return names | set(self.hips) | set(self.knees) | set(self.ankles)
 
-    def smpl_to_bvh(self) -> dict[str, str]:
-        """SMPL-24 joint -> BVH joint at the same anatomical place (for evaluation)."""
-        out = {}
-        for name, rule in self.rules.items():
-            if rule.aim and rule.aim[0] == name:
-                out[name] = rule.aim[2]
-            if rule.aim:
-                out.setdefault(rule.aim[1], rule.aim[3])
-        return out
 
 
 def _limb_rules(side: str, names: dict[str, str]) -> dict[str, JointRule]:
