@@ -12,7 +12,7 @@ from ..adt.pipeline import ADT_MIN_FRAMES, fit_adt
 from ..motion import CANONICAL_FPS
 
 
-@click.command("fit-smpl")
+@click.command("fit-smpl", short_help="Fit SMPL-24 to Aria Digital Twin skeletons into a motion library.")
 @click.argument("path", type=click.Path(path_type=Path))
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Motion library to add the fitted clips to.")
 @click.option("--workers", default=min(2, os.cpu_count() or 1), show_default=True, type=click.IntRange(1),

@@ -21,7 +21,7 @@ def _activities(value: str) -> tuple[str, ...]:
     return names
 
 
-@click.command("import")
+@click.command("import", short_help="Import BVH, AMASS or built-in motion into a motion library.")
 @click.argument("inputs", nargs=-1, type=click.Path(path_type=Path))
 @click.option("--source", type=click.Choice(SOURCES), default="builtin", show_default=True,
               help="builtin: the procedural generator (no inputs); bvh: CMU BVH files or folders; "
@@ -70,7 +70,7 @@ def import_command(inputs, source, out, activities, clips_per_activity, duration
         click.echo(f"warning: dropped {item}", err=True)
 
 
-@click.command("info")
+@click.command("info", short_help="Summarise a motion library; --check its kinematics.")
 @click.argument("library", type=click.Path(path_type=Path))
 @click.option("--check", is_flag=True, help="Also check every sequence's kinematics (ground, sliding, ranges).")
 def info_command(library, check):
