@@ -9,7 +9,7 @@ import click
 from .base import SimxrGroup
 
 
-@click.group("rig", cls=SimxrGroup)
+@click.group("rig", cls=SimxrGroup, short_help="Show, check and import camera rigs (quest2, aria, unrealego, YAML).")
 def rig_group() -> None:
     """Camera rigs: the cameras of a headset and how it is worn (camera_rigs/README.md)."""
 
