@@ -9,12 +9,12 @@ import click
 from .base import SimxrGroup
 
 
-@click.group("rig", cls=SimxrGroup, short_help="Show, check and import camera rigs (quest2, aria, unrealego, YAML).")
+@click.group("rig", cls=SimxrGroup, short_help="Show, check and import camera rigs.")
 def rig_group() -> None:
     """Camera rigs: the cameras of a headset and how it is worn (camera_rigs/README.md)."""
 
 
-@rig_group.command("show")
+@rig_group.command("show", short_help="Print a rig's cameras, FOVs, baselines; draw its frusta (PNG).")
 @click.argument("rig")
 @click.option(
     "--png",
@@ -37,7 +37,7 @@ def show_command(rig: str, png: Path | None) -> None:
     click.echo(f"diagram: {out}")
 
 
-@rig_group.command("check")
+@rig_group.command("check", short_help="Validate a rig file (exit 2 with the problem).")
 @click.argument("rig")
 def check_command(rig: str) -> None:
     """Validate RIG, a rig file or shipped rig name (exit 2 with a one-line error if bad)."""
@@ -47,7 +47,7 @@ def check_command(rig: str) -> None:
     click.echo(f"ok: {loaded.name}: {len(loaded.cameras)} cameras ({', '.join(loaded.labels)})")
 
 
-@rig_group.command("import-aria")
+@rig_group.command("import-aria", short_help="Make a rig from an Aria device calibration JSON.")
 @click.argument("calibration", type=click.Path(exists=True, dir_okay=False, path_type=Path))
 @click.option(
     "--out",
