@@ -98,13 +98,17 @@ def _repeat_arm_moves(plan, rng, duration, fps, make_move) -> Controls:
     return c
 
 
+def _out_hold_back(t0: float, go: float, hold: float) -> list[float]:
+    """Key times of a move out (``go`` s), a hold, and the same way back."""
+    return [t0, t0 + go, t0 + go + hold, t0 + 2 * go + hold]
+
+
 def reach(plan, rng, duration, fps):
     def move(rng, t0):
         s = rng.choice(SIDES)
         target = _arm_dir(plan, rng.uniform(-0.3, 1.0), rng.uniform(-0.5, 0.6), rng.uniform(0.8, 0.93), s)
-        go, hold = rng.uniform(0.6, 1.0), rng.uniform(0.3, 0.8)
-        lean = np.array([0.0, 0.25 * max(0.0, -target[2]) + 0.05, 0.2 * s * target[1]])
-        times = [t0, t0 + go, t0 + go + hold, t0 + 2 * go + hold]
+        lean = np.array([0.0, 0.25 * max(0.0, -target[2]) + 0.05, 0.2 * s * target[1]])  # towards the target
+        times = _out_hold_back(t0, rng.uniform(0.6, 1.0), rng.uniform(0.3, 0.8))
         return s, times, [target, target], {"spine_rpy": [lean, lean]}
     return _repeat_arm_moves(plan, rng, duration, fps, move)
 
@@ -113,9 +117,8 @@ def point(plan, rng, duration, fps):
     def move(rng, t0):
         s = rng.choice(SIDES)
         target = _arm_dir(plan, rng.uniform(-0.4, 1.2), rng.uniform(-0.35, 0.5), 0.94, s)
-        go, hold = rng.uniform(0.5, 0.8), rng.uniform(0.8, 1.5)
-        look = np.array([0.0, -0.4 * target[2], 0.6 * np.arctan2(target[1], target[0])])
-        times = [t0, t0 + go, t0 + go + hold, t0 + 2 * go + hold]
+        look = np.array([0.0, -0.4 * target[2], 0.6 * np.arctan2(target[1], target[0])])  # look along the arm
+        times = _out_hold_back(t0, rng.uniform(0.5, 0.8), rng.uniform(0.8, 1.5))
         return s, times, [target, target], {"head_rpy": [look, look]}
     return _repeat_arm_moves(plan, rng, duration, fps, move)
 
