@@ -12,3 +12,10 @@ from simxr_data.cli.base import SimxrGroup
 def main() -> None:
     """Simulate a MuJoCo humanoid driven by head-mounted sensors; train and evaluate
     SimXR, KinPoly-v and UnrealEgo with Succ, G-MPJPE, MPJPE, PA-MPJPE, acc and vel."""
+
+
+from .commands.imitator import eval_group, humanoid_command, train_group
+
+main.add_command(humanoid_command)
+main.add_command(train_group)
+main.add_command(eval_group)

@@ -1,0 +1,1 @@
+from .dataset import Dataset  # noqa: F401  (simxr_data.Dataset)

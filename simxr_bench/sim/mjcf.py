@@ -10,8 +10,9 @@ The model, as PHC / SMPLSim build theirs (../shared/reference/NOTES.md):
   (``<Body>_x``, ``_y``, ``_z``, in the order the spec gives; 69 actuated DoF);
 * collision geoms: a sphere for the pelvis and the head, capsules for limbs,
   spine, neck, clavicles and hands, boxes for the feet and toes whose soles
-  lie ``ANKLE_HEIGHT`` below the ankles, so a grounded reference stands on
-  the floor; uniform density scaled so the body weighs ``spec.total_mass``;
+  lie ``ANKLE_HEIGHT`` below the lower ankle and on the same plane for the
+  other foot when the body stands straight (:func:`sole_depths`), so a
+  grounded reference stands on the floor with both feet; uniform density scaled so the body weighs ``spec.total_mass``;
 * one position actuator per hinge with PHC's gains and torque limits; its
   damping ``kv = kd + kp dt`` is integrated implicitly (``implicitfast``),
   which is the stable-PD law tau = -kp (q + dt qdot - q*) - kd (qdot + dt qddot)
@@ -91,22 +92,39 @@ def _capsule_along(offset: np.ndarray, radius: float, start: float = 0.1, stop: 
     return Geom("capsule", (radius,), fromto=tuple(float(v) for v in (*a, *b)))
 
 
+def sole_depths(skeleton: Skeleton) -> dict[str, float]:
+    """Depth (m) of each foot's sole below its ankle joint: ``ANKLE_HEIGHT`` for the
+    lower ankle at rest, more for the other, so both soles share one plane when the
+    body stands straight (PHC's mean-shape legs differ by 7 mm in length)."""
+    rest = skeleton.rest_positions()
+    z = {s: rest[JOINT_INDEX[f"{s}_Ankle"], 2] for s in "LR"}
+    low = min(z.values())
+    return {s: ANKLE_HEIGHT + z[s] - low for s in "LR"}
+
+
+def standing_height(skeleton: Skeleton) -> float:
+    """Pelvis height (m) that puts both soles (:func:`sole_depths`) on z = 0 at rest."""
+    rest = skeleton.rest_positions()
+    return float(-min(rest[JOINT_INDEX[f"{s}_Ankle"], 2] for s in "LR") + ANKLE_HEIGHT)
+
+
 def body_geoms(skeleton: Skeleton) -> dict[str, Geom]:
     """The collision geom of every body, sized from the skeleton's offsets."""
     off = skeleton.offsets
+    depth = sole_depths(skeleton)
     geoms: dict[str, Geom] = {"Pelvis": Geom("sphere", (PELVIS_RADIUS,), pos=(-0.005, 0.0, -0.02))}
     for j, name in enumerate(JOINT_NAMES[1:], start=1):
         base = _base(name)
         kids = _children(j)
-        if base == "Ankle":  # foot: heel to the toe joint, sole ANKLE_HEIGHT below the ankle
+        if base == "Ankle":  # foot: heel to the toe joint, sole on the standing plane
             toe = off[kids[0]]
             x0, x1 = -HEEL_BACK, float(toe[0])
             geoms[name] = Geom(
                 "box", ((x1 - x0) / 2, FOOT_HALF_WIDTH, FOOT_HEIGHT / 2),
-                pos=((x0 + x1) / 2, float(toe[1]) / 2, -ANKLE_HEIGHT + FOOT_HEIGHT / 2),
+                pos=((x0 + x1) / 2, float(toe[1]) / 2, -depth[name[0]] + FOOT_HEIGHT / 2),
             )  # fmt: skip
         elif base == "Toe":  # toe joint to the toe tip, sole on the same plane
-            sole = -(ANKLE_HEIGHT + off[j, 2])
+            sole = -(depth[name[0]] + off[j, 2])
             geoms[name] = Geom(
                 "box", (TOE_TIP_AHEAD / 2 + 0.01, FOOT_HALF_WIDTH, TOE_HEIGHT / 2),
                 pos=(TOE_TIP_AHEAD / 2 - 0.01, 0.0, sole + TOE_HEIGHT / 2),
@@ -142,15 +160,26 @@ def tree_distance(a: int, b: int) -> int:
     return ca.index(common) + cb.index(common)
 
 
-def excluded_pairs(max_distance: int) -> list[tuple[str, str]]:
+LEFT_RIGHT_LIMBS = ("Hip", "Knee", "Ankle", "Toe"), ("Elbow", "Wrist", "Hand")
+
+
+def excluded_pairs(max_distance: int, left_right_limbs: bool = False) -> list[tuple[str, str]]:
     """Body pairs that never collide: within ``max_distance`` tree edges, parent-child
-    pairs aside (MuJoCo filters those itself)."""
+    pairs aside (MuJoCo filters those itself); with ``left_right_limbs`` also the left
+    leg against the right leg and the left forearm and hand against the right ones."""
     pairs = []
     for a in range(NUM_JOINTS):
         for b in range(a + 1, NUM_JOINTS):
             d = tree_distance(a, b)
             if 1 < d <= max_distance:
                 pairs.append((JOINT_NAMES[a], JOINT_NAMES[b]))
+    if left_right_limbs:
+        for limb in LEFT_RIGHT_LIMBS:
+            for a in limb:
+                for b in limb:
+                    pair = (f"L_{a}", f"R_{b}")
+                    if tree_distance(JOINT_INDEX[pair[0]], JOINT_INDEX[pair[1]]) > max(1, max_distance):
+                        pairs.append(pair)
     return pairs
 
 
@@ -174,7 +203,7 @@ def humanoid_xml(skeleton: Skeleton | None = None, spec: HumanoidSpec = DEFAULT_
     geoms = body_geoms(skeleton)
     density = spec.total_mass / sum(g.volume() for g in geoms.values())
     contype = 1 if spec.self_collision else 2
-    pelvis_z = skeleton.standing_pelvis_height()
+    pelvis_z = standing_height(skeleton)
 
     def body(j: int, indent: str) -> list[str]:
         name = JOINT_NAMES[j]
@@ -203,17 +232,17 @@ def humanoid_xml(skeleton: Skeleton | None = None, spec: HumanoidSpec = DEFAULT_
         kv = g.kd + g.kp * spec.timestep
         for axis in spec.order(name):
             actuators.append(
-                f'    <position name="{name}_{axis}" joint="{name}_{axis}" kp="{g.kp:.6g}" kv="{kv:.6g}" '
+                f'    <position name="{name}_{axis}" joint="{name}_{axis}" kp="{g.kp:.10g}" kv="{kv:.10g}" '
                 f'forcerange="{-g.torque_limit:.6g} {g.torque_limit:.6g}" forcelimited="true" ctrllimited="false"/>'
             )
-    excludes = [f'    <exclude body1="{a}" body2="{b}"/>' for a, b in excluded_pairs(spec.exclude_tree_distance)]
+    excludes = [f'    <exclude body1="{a}" body2="{b}"/>' for a, b in excluded_pairs(spec.exclude_tree_distance, spec.exclude_left_right_limbs)]
     meta = quoteattr(f"simxr humanoid: {NUM_JOINTS} bodies, mass {spec.total_mass:g} kg")
     return "\n".join(
         [
             f"<mujoco model={meta}>",
             '  <compiler angle="radian" autolimits="true"/>',
-            f'  <option timestep="{spec.timestep:.10g}" integrator="implicitfast" cone="pyramidal" '
-            f'solver="Newton" iterations="{spec.solver_iterations}" tolerance="{spec.solver_tolerance:g}"/>',
+            (f'  <option timestep="{spec.timestep:.10g}" integrator="implicitfast" cone="pyramidal" '
+             f'solver="Newton" iterations="{spec.solver_iterations}" tolerance="{spec.solver_tolerance:g}"/>'),
             "  <visual><global offwidth=\"640\" offheight=\"480\"/></visual>",
             "  <asset>",
             '    <texture name="grid" type="2d" builtin="checker" rgb1=".25 .3 .35" rgb2=".35 .4 .45" width="512" height="512"/>',

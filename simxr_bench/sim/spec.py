@@ -55,6 +55,20 @@ def _phc_groups() -> dict[str, JointGroup]:
     return groups
 
 
+def _default_hinge_order() -> dict[str, str]:
+    """Hinge order per joint, chosen so that the middle (gimbal-lock) axis is not the
+    main axis of motion. On the CMU clips and the built-in generator's motions
+    (16 k frames) PHC's "xyz" puts the knees within 20 deg of gimbal lock in 5-6 %
+    of frames and the hips in 2-3 %; with these orders no leg, spine or head joint
+    comes within 14 deg of it, and the shoulders (whose range covers every
+    direction) within 20 deg in about 1 % of frames."""
+    order: dict[str, str] = {}
+    for name in JOINT_NAMES[1:]:
+        base = name[2:] if name[:2] in ("L_", "R_") else name
+        order[name] = {"Shoulder": "zyx", "Elbow": "xyz", "Wrist": "zxy", "Hand": "zyx"}.get(base, "xzy")
+    return order
+
+
 @dataclass(frozen=True)
 class HumanoidSpec:
     """Everything that shapes the generated MJCF besides the skeleton.
@@ -67,7 +81,7 @@ class HumanoidSpec:
 
     total_mass: float = 70.0  # kg, body density is scaled to reach it
     groups: dict[str, JointGroup] = field(default_factory=_phc_groups)
-    hinge_order: dict[str, str] = field(default_factory=dict)  # default "xyz" for all
+    hinge_order: dict[str, str] = field(default_factory=_default_hinge_order)  # missing: "xyz"
     friction: float = 1.0  # ground-body sliding friction coefficient
     timestep: float = 1.0 / (CONTROL_HZ * SUBSTEPS)  # s
     solver_iterations: int = 20
@@ -76,6 +90,10 @@ class HumanoidSpec:
     #: bodies closer than this many edges in the kinematic tree never collide
     #: with each other (parent-child pairs, siblings, grandparents)
     exclude_tree_distance: int = 2
+    #: left and right legs never collide, nor left and right forearms and hands: retargeted
+    #: mocap crosses them (knees in 7 % of CMU frames, ankles in 6 %, hands in 2 %, most
+    #: by more than 1 cm), which a simulated body could not follow
+    exclude_left_right_limbs: bool = True
 
     def order(self, joint: str) -> str:
         order = self.hinge_order.get(joint, "xyz")

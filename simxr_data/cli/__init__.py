@@ -11,6 +11,7 @@ import click
 from .base import SimxrGroup
 from .adt_cmds import fit_smpl_command
 from .motion_cmds import import_command, info_command
+from .render_cmds import preview_command, render_command, verify_command
 from .rig_cmds import rig_group
 
 
@@ -29,3 +30,7 @@ main.add_command(info_command)
 main.add_command(fit_smpl_command)
 
 main.add_command(rig_group)
+
+main.add_command(render_command)
+main.add_command(verify_command)
+main.add_command(preview_command)

@@ -1,0 +1,113 @@
+"""``simxr-bench humanoid``, ``train imitator`` and ``eval imitator``: thin shells over the library."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import click
+
+from simxr_data.errors import InputError
+from simxr_data.library import MotionLibrary
+
+SPLITS = ("all", "train", "test")
+
+
+def _clips(library: Path, split: str) -> list:
+    lib = MotionLibrary(library)
+    clips = list(lib.clips(None if split == "all" else split))
+    if not clips:
+        raise InputError(library, f"no sequences in split {split!r}")
+    return clips
+
+
+@click.command("humanoid")
+@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="MJCF file to write.")
+@click.option("--no-self-collision", is_flag=True, help="Bodies collide only with the floor.")
+def humanoid_command(out: Path, no_self_collision: bool) -> None:
+    """Write the MuJoCo humanoid as an MJCF file."""
+    from dataclasses import replace
+
+    from ..sim.humanoid import Humanoid
+    from ..sim.mjcf import write_humanoid
+    from ..sim.spec import DEFAULT_SPEC
+
+    spec = replace(DEFAULT_SPEC, self_collision=not no_self_collision)
+    write_humanoid(out, spec=spec)
+    hum = Humanoid.build(spec=spec)
+    m = hum.model
+    click.echo(f"{out}: {m.nbody - 1} bodies, {m.nu} actuated hinges, {m.nv} dofs, {hum.mass:.1f} kg, "
+               f"physics {1 / spec.timestep:.0f} Hz (view: python -m mujoco.viewer --mjcf {out})")  # fmt: skip
+
+
+@click.group("train")
+def train_group() -> None:
+    """Train imitators and methods."""
+
+
+@train_group.command("imitator")
+@click.option("--library", required=True, type=click.Path(path_type=Path), help="Motion library to imitate.")
+@click.option("--split", type=click.Choice(SPLITS), default="train", show_default=True, help="Sequences to train on.")
+@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="Checkpoint to write.")
+@click.option("--iterations", default=100, show_default=True, type=click.IntRange(1), help="PPO iterations.")
+@click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Parallel environments.")
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
+@click.option("--steps", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per iteration.")
+@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw.")
+@click.option("--resume", is_flag=True, help="Continue from --out if it exists.")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def train_imitator_command(library, split, out, iterations, envs, workers, steps, seed, resume, quiet) -> None:
+    """Train the PPO imitator (PHC observation and reward, no residual force)."""
+    from tqdm import tqdm
+
+    from ..teachers.ppo.policy import Checkpoint
+    from ..teachers.ppo.trainer import PPOConfig, PPOTrainer
+
+    clips = dict(_clips(library, split))
+    ckpt = Checkpoint.load(out) if resume and out.exists() else None
+    cfg = PPOConfig(iterations=iterations, num_envs=envs, workers=workers, steps_per_env=steps, seed=seed)
+    bar = tqdm(total=iterations, desc="ppo", unit="it", disable=quiet)
+
+    def show(log) -> None:
+        bar.set_postfix(reward=f"{log.mean_reward:.3f}", ep_len=f"{log.mean_episode_length:.1f}")
+        bar.update()
+
+    ckpt = PPOTrainer(clips, cfg, checkpoint=ckpt).train(out, progress=show)
+    bar.close()
+    first, last = ckpt.history[0], ckpt.history[-1]
+    click.echo(f"{out}: {ckpt.iteration} iterations; reward/step {first['mean_reward']:.3f} -> "
+               f"{last['mean_reward']:.3f}, episode length {first['mean_episode_length']:.1f} -> "
+               f"{last['mean_episode_length']:.1f} frames")  # fmt: skip
+
+
+@click.group("eval")
+def eval_group() -> None:
+    """Evaluate imitators and methods."""
+
+
+@eval_group.command("imitator")
+@click.option("--library", required=True, type=click.Path(path_type=Path), help="Motion library to imitate.")
+@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Sequences to evaluate.")
+@click.option("--imitator", "kind", type=click.Choice(["tracking", "ppo"]), default="tracking", show_default=True,
+              help="tracking: the inverse-dynamics teacher; ppo: a trained checkpoint.")
+@click.option("--checkpoint", type=click.Path(dir_okay=False, path_type=Path), help="PPO checkpoint (--imitator ppo).")
+@click.option("--residual", default=0.1, show_default=True, type=click.FloatRange(0.0),
+              help="Residual force bound, fraction of body weight (tracking).")
+@click.option("--rig", default="quest2", show_default=True, help="Headset whose pose SimXR's success rule uses.")
+@click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
+@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the table and episodes (JSON).")
+@click.option("--quiet", is_flag=True, help="No progress bar.")
+def eval_imitator_command(library, split, kind, checkpoint, residual, rig, workers, out, quiet) -> None:
+    """Imitation table: Succ, G-MPJPE, MPJPE, PA-MPJPE, acc, vel, residual force."""
+    from ..eval.imitation import ImitatorSpec, evaluate_imitator
+
+    if kind == "ppo" and checkpoint is None:
+        raise click.UsageError("--imitator ppo needs --checkpoint")
+    if checkpoint is not None and not checkpoint.exists():
+        raise InputError(checkpoint, "checkpoint not found")
+    spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None)
+    table = evaluate_imitator(_clips(library, split), spec, workers, rig, f"{library} ({split})", not quiet)
+    click.echo(table.to_markdown())
+    click.echo(f"[{table.seconds:.0f} s]")
+    if out:
+        out.write_text(json.dumps(table.to_dict(), indent=1))

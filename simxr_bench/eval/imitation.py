@@ -1,0 +1,183 @@
+"""The imitation table: an imitator over a set of motions, scored like the paper's tables.
+
+``evaluate_imitator(clips, spec)`` rolls every clip (a 30 fps MotionClip) from
+its first frame, in ``workers`` processes, and returns an
+:class:`ImitationTable`: success rates under SimXR's and PHC's rules,
+G-MPJPE, device-relative MPJPE, PA-MPJPE, acc and vel errors over all
+sequences and over the successful ones (SimXR rule), on the 11 evaluation
+joints and on all 24, and the mean residual force as a fraction of body weight.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Iterable
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from tqdm import tqdm
+
+from simxr_data.motion import MotionClip
+
+from ..metrics import aggregate
+from ..parallel import process_pool
+from ..sim.env import HumanoidEnv
+from ..sim.humanoid import humanoid_for
+from ..teachers.base import Imitator
+from ..teachers.tracking import TrackingController, TrackingGains
+from .rollout import EpisodeResult, rollout
+
+
+@dataclass(frozen=True)
+class ImitatorSpec:
+    """A picklable recipe for an imitator (workers build their own).
+
+    ``kind``: "tracking" (the default teacher, ``residual_bound`` x body weight)
+    or "ppo" (a checkpoint written by ``simxr-bench train imitator``).
+    """
+
+    kind: str = "tracking"
+    residual_bound: float = 0.1
+    checkpoint: str | None = None
+    gains: TrackingGains = field(default_factory=TrackingGains)
+
+    def build(self, humanoid=None) -> Imitator:
+        humanoid = humanoid or humanoid_for()
+        if self.kind == "tracking":
+            return TrackingController(humanoid, self.residual_bound, self.gains)
+        if self.kind == "ppo":
+            from ..teachers.ppo.imitator import PPOImitator
+
+            if not self.checkpoint:
+                raise ValueError("a ppo imitator needs a checkpoint")
+            return PPOImitator.load(self.checkpoint, humanoid)
+        raise ValueError(f"unknown imitator kind {self.kind!r}; choose tracking or ppo")
+
+    def describe(self) -> str:
+        if self.kind == "tracking":
+            return f"tracking (inverse dynamics), residual bound {self.residual_bound:g} x body weight"
+        return f"ppo ({self.checkpoint}), no residual force"
+
+
+@dataclass(frozen=True)
+class TableRow:
+    """One line of the table (errors in mm, mm/frame, mm/frame^2; residual / weight)."""
+
+    label: str
+    sequences: int
+    frames: int
+    succ_simxr: float  # fraction
+    succ_phc: float
+    g_mpjpe: float
+    mpjpe: float
+    pa_mpjpe: float
+    acc: float
+    vel: float
+    residual_force: float
+    residual_torque: float
+
+
+@dataclass
+class ImitationTable:
+    imitator: str
+    source: str
+    rows: list[TableRow]
+    episodes: list[dict] = field(default_factory=list)
+    seconds: float = 0.0
+
+    @property
+    def failures(self) -> list[str]:
+        return [e["name"] for e in self.episodes if not e["simxr_success"]]
+
+    def to_dict(self) -> dict:
+        return {"imitator": self.imitator, "source": self.source, "seconds": self.seconds,
+                "rows": [asdict(r) for r in self.rows], "episodes": self.episodes}  # fmt: skip
+
+    def to_json(self) -> str:
+        return json.dumps(self.to_dict(), indent=1)
+
+    def to_markdown(self) -> str:
+        head = ("| set | seq | frames | Succ SimXR | Succ PHC | G-MPJPE | MPJPE | PA-MPJPE | acc | vel "
+                "| residual F / mg | residual T / mg m |")  # fmt: skip
+        lines = [f"{self.imitator} on {self.source}", "", head, "|" + "---|" * 12]
+        for r in self.rows:
+            lines.append(
+                f"| {r.label} | {r.sequences} | {r.frames} | {100 * r.succ_simxr:.1f} % | {100 * r.succ_phc:.1f} % "
+                f"| {r.g_mpjpe:.1f} | {r.mpjpe:.1f} | {r.pa_mpjpe:.1f} | {r.acc:.2f} | {r.vel:.2f} "
+                f"| {r.residual_force:.3f} | {r.residual_torque:.3f} |"
+            )
+        if self.failures:
+            lines += ["", "failed (SimXR rule): " + ", ".join(self.failures)]
+        return "\n".join(lines)
+
+
+def _row(label: str, results: list[EpisodeResult], all_joints: bool = False) -> TableRow:
+    if not results:
+        nan = float("nan")
+        return TableRow(label, 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan)
+    summary = aggregate([r.errors_all if all_joints else r.errors for r in results])
+    steps = np.array([max(r.simulated - 1, 1) for r in results], dtype=np.float64)
+
+    def stat(key: str) -> float:
+        return float(np.sum([r.stats.get(key, 0.0) * n for r, n in zip(results, steps)]) / steps.sum())
+
+    return TableRow(
+        label, len(results), summary.frames, float(np.mean([r.simxr_success for r in results])),
+        float(np.mean([r.phc_success for r in results])), summary["g_mpjpe"], summary["mpjpe"],
+        summary["pa_mpjpe"], summary["acc"], summary["vel"], stat("residual_force"), stat("residual_torque"),
+    )  # fmt: skip
+
+
+def build_table(results: list[EpisodeResult], imitator: str, source: str, seconds: float = 0.0) -> ImitationTable:
+    """Rows: all sequences, the successful ones (SimXR rule), and all sequences on 24 joints."""
+    ok = [r for r in results if r.simxr_success]
+    rows = [_row("all", results), _row("successful", ok), _row("all, 24 joints", results, all_joints=True)]
+    episodes = [
+        {"name": r.name, "frames": r.frames, "simulated": r.simulated, "simxr_success": r.simxr_success,
+         "phc_success": r.phc_success, "g_mpjpe": float(np.mean(r.errors.g_mpjpe)) if r.errors.frames else None,
+         "steps_per_second": r.steps_per_second, **{k: float(v) for k, v in r.stats.items()}}
+        for r in results
+    ]  # fmt: skip
+    return ImitationTable(imitator, source, rows, episodes, seconds)
+
+
+# ------------------------------------------------------------------ workers
+_WORKER: dict = {}
+
+
+def _init_worker(spec: ImitatorSpec, rig: str | None) -> None:
+    humanoid = humanoid_for()
+    _WORKER["env"] = HumanoidEnv(humanoid, rig)
+    _WORKER["imitator"] = spec.build(humanoid)
+
+
+def _run_one(item: tuple[str, MotionClip]) -> EpisodeResult:
+    name, clip = item
+    env: HumanoidEnv = _WORKER["env"]
+    reference = env.reference_for(clip, name)
+    return rollout(env, _WORKER["imitator"], reference)[1]
+
+
+def evaluate_imitator(
+    clips: Iterable[tuple[str, MotionClip]], spec: ImitatorSpec = ImitatorSpec(), workers: int = 1,
+    rig: str | None = "quest2", source: str = "", progress: bool = True,
+) -> ImitationTable:  # fmt: skip
+    """Roll every (name, clip) and tabulate (module doc). Clips must be at 30 fps."""
+    items = sorted(clips, key=lambda it: -it[1].num_frames)  # longest first: better load balance
+    start = time.perf_counter()
+    bar = tqdm(total=len(items), desc="imitating", unit="seq", disable=not progress)
+    results: list[EpisodeResult] = []
+    if workers <= 1:
+        _init_worker(spec, rig)
+        for item in items:
+            results.append(_run_one(item))
+            bar.update()
+    else:
+        with process_pool(workers, _init_worker, (spec, rig)) as pool:
+            for res in pool.imap_unordered(_run_one, items):
+                results.append(res)
+                bar.update()
+    bar.close()
+    results.sort(key=lambda r: r.name)
+    return build_table(results, spec.describe(), source, time.perf_counter() - start)

@@ -1,0 +1,68 @@
+"""Roll one imitator through one reference motion and score it."""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..metrics import ALL_JOINTS, SequenceErrors, sequence_errors
+from ..sim.env import HumanoidEnv
+from ..sim.reference import ReferenceMotion
+from ..sim.success import EVALUATION_TERMINATION, Termination
+from ..teachers.base import Imitator
+
+
+@dataclass(frozen=True)
+class EpisodeResult:
+    """One imitated sequence: success under both rules, errors and imitator figures."""
+
+    name: str
+    frames: int  # reference frames
+    simulated: int  # frames simulated (reset frame included)
+    simxr_success: bool
+    phc_success: bool
+    errors: SequenceErrors  # on the 11 evaluation joints
+    errors_all: SequenceErrors  # on all 24 joints
+    stats: dict[str, float] = field(default_factory=dict)  # imitator figures (residual use, ...)
+    seconds: float = 0.0  # wall time of the rollout
+
+    @property
+    def steps_per_second(self) -> float:
+        return (self.simulated - 1) / self.seconds if self.seconds > 0 else float("nan")
+
+
+def rollout(env: HumanoidEnv, imitator: Imitator, reference: ReferenceMotion,
+            termination: Termination = EVALUATION_TERMINATION) -> tuple[np.ndarray, EpisodeResult]:  # fmt: skip
+    """Imitate ``reference`` from its first frame until it ends or ``termination`` stops it.
+
+    Returns the simulated joint positions [n, 24, 3] (world, m) and the result;
+    a stopped episode fails the rules that failed and is scored on its frames.
+    """
+    env.termination = termination
+    state = env.reset(reference, 0)
+    imitator.reset()
+    positions = [state.body_pos]
+    start = time.perf_counter()
+    while True:
+        action = imitator.act(state, reference.frame(env.frame + 1))
+        step = env.step(action.pd_targets, action.residual)
+        state = step.state
+        if env.unstable:
+            break
+        positions.append(state.body_pos)
+        if step.done:
+            break
+    seconds = time.perf_counter() - start
+    sim = np.stack(positions)
+    gt = reference.body_pos[: sim.shape[0]]
+    tracker = env.tracker
+    completed = sim.shape[0] == reference.num_frames
+    result = EpisodeResult(
+        name=reference.name, frames=reference.num_frames, simulated=sim.shape[0],
+        simxr_success=tracker.simxr_success and completed, phc_success=tracker.phc_success and completed,
+        errors=sequence_errors(sim, gt), errors_all=sequence_errors(sim, gt, ALL_JOINTS),
+        stats=imitator.stats(), seconds=seconds,
+    )  # fmt: skip
+    return sim, result

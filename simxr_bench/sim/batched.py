@@ -1,0 +1,223 @@
+"""N humanoid environments stepped together with one call, over worker processes.
+
+:class:`BatchedEnv` holds ``num_envs`` :class:`~simxr_bench.sim.env.HumanoidEnv`
+split over ``workers`` processes (0: all in this process). Reference clips are
+sent once (:meth:`BatchedEnv.set_clips`) and prepared by each worker; resets
+name a clip and a frame; :meth:`step` sends one action per environment and
+returns the stacked results (:class:`BatchStep`), :meth:`step_teacher` lets
+each worker's own teacher imitator act for its environments (no actions cross
+the process boundary), which is how a teacher is benchmarked or queried in
+bulk. Environments that are done stay done until reset.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..parallel import context
+from .env import HumanoidEnv
+from .reference import ReferenceMotion
+from .state import SimState
+from .success import NO_TERMINATION, Termination
+
+_REF_FIELDS = ("body_pos", "body_rot", "body_linvel", "body_angvel", "plan_qpos", "qvel", "qacc")
+
+
+@dataclass(frozen=True)
+class RefBatch:
+    """Reference frames of a batch (fields of ReferenceFrame stacked over environments)."""
+
+    body_pos: np.ndarray
+    body_rot: np.ndarray
+    body_linvel: np.ndarray
+    body_angvel: np.ndarray
+    plan_qpos: np.ndarray
+    qvel: np.ndarray
+    qacc: np.ndarray
+
+
+@dataclass(frozen=True)
+class BatchStep:
+    """Stacked results of one step (or reset) of every environment (leading axis N)."""
+
+    state: SimState
+    frame: np.ndarray  # [N] int, reference frame the state belongs to
+    done: np.ndarray  # [N] bool
+    terminated: np.ndarray  # [N] bool
+    ref: RefBatch  # reference at ``frame``
+    ref_next: RefBatch  # reference at ``frame + 1`` (= ``ref`` where the clip ends)
+    power: np.ndarray  # [N] W, actuators' mechanical power sum |tau q_dot| at the last substep
+    actions: np.ndarray | None = None  # [N, 69] teacher actions (step_teacher only)
+
+
+class _Worker:
+    """The environments of one process (also used in-process)."""
+
+    def __init__(self, count: int, rig, termination: Termination, teacher):
+        self.envs = [HumanoidEnv(rig=rig, termination=termination) for _ in range(count)]
+        self.refs: dict[str, ReferenceMotion] = {}
+        self.done = np.ones(count, dtype=bool)
+        self.terminated = np.zeros(count, dtype=bool)
+        self.teachers = [teacher.build(self.envs[0].humanoid) for _ in range(count)] if teacher else None
+
+    def set_clips(self, clips: dict) -> None:
+        env = self.envs[0]
+        for name, clip in clips.items():
+            self.refs[name] = clip if isinstance(clip, ReferenceMotion) else env.reference_for(clip, name)
+
+    def reset(self, ids: list[int], names: list[str], frames: list[int]) -> None:
+        for i, name, frame in zip(ids, names, frames):
+            self.envs[i].reset(self.refs[name], int(frame))
+            self.done[i] = False
+            self.terminated[i] = False
+            if self.teachers:
+                self.teachers[i].reset()
+
+    def step(self, actions: np.ndarray, residuals: np.ndarray | None) -> None:
+        for i, env in enumerate(self.envs):
+            if self.done[i]:
+                continue
+            res = env.step(actions[i], None if residuals is None else residuals[i])
+            self.done[i], self.terminated[i] = res.done, res.terminated
+
+    def step_teacher(self) -> np.ndarray:
+        actions = np.zeros((len(self.envs), 69))
+        for i, env in enumerate(self.envs):
+            if self.done[i]:
+                continue
+            act = self.teachers[i].act(env.state, env.reference.frame(env.frame + 1))
+            actions[i] = act.pd_targets
+            res = env.step(act.pd_targets, act.residual)
+            self.done[i], self.terminated[i] = res.done, res.terminated
+        return actions
+
+    def collect(self, light: bool) -> dict:
+        out = {"done": self.done.copy(), "terminated": self.terminated.copy(),
+               "frame": np.array([e.frame for e in self.envs])}  # fmt: skip
+        if light:
+            return out
+        states = [e.state for e in self.envs]
+        out["state"] = SimState.stack(states)
+        out["power"] = np.array([float(np.abs(e.data.actuator_force * e.data.qvel[6:]).sum()) for e in self.envs])
+        for key, offset in (("ref", 0), ("ref_next", 1)):
+            frames = [e.reference.frame(min(e.frame + offset, e.reference.num_frames - 1)) for e in self.envs]
+            out[key] = {f: np.stack([getattr(fr, f) for fr in frames]) for f in _REF_FIELDS}
+        return out
+
+
+def _serve(conn, count, rig, termination, teacher) -> None:
+    from ..parallel import _init
+
+    _init(None, ())
+    worker = _Worker(count, rig, termination, teacher)
+    while True:
+        cmd, args = conn.recv()
+        if cmd == "close":
+            conn.close()
+            return
+        try:
+            result = getattr(worker, cmd)(*args)
+            conn.send(("ok", result))
+        except Exception as exc:  # noqa: BLE001 - any failure is reported to the caller, who raises
+            conn.send(("error", repr(exc)))
+
+
+class BatchedEnv:
+    """``num_envs`` environments over ``workers`` processes (module doc).
+
+    ``teacher`` (an :class:`~simxr_bench.eval.imitation.ImitatorSpec`) gives each
+    environment a teacher for :meth:`step_teacher`.
+    """
+
+    def __init__(self, num_envs: int, workers: int = 0, rig: str | None = "quest2",
+                 termination: Termination = NO_TERMINATION, teacher=None):  # fmt: skip
+        if num_envs < 1:
+            raise ValueError("num_envs must be at least 1")
+        self.num_envs = num_envs
+        self.workers = min(max(workers, 0), num_envs)
+        counts = np.diff(np.linspace(0, num_envs, max(self.workers, 1) + 1).round().astype(int))
+        self._slices = np.split(np.arange(num_envs), np.cumsum(counts)[:-1])
+        if self.workers == 0:
+            self._local = _Worker(num_envs, rig, termination, teacher)
+            self._conns = []
+        else:
+            ctx = context()
+            self._local = None
+            self._conns, self._procs = [], []
+            for count in counts:
+                parent, child = ctx.Pipe()
+                proc = ctx.Process(target=_serve, args=(child, int(count), rig, termination, teacher), daemon=True)
+                proc.start()
+                self._conns.append(parent)
+                self._procs.append(proc)
+
+    # ------------------------------------------------------------ plumbing
+    def _call(self, cmd: str, per_worker_args: list[tuple]) -> list:
+        if self._local is not None:
+            return [getattr(self._local, cmd)(*per_worker_args[0])]
+        for conn, args in zip(self._conns, per_worker_args):
+            conn.send((cmd, args))
+        out = []
+        for conn in self._conns:
+            status, result = conn.recv()
+            if status == "error":
+                raise RuntimeError(f"batched environment worker failed in {cmd}: {result}")
+            out.append(result)
+        return out
+
+    def _gather(self, light: bool, actions: np.ndarray | None = None) -> BatchStep | dict:
+        parts = self._call("collect", [(light,)] * max(len(self._conns), 1))
+        flat = {k: np.concatenate([p[k] for p in parts]) for k in ("done", "terminated", "frame")}
+        if light:
+            return flat
+        state = SimState(*(np.concatenate([getattr(p["state"], f) for p in parts]) for f in
+                           ("qpos", "qvel", "body_pos", "body_rot", "body_linvel", "body_angvel")))  # fmt: skip
+        refs = {k: RefBatch(**{f: np.concatenate([p[k][f] for p in parts]) for f in _REF_FIELDS})
+                for k in ("ref", "ref_next")}  # fmt: skip
+        power = np.concatenate([p["power"] for p in parts])
+        return BatchStep(state, flat["frame"], flat["done"], flat["terminated"], refs["ref"], refs["ref_next"], power,
+                         actions)  # fmt: skip
+
+    # ------------------------------------------------------------ API
+    def set_clips(self, clips: dict) -> None:
+        """Make ``{name: MotionClip or ReferenceMotion}`` available to every environment."""
+        self._call("set_clips", [(clips,)] * max(len(self._conns), 1))
+
+    def reset(self, env_ids, names, frames) -> BatchStep:
+        """Reset environments ``env_ids`` to ``frames`` of the clips ``names``; returns all states."""
+        env_ids, names, frames = list(env_ids), list(names), list(frames)
+        args = []
+        for sl in self._slices:
+            pick = [k for k, i in enumerate(env_ids) if i in set(sl.tolist())]
+            args.append(([env_ids[k] - int(sl[0]) for k in pick], [names[k] for k in pick], [frames[k] for k in pick]))
+        self._call("reset", args)
+        return self._gather(False)
+
+    def step(self, actions: np.ndarray, residuals: np.ndarray | None = None, light: bool = False):
+        """Step every running environment with ``actions`` [N, 69] (and residuals [N, 6])."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, 69):
+            raise ValueError(f"actions must be [{self.num_envs}, 69], got {actions.shape}")
+        args = [(actions[sl], None if residuals is None else np.asarray(residuals)[sl]) for sl in self._slices]
+        self._call("step", args)
+        return self._gather(light)
+
+    def step_teacher(self, light: bool = False):
+        """Each environment's teacher acts and its environment steps (module doc)."""
+        acts = np.concatenate(self._call("step_teacher", [()] * max(len(self._conns), 1)))
+        return self._gather(light, acts) if not light else {**self._gather(True), "actions": acts}
+
+    def close(self) -> None:
+        for conn in self._conns:
+            conn.send(("close", ()))
+        for proc in getattr(self, "_procs", []):
+            proc.join(timeout=5)
+        self._conns = []
+
+    def __enter__(self) -> BatchedEnv:  # noqa: PYI034 - Python 3.10 has no typing.Self
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,154 @@
+"""One simulated humanoid imitating one reference motion.
+
+Timing: a control step lasts 1/30 s and runs 15 physics substeps at 450 Hz
+with the actuators' PD targets held (``data.ctrl``, hinge angles in rad) and,
+if given, a residual generalized force on the Pelvis's free joint held too
+(force in world axes, N, at the Pelvis origin; torque in Pelvis axes, N m).
+
+``reset(reference, frame)`` puts the humanoid in the reference's pose and
+velocity at ``frame``; after each ``step`` the episode is at the next frame
+and the simulated state is compared with that reference frame
+(:mod:`simxr_bench.sim.success`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from simxr_data.rig import Rig, load_rig
+
+from .hinges import NUM_HINGES
+from .humanoid import Humanoid, humanoid_for
+from .reference import ReferenceMotion
+from .spec import SUBSTEPS
+from .state import SimState, read_state
+from .success import NO_TERMINATION, StepCheck, SuccessTracker, Termination, should_stop
+
+_BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """What one control step returns."""
+
+    state: SimState
+    frame: int  # reference frame the state is compared with
+    check: StepCheck
+    done: bool  # reference ended or terminated
+    terminated: bool  # stopped by the termination rule
+
+
+def resolve_rig(rig: Rig | str | None) -> Rig | None:
+    return load_rig(rig) if isinstance(rig, str) else rig
+
+
+class HumanoidEnv:
+    """Reset to a reference frame, step with PD targets, read the state out.
+
+    ``rig`` ("quest2", "aria", a path, a :class:`~simxr_data.rig.Rig` or None for
+    the bare Head joint) defines the headset used by SimXR's success rule.
+    """
+
+    def __init__(self, humanoid: Humanoid | None = None, rig: Rig | str | None = "quest2",
+                 termination: Termination = NO_TERMINATION):  # fmt: skip
+        self.humanoid = humanoid or humanoid_for()
+        self.model = self.humanoid.model
+        self.data = mujoco.MjData(self.model)
+        self.rig = resolve_rig(rig)
+        self.T_head_headset = np.eye(4) if self.rig is None else self.rig.T_head_headset
+        self.termination = termination
+        self.tracker = SuccessTracker()
+        self.reference: ReferenceMotion | None = None
+        self.frame = 0
+        self.unstable = False  # the physics diverged (MuJoCo reset the state) this episode
+        self._state: SimState | None = None
+
+    # ------------------------------------------------------------ episode
+    def reference_for(self, clip, name: str | None = None, level: bool = True) -> ReferenceMotion:
+        """A :class:`ReferenceMotion` of ``clip`` with this environment's headset mount
+        (``level``: floor levelled first, see :mod:`simxr_bench.sim.floor`)."""
+        return ReferenceMotion.from_clip(clip, name, self.T_head_headset, self.humanoid, level)
+
+    def reset(self, reference: ReferenceMotion, frame: int = 0) -> SimState:
+        """Start at ``frame`` of ``reference`` with its joint positions and velocities."""
+        if reference.num_frames < 2:
+            raise ValueError(f"reference {reference.name!r} has fewer than two frames")
+        if not 0 <= frame < reference.num_frames - 1:
+            raise ValueError(f"reset frame {frame} outside 0..{reference.num_frames - 2} of {reference.name!r}")
+        if reference.headset is None:
+            raise ValueError(f"reference {reference.name!r} has no headset poses: build it with env.reference_for")
+        self.reference = reference
+        self.frame = frame
+        mujoco.mj_resetData(self.model, self.data)
+        self.data.qpos[:] = reference.qpos[frame]
+        self.data.qvel[:] = reference.qvel[frame]
+        self.data.ctrl[:] = reference.qpos[frame, 7:]
+        mujoco.mj_forward(self.model, self.data)
+        self.tracker.reset()
+        self.unstable = False
+        self._state = read_state(self.model, self.data)
+        return self._state
+
+    def step(self, pd_targets: np.ndarray, residual: np.ndarray | None = None) -> StepResult:
+        """One control step (15 substeps) with ``pd_targets`` [69] (rad) and an
+        optional Pelvis ``residual`` [6] (see the module doc)."""
+        if self.reference is None:
+            raise RuntimeError("call reset(reference) before step")
+        if self.frame >= self.reference.num_frames - 1:
+            raise RuntimeError(f"episode of {self.reference.name!r} has ended; reset first")
+        targets = np.asarray(pd_targets, dtype=np.float64)
+        if targets.shape != (NUM_HINGES,):
+            raise ValueError(f"pd_targets must have shape (69,), got {targets.shape}")
+        if not np.all(np.isfinite(targets)):
+            raise ValueError("pd_targets contain NaN or infinite values")
+        d = self.data
+        d.ctrl[:] = targets
+        if residual is None:
+            d.qfrc_applied[:6] = 0.0
+        else:
+            d.qfrc_applied[:6] = residual
+        mujoco.mj_step(self.model, d, SUBSTEPS)
+        unstable = d.warning[_BADQACC].number > 0 or not np.all(np.isfinite(d.qpos))
+        # positions and velocities of the new qpos/qvel (mj_step leaves them one substep old)
+        mujoco.mj_kinematics(self.model, d)
+        mujoco.mj_comPos(self.model, d)
+        mujoco.mj_comVel(self.model, d)
+        self.frame += 1
+        self._state = read_state(self.model, d)
+        check = self.check(self._state)
+        self.tracker.update(self.frame, check)
+        terminated = unstable or should_stop(self.termination, check, self.tracker)
+        if unstable:  # MuJoCo reset the state: count the episode as failed from here
+            self.unstable = True
+            self.tracker.update(self.frame, StepCheck(np.inf, np.inf, np.inf, False, False))
+        done = terminated or self.frame >= self.reference.num_frames - 1
+        return StepResult(self._state, self.frame, check, done, terminated)
+
+    # ------------------------------------------------------------ readout
+    @property
+    def state(self) -> SimState:
+        if self._state is None:
+            raise RuntimeError("call reset(reference) first")
+        return self._state
+
+    def headset_pose(self, state: SimState | None = None) -> np.ndarray:
+        """T_world_headset [4, 4] of the simulated head through the rig mount."""
+        return (state or self.state).head_pose() @ self.T_head_headset
+
+    def check(self, state: SimState) -> StepCheck:
+        ref = self.reference
+        return self.tracker.check(
+            state.body_pos, ref.body_pos[self.frame], self.headset_pose(state)[:3, 3], ref.headset[self.frame, :3, 3]
+        )
+
+    def contact_force(self) -> float:
+        """Total normal force (N) of the ground on the body at the last substep."""
+        total = 0.0
+        f = np.zeros(6)
+        for i in range(self.data.ncon):
+            mujoco.mj_contactForce(self.model, self.data, i, f)
+            total += f[0]
+        return total

@@ -1,0 +1,65 @@
+"""Reading the simulated humanoid's state out of MuJoCo into plain arrays."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from simxr_data.skeleton import JOINT_INDEX
+
+HEAD = JOINT_INDEX["Head"]
+
+
+@dataclass(frozen=True)
+class SimState:
+    """The humanoid's state, world frame (Z up, metres, seconds).
+
+    Leading batch dimensions are allowed (the batched environment stacks states).
+    """
+
+    qpos: np.ndarray  # [..., 76] MuJoCo layout (see simxr_bench.sim.humanoid)
+    qvel: np.ndarray  # [..., 75]
+    body_pos: np.ndarray  # [..., 24, 3] joint positions (m)
+    body_rot: np.ndarray  # [..., 24, 3, 3] global joint rotations
+    body_linvel: np.ndarray  # [..., 24, 3] joint linear velocities (m/s)
+    body_angvel: np.ndarray  # [..., 24, 3] body angular velocities (rad/s)
+
+    def head_pose(self) -> np.ndarray:
+        """T_world_head [..., 4, 4] of the simulated Head joint."""
+        T = np.zeros((*self.body_pos.shape[:-2], 4, 4))
+        T[..., :3, :3] = self.body_rot[..., HEAD, :, :]
+        T[..., :3, 3] = self.body_pos[..., HEAD, :]
+        T[..., 3, 3] = 1.0
+        return T
+
+    @staticmethod
+    def stack(states: list[SimState]) -> SimState:
+        """Batch states along a new leading axis."""
+        return SimState(*(np.stack([getattr(s, f) for s in states]) for f in _FIELDS))
+
+    def index(self, i) -> SimState:
+        """One element (or a sub-batch) of a batched state."""
+        return SimState(*(getattr(self, f)[i] for f in _FIELDS))
+
+
+_FIELDS = ("qpos", "qvel", "body_pos", "body_rot", "body_linvel", "body_angvel")
+
+
+def read_state(model: mujoco.MjModel, data: mujoco.MjData) -> SimState:
+    """The state after the last ``mj_step`` / ``mj_forward`` (positions and velocities
+    consistent with ``data.qpos`` / ``data.qvel``: call ``mj_kinematics`` and
+    ``mj_comVel`` if those changed since).
+
+    ``cvel`` holds (angular, linear) velocity at the subtree centre of mass of
+    the tree root in world axes; the linear velocity at a body origin is
+    v_com + w x (x_body - c).
+    """
+    pos = data.xpos[1:].copy()
+    rot = data.xmat[1:].reshape(-1, 3, 3).copy()
+    cvel = data.cvel[1:]
+    omega = cvel[:, :3].copy()
+    centre = data.subtree_com[model.body_rootid[1]]
+    linvel = cvel[:, 3:] + np.cross(omega, pos - centre)
+    return SimState(data.qpos.copy(), data.qvel.copy(), pos, rot, linvel, omega)

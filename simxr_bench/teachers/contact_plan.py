@@ -1,0 +1,79 @@
+"""Ground contacts of a state, and a plan that keeps standing feet planted on them.
+
+A plan that tracks the Pelvis and every hinge on its own asks a standing foot
+to slide or sink whenever the reference is not exactly consistent with a
+planted foot (mocap noise, retargeting); the ground then pushes back with
+forces the inverse dynamics did not plan for. So, before the inverse
+dynamics, the plan ``a_des`` is projected onto accelerations that stop each
+*stance* contact point within the step:
+
+    min_a (a - a_des)^T W (a - a_des)   s.t.   J_c a = -J_c v / h,
+
+with ``J_c`` the 3-D Jacobians of the stance contact points and ``W``
+diagonal, a heavy weight on the Pelvis dofs so the Pelvis keeps its plan and
+the legs' hinges give way (closed form, a little damping for redundant
+contact rows). A contact is stance when the plan would leave its point within
+``stance_gap`` of the floor at the end of the step.
+
+The contacts come from MuJoCo's pyramidal constraint rows: for friction mu
+the four rows of a contact are n + mu t1, n - mu t1, n + mu t2, n - mu t2
+(each edge force >= 0), so n = (r0 + r1) / 2, t1 = (r0 - r1) / (2 mu) and
+t2 = (r2 - r3) / (2 mu).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+PYRAMIDAL = int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL)
+
+
+@dataclass(frozen=True)
+class GroundContacts:
+    """Ground contacts of one state (condim 3, pyramidal cones, dense Jacobian)."""
+
+    rows: np.ndarray  # [4 k] constraint rows, contact-major
+    edges: np.ndarray  # [4 k, nv] their Jacobian rows (cone edges)
+    jac: np.ndarray  # [k, 3, nv] point Jacobians in contact frames (normal first)
+    dist: np.ndarray  # [k] signed distance (m, < 0 in penetration)
+
+
+def ground_contacts(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int = 0) -> GroundContacts:
+    """Ground contacts of ``data`` after ``mj_fwdPosition`` (dense ``efc_J``)."""
+    nv, nefc = model.nv, data.nefc
+    rows = np.zeros(0, dtype=np.int64)
+    if nefc and data.ncon:
+        rows = np.flatnonzero(data.efc_type[:nefc] == PYRAMIDAL)
+        if rows.size:
+            rows = rows[np.any(data.contact.geom[data.efc_id[rows]] == floor_geom, axis=1)]
+    if rows.size == 0:
+        return GroundContacts(rows, np.zeros((0, nv)), np.zeros((0, 3, nv)), np.zeros(0))
+    edges = data.efc_J[: nefc * nv].reshape(nefc, nv)[rows]
+    J = edges.reshape(-1, 4, nv)
+    cid = data.efc_id[rows[::4]]
+    mu = data.contact.friction[cid, 0][:, None]
+    jac = np.stack([(J[:, 0] + J[:, 1]) / 2, (J[:, 0] - J[:, 1]) / (2 * mu), (J[:, 2] - J[:, 3]) / (2 * mu)], axis=1)
+    return GroundContacts(rows, edges, jac, data.contact.dist[cid].copy())
+
+
+def stance_mask(contacts: GroundContacts, qvel: np.ndarray, a_des: np.ndarray, h: float,
+                stance_gap: float) -> np.ndarray:  # fmt: skip
+    """Contacts whose point the plan leaves within ``stance_gap`` (m) of the floor."""
+    jn = contacts.jac[:, 0, :]
+    return contacts.dist + (jn @ qvel) * h + 0.5 * (jn @ a_des) * h * h < stance_gap
+
+
+def keep_feet_planted(a_des: np.ndarray, qvel: np.ndarray, jac: np.ndarray, weights: np.ndarray, h: float,
+                      damping: float = 1e-4) -> np.ndarray:  # fmt: skip
+    """The acceleration nearest ``a_des`` (metric ``diag(weights)``) that stops the
+    contact points of ``jac`` [k, 3, nv] within one step h (module doc)."""
+    if jac.shape[0] == 0:
+        return a_des
+    J = jac.reshape(-1, jac.shape[-1])
+    target = -(J @ qvel) / h
+    Winv_Jt = J.T / weights[:, None]
+    G = J @ Winv_Jt + damping * np.eye(J.shape[0])
+    return a_des - Winv_Jt @ np.linalg.solve(G, J @ a_des - target)

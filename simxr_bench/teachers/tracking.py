@@ -1,0 +1,162 @@
+"""The default teacher: inverse-dynamics tracking with a bounded residual force.
+
+No training. Each control step (h = 1/30 s) from the simulated state towards
+the next frame of the reference's plan (:mod:`simxr_bench.sim.plan`):
+
+1. **Plan** (:mod:`.step_plan`): a constant acceleration for all 75 dofs that
+   heads for the next frame's pose and velocity.
+2. **Planted feet** (:mod:`.contact_plan`): the ground contacts of the current
+   state that the plan keeps on the floor are held still; the plan is moved
+   (mostly in the legs' hinges) to respect that.
+3. **Inverse dynamics** at the step's predicted midpoint (``mj_inverse`` on a
+   contact-free copy of the model) gives the generalized forces the plan
+   needs, the free joint's root wrench W included.
+4. **Contacts, residual, motion** (:mod:`.contact_wrench`; residual force
+   control as UHC uses it): the ground contacts supply what they can of W;
+   what remains is applied as a residual force on the Pelvis, bounded by
+   ``residual_bound`` x body weight (force) and ``residual_bound`` x body
+   weight x 1 m (torque); what the bound leaves over changes the plan's Pelvis
+   acceleration, so the torques stay consistent with what can happen. The
+   residual's use is logged (:meth:`TrackingController.stats`).
+5. **PD targets** (:mod:`.pd_inverse`): each hinge's target is the one that,
+   through its actuator (force kp (q* - q) - kv v) and MuJoCo's integrator,
+   best ends the step where the plan does; the stiff actuators then act as
+   feedback around the plan over the 15 substeps.
+"""
+
+from __future__ import annotations
+
+import copy
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+from ..sim.humanoid import HINGE_DOF, HINGE_QPOS, Humanoid, humanoid_for
+from ..sim.reference import ReferenceFrame
+from ..sim.spec import SUBSTEPS
+from ..sim.state import SimState
+from .base import Action, Imitator
+from .contact_plan import ground_contacts, keep_feet_planted, stance_mask
+from .contact_wrench import split_root_wrench
+from .pd_inverse import pd_targets
+from .step_plan import step_acceleration
+
+TORQUE_ARM = 1.0  # m: the residual torque bound is residual_bound x weight x this arm
+
+
+@dataclass(frozen=True)
+class TrackingGains:
+    """Tuning of the controller (chosen on the CMU clips, docs/simulation.md)."""
+
+    velocity_weight: float = 0.5  # hinges: w of step_plan (0.5 = deadbeat)
+    root_velocity_weight: float = 1.0  # Pelvis: w of step_plan
+    plant_feet: bool = True  # step 2 on or off
+    plant_root_weight: float = 100.0  # Pelvis weight (x its mass) in step 2: the legs give way
+    stance_gap: float = 0.01  # m, step 2's stance test
+    contact_reg: float = 0.03  # contact_wrench: spreads forces over equivalent contacts
+
+
+@dataclass
+class ResidualLog:
+    """Residual force use over an episode (N, N m; fractions of body weight)."""
+
+    steps: int = 0
+    force_sum: float = 0.0  # applied |F| summed
+    torque_sum: float = 0.0  # applied |tau| summed
+    wanted_force_sum: float = 0.0  # unbounded |F| summed
+    saturated_steps: int = 0  # steps where the bound clipped the residual
+
+    def add(self, wanted: np.ndarray, applied: np.ndarray) -> None:
+        self.steps += 1
+        self.force_sum += float(np.linalg.norm(applied[:3]))
+        self.torque_sum += float(np.linalg.norm(applied[3:]))
+        self.wanted_force_sum += float(np.linalg.norm(wanted[:3]))
+        self.saturated_steps += int(float(np.max(np.abs(wanted - applied))) > 1e-9)
+
+
+class TrackingController(Imitator):
+    """Inverse dynamics + residual force control (module doc). ``residual_bound``
+    is a fraction of body weight; 0 disables the residual force."""
+
+    name = "tracking"
+
+    def __init__(self, humanoid: Humanoid | None = None, residual_bound: float = 0.1,
+                 gains: TrackingGains = TrackingGains()):  # fmt: skip
+        if residual_bound < 0:
+            raise ValueError(f"residual_bound must be >= 0, got {residual_bound}")
+        self.humanoid = humanoid or humanoid_for()
+        self.residual_bound = float(residual_bound)
+        self.gains = gains
+        self.h = self.humanoid.control_dt
+        # contacts of the current state: full model, dense constraint Jacobian
+        self._m_contact = copy.deepcopy(self.humanoid.model)
+        self._m_contact.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+        self._d_contact = mujoco.MjData(self._m_contact)
+        # inverse dynamics of the plan: no constraints (contacts are handled apart)
+        self._m_free = copy.deepcopy(self.humanoid.model)
+        self._m_free.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+        self._d_free = mujoco.MjData(self._m_free)
+        nv = self._m_free.nv
+        self._M = np.zeros((nv, nv))
+        self._diag = self._m_free.M_rowadr + self._m_free.M_rownnz - 1  # diagonal of M in MjData.M
+        self._plant_scale = np.ones(nv)
+        self._plant_scale[:6] = gains.plant_root_weight
+        self._root_only = np.full(nv, 1e6)  # step 4 changes (almost) only the Pelvis
+        self._root_only[:6] = 1.0
+        weight = self.humanoid.weight
+        self.max_force = self.residual_bound * weight
+        self.max_torque = self.residual_bound * weight * TORQUE_ARM
+        self.log = ResidualLog()
+
+    def reset(self) -> None:
+        self.log = ResidualLog()
+
+    def stats(self) -> dict[str, float]:
+        """Mean residual force and torque as fractions of body weight (x 1 m for the
+        torque), the mean force the plan wanted, and the fraction of steps clipped."""
+        n = max(self.log.steps, 1)
+        w = self.humanoid.weight
+        return {
+            "residual_force": self.log.force_sum / n / w,
+            "residual_torque": self.log.torque_sum / n / w,
+            "residual_wanted": self.log.wanted_force_sum / n / w,
+            "residual_saturated": self.log.saturated_steps / n,
+        }
+
+    def act(self, state: SimState, reference_next: ReferenceFrame) -> Action:
+        h, g = self.h, self.gains
+        # 1. plan
+        a = step_acceleration(state.qpos, state.qvel, reference_next.plan_qpos, reference_next.qvel, h,
+                              g.velocity_weight, g.root_velocity_weight)  # fmt: skip
+        # 2. ground contacts of the current state; stance feet stay planted
+        dc = self._d_contact
+        dc.qpos[:] = state.qpos
+        mujoco.mj_fwdPosition(self._m_contact, dc)
+        contacts = ground_contacts(self._m_contact, dc)
+        if g.plant_feet and contacts.dist.size:
+            stance = stance_mask(contacts, state.qvel, a, h, g.stance_gap)
+            weights = dc.M[self._diag] * self._plant_scale
+            a = keep_feet_planted(a, state.qvel, contacts.jac[stance], weights, h)
+        # 3. inverse dynamics without contacts at the step's predicted midpoint
+        m, d = self._m_free, self._d_free
+        d.qpos[:] = state.qpos
+        mujoco.mj_integratePos(m, d.qpos, state.qvel + 0.25 * h * a, 0.5 * h)
+        d.qvel[:] = state.qvel + 0.5 * h * a
+        d.qacc[:] = a
+        mujoco.mj_inverse(m, d)
+        mujoco.mj_fullM(m, d, self._M)
+        # 4. contacts, then the bounded residual, then the Pelvis's motion supply the root wrench
+        diag = np.diag(self._M)
+        split = split_root_wrench(contacts.edges, d.qfrc_inverse[:6], self._M, diag * self._root_only,
+                                  self.max_force, self.max_torque, g.contact_reg)  # fmt: skip
+        self.log.add(split.wanted, split.residual)
+        a = a + split.dacc
+        tau = d.qfrc_inverse + self._M @ split.dacc - split.contact
+        # 5. hinge torques -> PD targets that best end the step where the plan does
+        hum = self.humanoid
+        inertia, a_j = diag[HINGE_DOF], a[HINGE_DOF]
+        q0, v0 = state.qpos[HINGE_QPOS], state.qvel[HINGE_DOF]
+        targets = pd_targets(q0, v0, q0 + v0 * h + 0.5 * a_j * h * h, v0 + a_j * h, tau[HINGE_DOF] - inertia * a_j,
+                             inertia, hum.kp, hum.kv, hum.spec.timestep, SUBSTEPS, g.velocity_weight * h)  # fmt: skip
+        return Action(targets, split.residual if self.residual_bound > 0 else None)

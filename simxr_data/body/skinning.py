@@ -1,0 +1,71 @@
+"""Batched linear blend skinning of a :class:`RiggedBody` over the 24 joints.
+
+The bind-pose data is folded once into ``Q_j = sum_k w_vk C_j (x_v - b_j)``
+(per joint, per vertex) so that posing T frames is one matrix product:
+``v[t] = sum_j G_j[t] Q_j + W p[t]`` (see :mod:`simxr_data.body.model`).
+All in float32 torch on the CPU, on one thread (so every process computes the
+same bits); positions in metres, world frame.
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+import numpy as np
+import torch
+
+from ..skeleton import NUM_JOINTS
+from .model import RiggedBody
+
+
+@contextlib.contextmanager
+def _one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    try:
+        yield
+    finally:
+        torch.set_num_threads(threads)
+
+
+class Skinner:
+    """Poses one body's mesh; construct once per body and reuse."""
+
+    def __init__(self, body: RiggedBody):
+        bind = body.bind_vertices
+        V, K = body.skin_joints.shape
+        q = np.zeros((NUM_JOINTS, V, 3))
+        for k in range(K):
+            j = body.skin_joints[:, k]
+            local = np.einsum("vab,vb->va", body.canonical_rotations[j], bind - body.bind_joints[j])
+            np.add.at(q, (j, np.arange(V)), body.skin_weights[:, k : k + 1] * local)
+        # [(j, b), V]: row j*3+b holds Q_j[:, b]
+        self._q = torch.from_numpy(q.transpose(0, 2, 1).reshape(NUM_JOINTS * 3, V).astype(np.float32))
+        self._w = torch.from_numpy(body.dense_weights().astype(np.float32))  # [V, 24]
+        self.faces = torch.from_numpy(body.faces.astype(np.int64))
+        self.num_vertices = V
+
+    def skin(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
+        """Posed vertices [T, V, 3] (float32) from global joint rotations [T, 24, 3, 3]
+        and joint positions [T, 24, 3] (world frame, m)."""
+        G = torch.from_numpy(np.ascontiguousarray(rotations, dtype=np.float32))
+        p = torch.from_numpy(np.ascontiguousarray(positions, dtype=np.float32))
+        T = G.shape[0]
+        g = G.permute(0, 2, 1, 3).reshape(T, 3, NUM_JOINTS * 3)  # [t, a, (j, b)]
+        with torch.no_grad(), _one_thread():
+            v = torch.matmul(g, self._q).transpose(1, 2)  # [T, V, 3]
+            v = v + torch.matmul(self._w, p)
+        return v.numpy()
+
+    def normals(self, vertices: np.ndarray) -> np.ndarray:
+        """Unit vertex normals [T, V, 3] (area-weighted face normals) of posed vertices [T, V, 3]."""
+        v = torch.from_numpy(np.ascontiguousarray(vertices, dtype=np.float32))
+        f = self.faces
+        with torch.no_grad(), _one_thread():
+            a, b, c = v[:, f[:, 0]], v[:, f[:, 1]], v[:, f[:, 2]]
+            fn = torch.linalg.cross(b - a, c - a)  # [T, F, 3], |fn| = 2 area
+            n = torch.zeros_like(v)
+            for i in range(3):
+                n.index_add_(1, f[:, i], fn)
+            n = n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
+        return n.numpy()

@@ -1,0 +1,92 @@
+"""Backgrounds: equirectangular images for the skybox around the wearer.
+
+* :func:`procedural_background` - no download needed: a sky/ground gradient
+  with a random horizon, a perspective floor pattern, random blocks standing
+  on the horizon (walls, furniture, buildings) and smooth noise, drawn from a
+  seed (the image is re-made from its recorded seed).
+* :class:`PhotoBackgrounds` - user photos (``--backgrounds DIR``), each
+  stretched over the sphere as an equirectangular panorama.
+
+Images are [H, W, 3] uint8, W = 2 H (see :class:`~simxr_data.render.scene.Background`).
+"""
+
+from __future__ import annotations
+
+import functools
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import InputError
+from ..randomness import rng_for
+from .colour import random_colour
+
+SIZE = (256, 128)  # (width, height) of procedural backgrounds
+PHOTO_SIZE = (1024, 512)
+PHOTO_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff")
+
+
+@functools.lru_cache(maxsize=4)
+def _grid(size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Latitude per row, longitude per column, cos and sin of the longitudes (float32)."""
+    W, H = size
+    lat = ((0.5 - (np.arange(H) + 0.5) / H) * np.pi).astype(np.float32)  # +pi/2 .. -pi/2
+    lon = ((np.arange(W) + 0.5) / W * 2 * np.pi - np.pi).astype(np.float32)
+    return lat, lon, np.cos(lon), np.sin(lon)
+
+
+def procedural_background(seed: int, size: tuple[int, int] = SIZE) -> np.ndarray:
+    """A random room-or-outdoors-like panorama [H, W, 3] uint8 from ``seed``."""
+    rng = rng_for(seed, "procedural-background")
+    W, H = size
+    lat, lon, cos_lon, sin_lon = _grid((W, H))
+    sky, sky2, ground, floor2 = (np.asarray(random_colour(rng), np.float32) for _ in range(4))
+    horizon = float(rng.uniform(-0.25, 0.25))
+    row_h = int(np.searchsorted(-lat, -horizon))  # first row below the horizon
+    img = np.empty((H, W, 3), np.float32)
+    up = np.clip((lat[:row_h] - horizon) / (np.pi / 2 - horizon), 0, 1)[:, None, None]
+    img[:row_h] = (1 - up) * sky + up * sky2
+    # floor: a checker on the plane below the eye, seen in perspective, fading with distance
+    depth = 1.0 / np.tan(np.clip(horizon - lat[row_h:], 0.02, None))  # per row, eye height = 1
+    tile = float(rng.uniform(0.3, 1.5))
+    fx, fy = depth[:, None] * cos_lon[None], depth[:, None] * sin_lon[None]
+    checker = (np.floor(fx / tile) + np.floor(fy / tile)) % 2
+    fade = (0.6 * np.exp(-depth / 8.0))[:, None] * checker
+    img[row_h:] = ground + fade[..., None] * (floor2 - ground)
+    # blocks standing on the horizon: lon/lat rectangles (walls, furniture, buildings)
+    for _ in range(int(rng.integers(2, 9))):
+        centre, width = rng.uniform(-np.pi, np.pi), rng.uniform(0.1, 1.2)
+        top, bottom = horizon + rng.uniform(0.05, 1.0), horizon - rng.uniform(0.0, 0.3)
+        colour = np.asarray(random_colour(rng), np.float32)
+        rows = np.flatnonzero((lat < top) & (lat > bottom))
+        d = np.mod(lon - centre + np.pi, 2 * np.pi) - np.pi
+        cols = np.flatnonzero(np.abs(d) < width / 2)
+        if rows.size and cols.size:
+            shade = (0.7 + 0.3 * np.cos(d[cols] / width * np.pi))[None, :, None]
+            img[rows[0] : rows[-1] + 1, cols] = colour * shade
+    # smooth noise
+    grid = rng.uniform(-1, 1, size=(int(rng.integers(3, 9)), int(rng.integers(6, 17)), 3)).astype(np.float32)
+    img += float(rng.uniform(0.0, 0.25)) * cv2.resize(grid, (W, H), interpolation=cv2.INTER_CUBIC)
+    return (np.clip(img, 0.0, 1.0) * 255).astype(np.uint8)
+
+
+def list_photos(folder: str | Path) -> tuple[Path, ...]:
+    """Image files directly in ``folder`` (sorted); an InputError if there are none."""
+    folder = Path(folder)
+    if not folder.is_dir():
+        raise InputError(folder, "--backgrounds must be a folder of images")
+    files = tuple(sorted(p for p in folder.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES))
+    if not files:
+        raise InputError(folder, f"no images ({', '.join(PHOTO_SUFFIXES)}) in the backgrounds folder")
+    return files
+
+
+@functools.lru_cache(maxsize=64)
+def load_photo(path: Path) -> np.ndarray:
+    """A photo as an equirectangular background [H, W, 3] uint8 (RGB)."""
+    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
+    if img is None:
+        raise InputError(path, "cannot read this image (unsupported or corrupt)")
+    img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
+    return cv2.resize(img, PHOTO_SIZE, interpolation=cv2.INTER_AREA)

@@ -1,0 +1,189 @@
+"""Clothing, skin and hair: per-vertex albedo of the body from an :class:`Outfit`.
+
+The body mesh is unclothed (Anny); garments are regions of its surface
+(top: trunk and arms down to the sleeve length; bottom: hips and legs down
+to the trouser length; shoes: the feet), each with a colour pair and a
+procedural pattern evaluated as a *solid* texture at the vertices' rest-pose
+positions (metres), so patterns follow the body without UV seams. Hair is the
+scalp above a sloping hairline; eyes and the mouth's inside get fixed albedos.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..body.model import LIMB_ARM, LIMB_LEG, SURFACE_EYE, SURFACE_INNER, RiggedBody
+from ..randomness import rng_for
+from ..render.scene import Surface
+from ..skeleton import JOINT_INDEX
+from .colour import HAIR_COLOURS, SKIN_TONES, jitter, random_colour
+
+PATTERNS = ("solid", "stripes", "checks", "noise", "prints")
+_TRUNK = [JOINT_INDEX[n] for n in ("Pelvis", "Torso", "Spine", "Chest", "L_Thorax", "R_Thorax")]
+_FEET = [JOINT_INDEX[n] for n in ("L_Ankle", "L_Toe", "R_Ankle", "R_Toe")]
+EYE_ALBEDO = (0.75, 0.75, 0.72)
+INNER_ALBEDO = (0.35, 0.10, 0.10)
+
+Colour = tuple[float, float, float]
+
+
+@dataclass(frozen=True)
+class Garment:
+    """One garment's look: ``pattern`` mixes ``colour`` and ``colour2`` over the surface.
+
+    ``scale`` (m) is the stripe period, check size, noise cell or print dot
+    radius; ``direction`` (unit, rest-pose frame) orients stripes and checks;
+    ``texture_seed`` draws the noise grid and print positions.
+    """
+
+    pattern: str
+    colour: Colour
+    colour2: Colour
+    scale: float
+    direction: tuple[float, float, float]
+    phase: float
+    texture_seed: int
+    specular: float
+
+
+@dataclass(frozen=True)
+class Outfit:
+    """Everything the body's appearance is drawn from.
+
+    ``sleeve`` and ``trousers`` are coverage along the arm (0 shoulder .. 1 wrist)
+    and leg (0 hip .. 1 ankle); ``shoe_top`` is where shoes start along the leg;
+    ``waist`` (m) moves the waistline from the Torso joint's height; the hairline
+    lies ``hairline`` m above the Head joint at its own x and drops by
+    ``hair_slope`` m per m towards the back.
+    """
+
+    top: Garment
+    bottom: Garment
+    shoes: Garment
+    sleeve: float
+    trousers: float
+    shoe_top: float
+    waist: float
+    skin: Colour
+    hair: Colour
+    hairline: float
+    hair_slope: float
+    bald: bool
+
+
+def _garment(rng: np.random.Generator, dark: bool = False) -> Garment:
+    pattern = str(rng.choice(PATTERNS, p=[0.3, 0.2, 0.15, 0.2, 0.15]))
+    d = rng.normal(size=3)
+    c1 = random_colour(rng)
+    c2 = random_colour(rng)
+    if dark:
+        c1 = tuple(v * 0.5 for v in c1)
+    return Garment(
+        pattern=pattern, colour=c1, colour2=c2, scale=float(rng.uniform(0.015, 0.12)),
+        direction=tuple(float(v) for v in d / np.linalg.norm(d)), phase=float(rng.uniform(0, 1)),
+        texture_seed=int(rng.integers(0, 2**31 - 1)), specular=float(rng.uniform(0.0, 0.15)),
+    )  # fmt: skip
+
+
+def sample_outfit(rng: np.random.Generator) -> Outfit:
+    """Draw an outfit, skin tone and hair (the order of draws is part of the format)."""
+    top, bottom, shoes = _garment(rng), _garment(rng), _garment(rng, dark=True)
+    skin = jitter(SKIN_TONES[rng.integers(len(SKIN_TONES))], rng)
+    hair = jitter(HAIR_COLOURS[rng.integers(len(HAIR_COLOURS))], rng, 0.15)
+    return Outfit(
+        top=top, bottom=bottom, shoes=shoes,
+        sleeve=float(rng.choice([rng.uniform(0.0, 0.15), rng.uniform(0.25, 0.55), rng.uniform(0.9, 1.02)])),
+        trousers=float(rng.choice([rng.uniform(0.2, 0.45), rng.uniform(0.85, 1.0)], p=[0.3, 0.7])),
+        shoe_top=float(rng.uniform(0.9, 0.98)), waist=float(rng.uniform(-0.06, 0.04)),
+        skin=skin, hair=hair, hairline=float(rng.uniform(0.07, 0.11)),
+        hair_slope=float(rng.uniform(0.2, 1.2)), bald=bool(rng.uniform() < 0.1),
+    )  # fmt: skip
+
+
+# ------------------------------------------------------------------ patterns
+def _square(x: np.ndarray, sharpness: float = 6.0) -> np.ndarray:
+    """Soft square wave in [0, 1] of period 1 (soft edges avoid aliasing)."""
+    return np.clip(0.5 + sharpness * np.sin(2 * np.pi * x) / np.pi, 0.0, 1.0)
+
+
+def _value_noise(p: np.ndarray, cell: float, rng: np.random.Generator) -> np.ndarray:
+    """Trilinearly interpolated random grid values in [0, 1] at points [N, 3] (m)."""
+    q = (p - p.min(axis=0)) / cell
+    n = np.floor(q.max(axis=0)).astype(int) + 2
+    grid = rng.uniform(size=tuple(n))
+    i = np.floor(q).astype(int)
+    f = q - i
+    f = f * f * (3 - 2 * f)
+    out = np.zeros(len(p))
+    for dx in (0, 1):
+        for dy in (0, 1):
+            for dz in (0, 1):
+                w = (f[:, 0] if dx else 1 - f[:, 0]) * (f[:, 1] if dy else 1 - f[:, 1]) * (f[:, 2] if dz else 1 - f[:, 2])
+                out += w * grid[i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz]
+    return out
+
+
+def pattern_mix(g: Garment, p: np.ndarray) -> np.ndarray:
+    """Weight [N] of ``colour2`` at rest-pose points ``p`` [N, 3] for garment ``g``."""
+    d = np.asarray(g.direction)
+    if g.pattern == "solid" or len(p) == 0:
+        return np.zeros(len(p))
+    if g.pattern == "stripes":
+        return _square(p @ d / g.scale + g.phase)
+    if g.pattern == "checks":
+        e = np.cross(d, [0.0, 0.0, 1.0] if abs(d[2]) < 0.9 else [1.0, 0.0, 0.0])
+        e /= np.linalg.norm(e)
+        a, b = _square(p @ d / (2 * g.scale) + g.phase), _square(p @ e / (2 * g.scale))
+        return a * (1 - b) + b * (1 - a)
+    rng = rng_for(g.texture_seed, "garment-texture")
+    if g.pattern == "noise":
+        return np.clip((_value_noise(p, g.scale, rng) - 0.5) * 2.5 + 0.5, 0.0, 1.0)
+    if g.pattern == "prints":
+        centres = p[rng.integers(len(p), size=min(60, len(p)))]
+        d2 = ((p[:, None, :] - centres[None]) ** 2).sum(-1).min(axis=1)
+        return np.clip((g.scale**2 - d2) / (0.3 * g.scale**2), 0.0, 1.0)
+    raise ValueError(f"unknown pattern {g.pattern!r}")
+
+
+# ------------------------------------------------------------------ regions
+def garment_masks(body: RiggedBody, o: Outfit) -> dict[str, np.ndarray]:
+    """Boolean vertex masks of the regions: top, bottom, shoes, hair, eye, inner (skin: the rest)."""
+    s = body.surface
+    rest = body.skeleton.rest_positions()
+    waist_z = rest[JOINT_INDEX["Torso"], 2] + o.waist
+    trunk = np.isin(s.group, _TRUNK)
+    arm, leg = s.limb == LIMB_ARM, s.limb == LIMB_LEG
+    z = s.rest_position[:, 2]
+    shoes = leg & ((s.along >= o.shoe_top) | np.isin(s.group, _FEET))
+    bottom = ((trunk & (z < waist_z)) | (leg & (s.along <= o.trousers))) & ~shoes
+    top = ((trunk & (z >= waist_z)) | (arm & (s.along <= o.sleeve))) & ~bottom
+    head = rest[JOINT_INDEX["Head"]]
+    q = s.rest_position - head
+    hair = (s.group == JOINT_INDEX["Head"]) & (q[:, 2] > o.hairline + o.hair_slope * q[:, 0]) & (not o.bald)
+    eye, inner = s.surface == SURFACE_EYE, s.surface == SURFACE_INNER
+    special = eye | inner
+    return {"top": top & ~special, "bottom": bottom & ~special, "shoes": shoes & ~special,
+            "hair": hair & ~special, "eye": eye, "inner": inner}  # fmt: skip
+
+
+def body_surface(body: RiggedBody, o: Outfit) -> Surface:
+    """Per-vertex albedo and specular weight of ``body`` dressed in ``o``."""
+    V = body.num_vertices
+    albedo = np.broadcast_to(np.asarray(o.skin), (V, 3)).copy()
+    specular = np.full(V, 0.12)
+    masks = garment_masks(body, o)
+    p = body.surface.rest_position
+    for name in ("top", "bottom", "shoes"):
+        g: Garment = getattr(o, name)
+        m = masks[name]
+        t = pattern_mix(g, p[m])[:, None]
+        albedo[m] = (1 - t) * np.asarray(g.colour) + t * np.asarray(g.colour2)
+        specular[m] = g.specular
+    albedo[masks["hair"]] = o.hair
+    specular[masks["hair"]] = 0.2
+    albedo[masks["eye"]] = EYE_ALBEDO
+    specular[masks["eye"]] = 0.6
+    albedo[masks["inner"]] = INNER_ALBEDO
+    return Surface(albedo.astype(np.float32), specular.astype(np.float32))

@@ -1,0 +1,63 @@
+"""The camera sensor: vignetting and blur (optics), exposure, gain, shot and read noise.
+
+Applied to the monochrome image at the stored size, in this order::
+
+    s  = blur(L * (1 - vignetting * r^2)) * exposure     # signal, 1 = full scale
+    e  = Poisson-like(s * full_well / gain)              # photo-electrons (shot noise)
+    DN = 255 * e * gain / full_well + N(0, read_noise * gain)
+
+then rounded to uint8 and set to 0 outside the camera's valid region. ``L`` is
+the rendered luminance (1 = white surface under unit light), ``r`` the angle of
+each pixel's ray from the optical axis over the camera's maximum ray angle (so
+``vignetting`` is the light lost at the edge of the field of view).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+
+@dataclass(frozen=True)
+class SensorParams:
+    """One draw of the sensor model (see module doc; noise std in 8-bit DN)."""
+
+    exposure: float
+    gain: float
+    full_well: float
+    read_noise: float
+    blur_sigma: float
+    vignetting: float
+
+
+def sample_sensor(rng: np.random.Generator) -> SensorParams:
+    """Exposure 0.6-1.8 and gain 1-4 (log-uniform), full well 4000-12000 e-, read noise
+    0.5-3 DN, blur sigma 0 (half the time) or 0.3-1.2 px, vignetting 0-60 % at the edge."""
+    return SensorParams(
+        exposure=float(np.exp(rng.uniform(np.log(0.6), np.log(1.8)))),
+        gain=float(np.exp(rng.uniform(0.0, np.log(4.0)))),
+        full_well=float(rng.uniform(4000.0, 12000.0)),
+        read_noise=float(rng.uniform(0.5, 3.0)),
+        blur_sigma=float(0.0 if rng.uniform() < 0.5 else rng.uniform(0.3, 1.2)),
+        vignetting=float(rng.uniform(0.0, 0.6)),
+    )
+
+
+def apply_sensor(image: np.ndarray, params: SensorParams, radius2: np.ndarray, valid: np.ndarray,
+                 rng: np.random.Generator) -> np.ndarray:  # fmt: skip
+    """The sensor's 8-bit image [h, w] of a luminance image [h, w] (float, 1 = white);
+    ``radius2`` [h, w] is (ray angle / max ray angle)^2 of each pixel."""
+    s = image * (1.0 - np.float32(params.vignetting) * np.clip(radius2, 0.0, 1.0))
+    if params.blur_sigma > 0:
+        s = cv2.GaussianBlur(s, (0, 0), params.blur_sigma)
+    s = np.clip(s * np.float32(params.exposure), 0.0, 4.0)
+    electrons_per_unit = params.full_well / params.gain
+    e = s * np.float32(electrons_per_unit)
+    e = e + np.sqrt(e) * rng.standard_normal(e.shape, dtype=np.float32)
+    dn = e * np.float32(255.0 / electrons_per_unit)
+    dn += rng.standard_normal(dn.shape, dtype=np.float32) * np.float32(params.read_noise * params.gain)
+    out = np.clip(np.rint(dn), 0, 255).astype(np.uint8)
+    out[~valid] = 0
+    return out

@@ -1,0 +1,223 @@
+"""The pyrender backend: draws the (pre-lit) body mesh into pinhole tiles.
+
+The only module that touches pyrender/OpenGL. One :class:`PyrenderBackend`
+per process (one OpenGL context; OSMesa here, EGL on GPU machines, see
+:mod:`.platform`). The body is one mesh whose vertex buffer (positions and
+per-vertex colours, shaded on the CPU) is overwritten in place every frame
+instead of rebuilding the mesh; tiles are drawn unlit (``RenderFlags.FLAT``),
+so the rasteriser only interpolates colours and depth.
+
+Output is in OpenGL order: rows bottom-up, RGBA (alpha 255 on the body, 0
+elsewhere) and *window* depth in [0, 1] (1 = nothing drawn); the lookup
+tables of :mod:`.tiles` undo the row order, :meth:`linear_depth` the depth
+encoding. On OSMesa the pixels are read straight into the caller's arrays;
+on EGL pyrender's offscreen framebuffer is read and converted.
+
+The mesh's faces are grouped into parts (body segments); for each tile only
+the parts whose bounding sphere meets the tile's frustum are drawn (their
+faces written to the front of the index buffer, still one draw call), which
+on a software rasteriser saves most of the cost of tiles that see little or
+no body: geometry costs about the same whether triangles land on screen or
+not, and every extra draw call costs llvmpipe about 1-2 ms.
+
+Frames: tile poses are OpenCV camera frames (x right, y down, z forward) in
+the world; pyrender's cameras look down -z with y up, so the pose handed to
+pyrender is ``T_world_tile @ diag(1, -1, -1, 1)``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .platform import configure_platform
+
+_CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
+
+
+def sort_faces(faces: np.ndarray, part_of_vertex: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Faces sorted by part (a face belongs to its first vertex's part) and the part
+    boundaries: part k's faces are ``faces[bounds[k]:bounds[k + 1]]``."""
+    face_part = part_of_vertex[faces[:, 0]]
+    order = np.argsort(face_part, kind="stable")
+    counts = np.bincount(face_part, minlength=int(part_of_vertex.max()) + 1)
+    return faces[order], np.concatenate([[0], np.cumsum(counts)])
+
+
+class PyrenderBackend:
+    """Renders one body mesh into tiles of one fixed pixel size.
+
+    Args:
+        faces: [F, 3] triangle indices (counter-clockwise seen from outside).
+        num_vertices: V.
+        size: (width, height) of every tile (px).
+        parts: [V] part id of each vertex (None: one part).
+        znear, zfar: clip distances (m) along the tile axis.
+    """
+
+    def __init__(self, faces: np.ndarray, num_vertices: int, size: tuple[int, int],
+                 parts: np.ndarray | None = None, znear: float = 0.005, zfar: float = 50.0):  # fmt: skip
+        self.platform = configure_platform()
+        import pyrender
+
+        self._pyrender = pyrender
+        self.size = (int(size[0]), int(size[1]))
+        self.znear, self.zfar = float(znear), float(zfar)
+        if self.platform == "osmesa":
+            from pyrender.platforms.osmesa import OSMesaPlatform
+
+            self._context = OSMesaPlatform(*self.size)
+            self._context.init_context()
+            self._context.make_current()
+            self._renderer = pyrender.Renderer(*self.size)
+            self._offscreen = None
+        else:
+            self._offscreen = pyrender.OffscreenRenderer(*self.size)
+            self._context = self._offscreen._platform
+        self._scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
+        part_of = np.zeros(num_vertices, dtype=np.int64) if parts is None else np.asarray(parts)
+        faces, self._bounds = sort_faces(np.asarray(faces, dtype=np.int64), part_of)
+        self._faces = np.ascontiguousarray(faces, dtype=np.uint32)
+        self._part_vertices = [np.unique(self._faces[a:b]) for a, b in zip(self._bounds[:-1], self._bounds[1:])]
+        self._centres = np.zeros((len(self._part_vertices), 3))
+        self._radii = np.zeros(len(self._part_vertices))
+        self._interleaved = np.zeros((num_vertices, 7), dtype=np.float32)
+        self._interleaved[:, 3:] = 1.0
+        self._primitive = pyrender.Primitive(
+            positions=self._interleaved[:, :3].copy(), color_0=self._interleaved[:, 3:].copy(),
+            indices=self._faces,
+            material=pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0]),
+        )  # fmt: skip
+        self._mesh = pyrender.Mesh([self._primitive])
+        self._scene.add(self._mesh)
+        self._drawn = tuple(range(len(self._part_vertices)))  # parts in the index buffer now
+        self._camera = pyrender.IntrinsicsCamera(1.0, 1.0, 0.0, 0.0, znear=self.znear, zfar=self.zfar)
+        self._camera_node = self._scene.add(self._camera)
+        self._dirty = False
+
+    # ------------------------------------------------------------ body
+    def set_body(self, vertices: np.ndarray, colours: np.ndarray) -> None:
+        """Posed vertices [V, 3] (world, m) and linear RGB colours [V, 3] in [0, 1]."""
+        self._interleaved[:, :3] = vertices
+        self._interleaved[:, 3:6] = colours
+        for k, ids in enumerate(self._part_vertices):
+            v = vertices[ids]
+            lo, hi = v.min(axis=0), v.max(axis=0)
+            self._centres[k] = (lo + hi) / 2.0
+            self._radii[k] = np.linalg.norm(hi - lo) / 2.0
+        self._dirty = True
+
+    def _upload(self) -> None:
+        """Overwrite the vertex buffer (pyrender keeps one interleaved VBO per primitive:
+        positions then COLOR_0 for a primitive without normals or texture coordinates)."""
+        prim = self._primitive
+        if not prim._in_context():  # first draw: pyrender uploads prim.positions / color_0
+            prim.positions = self._interleaved[:, :3].copy()
+            prim.color_0 = self._interleaved[:, 3:].copy()
+            return
+        from OpenGL import GL
+
+        self._context.make_current()
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, prim._buffers[0])
+        GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, self._interleaved.nbytes, self._interleaved)
+        GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
+
+    def _visible_parts(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float]
+                       ) -> tuple[int, ...]:  # fmt: skip
+        """Parts whose bounding sphere meets the tile's view frustum."""
+        fx, fy, cx, cy = intrinsics
+        W, H = self.size
+        R, t = T_world_tile[:3, :3], T_world_tile[:3, 3]
+        x0, x1 = (-0.5 - cx) / fx, (W - 0.5 - cx) / fx
+        y0, y1 = (-0.5 - cy) / fy, (H - 0.5 - cy) / fy
+        planes = np.array([[1.0, 0.0, -x0], [-1.0, 0.0, x1], [0.0, 1.0, -y0], [0.0, -1.0, y1]])
+        planes /= np.linalg.norm(planes, axis=1, keepdims=True)
+        centres = (self._centres - t) @ R
+        inside = (planes @ centres.T >= -self._radii).all(axis=0) & (centres[:, 2] >= self.znear - self._radii)
+        return tuple(int(k) for k in np.flatnonzero(inside))
+
+    def _select(self, parts: tuple[int, ...]) -> None:
+        """Put the faces of ``parts`` at the front of the index buffer (draw only those)."""
+        self._mesh.is_visible = bool(parts)
+        if not parts or parts == self._drawn or not self._primitive._in_context():
+            return
+        from OpenGL import GL
+
+        b = self._bounds
+        faces = np.concatenate([self._faces[b[k] : b[k + 1]] for k in parts])
+        GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, self._primitive._buffers[2])
+        GL.glBufferSubData(GL.GL_ELEMENT_ARRAY_BUFFER, 0, faces.nbytes, faces)
+        GL.glBindBuffer(GL.GL_ELEMENT_ARRAY_BUFFER, 0)
+        self._primitive._indices = faces  # pyrender draws indices.size elements
+        self._drawn = parts
+
+    # ------------------------------------------------------------ drawing
+    def render_into(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float],
+                    rgba: np.ndarray, depth: np.ndarray | None = None) -> None:  # fmt: skip
+        """Draw one tile into ``rgba`` [H, W, 4] uint8 (and ``depth`` [H, W] float32 window
+        depth if given), both C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in
+        px with pixel centres at integers (top-left origin)."""
+        self._context.make_current()
+        if self._dirty:
+            self._upload()
+            self._dirty = False
+        fx, fy, cx, cy = intrinsics
+        cam = self._camera
+        # pyrender's IntrinsicsCamera puts pixel centres at half-integers; ours are at integers
+        cam.fx, cam.fy, cam.cx, cam.cy = fx, fy, cx + 0.5, cy + 0.5
+        self._scene.set_pose(self._camera_node, T_world_tile @ _CV_TO_GL)
+        if self._primitive._in_context():
+            self._select(self._visible_parts(T_world_tile, intrinsics))
+        flags = self._pyrender.RenderFlags.FLAT
+        if self._offscreen is None:
+            from OpenGL import GL
+
+            self._renderer.render(self._scene, flags)
+            W, H = self.size
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
+            GL.glReadPixels(0, 0, W, H, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
+            if depth is not None:
+                GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
+            return
+        colour, z = self._offscreen.render(self._scene, flags | self._pyrender.RenderFlags.RGBA)
+        rgba[:] = colour[::-1]
+        if depth is not None:
+            depth[:] = self.window_depth(z[::-1])
+
+    def read_depth(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """Window depth of the last drawn tile at pixels (cols, rows bottom-up) (OSMesa only;
+        on EGL pass a depth array to :meth:`render_into` instead)."""
+        from OpenGL import GL
+
+        out = np.ones(len(cols), dtype=np.float32)
+        for i, (c, r) in enumerate(zip(cols, rows)):
+            GL.glReadPixels(int(c), int(r), 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, out[i:].ctypes.data)
+        return out
+
+    @property
+    def reads_pixels(self) -> bool:
+        """True where :meth:`read_depth` works (the last tile stays in the framebuffer)."""
+        return self._offscreen is None
+
+    # ------------------------------------------------------------ depth encoding
+    def linear_depth(self, window: np.ndarray) -> np.ndarray:
+        """z-depth (m along the tile axis) of window depth values; 0 where nothing was drawn."""
+        n, f = self.znear, self.zfar
+        w = np.asarray(window, dtype=np.float64)
+        z = 2.0 * n * f / (f + n - (2.0 * w - 1.0) * (f - n))
+        return np.where(w < 1.0, z, 0.0).astype(np.float32)
+
+    def window_depth(self, z: np.ndarray) -> np.ndarray:
+        """Inverse of :meth:`linear_depth` (z = 0 -> 1)."""
+        n, f = self.znear, self.zfar
+        zz = np.where(z > 0, z, 1.0)
+        ndc = (f + n) / (f - n) - 2.0 * f * n / ((f - n) * zz)
+        return np.where(z > 0, (ndc + 1.0) / 2.0, 1.0).astype(np.float32)
+
+    def close(self) -> None:
+        """Free the OpenGL context."""
+        if self._offscreen is not None:
+            self._offscreen.delete()
+        elif self._context is not None:
+            self._renderer.delete()
+            self._context.delete_context()
+        self._context = self._offscreen = None

@@ -1,0 +1,257 @@
+"""One frame, end to end: scene -> tiles -> exact fisheye -> monochrome sensor image + labels.
+
+:class:`FrameRenderer` owns the backend and the per-camera lookup tables of a
+rig at two sizes: the render size (what is rasterised and remapped, 640x480
+by default) and the output size (what is stored, 160x120 by default).
+
+The worn headset: ``T_world_headset = T_world_head @ T_head_headset``, the
+Head joint's pose times the rig's mount, whose translation is re-anchored at
+the body's own eyes (``mount + body.eyes_in_head - rig.EYES_IN_HEAD_M``), so a
+rig written for the PHC mean-shape body sits on the eyes of any body. Every
+camera follows: ``T_world_camera = T_world_headset @ T_headset_camera``. The
+headset itself is not drawn, so it occludes nothing.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import math
+
+import cv2
+import numpy as np
+
+from ..body.model import RiggedBody
+from ..body.posing import PosedBody
+from ..cameras.fov import valid_pixels_and_rays
+from ..randomize.sampler import DomainRandomizer, Randomization
+from ..randomize.sensor import apply_sensor
+from ..render.scene import Surface
+from ..rig import EYES_IN_HEAD_M, Rig
+from ..skeleton import JOINT_INDEX, JOINT_NAMES
+from .backend import PyrenderBackend
+from .fisheye import assemble, camera_range, composite, nearest_map, sample_background, shrink
+from .labels import CameraLabels, JointProjection, joint_labels, project_joints
+from .scene import FrameScene
+from .shading import shade_vertices
+from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
+from .timing import StageTimer
+
+HEAD = JOINT_INDEX["Head"]
+#: mesh parts drawn (and frustum-culled) separately: joint segments grouped into 15 parts
+PART_OF_JOINT = {"Head": 0, "Neck": 0, "Pelvis": 1, "Torso": 1, "Spine": 2, "Chest": 2,
+                 "L_Thorax": 2, "R_Thorax": 2}  # fmt: skip
+for _k, _s in enumerate(("L", "R")):
+    for _i, _names in enumerate((("Shoulder",), ("Elbow",), ("Wrist", "Hand"), ("Hip",), ("Knee",),
+                                 ("Ankle", "Toe"))):  # fmt: skip
+        PART_OF_JOINT.update({f"{_s}_{n}": 3 + 6 * _k + _i for n in _names})
+
+
+def mesh_parts(body: RiggedBody) -> np.ndarray:
+    """Part id [V] of every vertex (see :data:`PART_OF_JOINT`)."""
+    lut = np.array([PART_OF_JOINT[n] for n in JOINT_NAMES])
+    return lut[body.surface.group]
+
+
+@dataclass(frozen=True, eq=False)
+class CameraFrame:
+    """One camera's output: ``image`` [h, w] uint8, ``mask`` [h, w] uint8 (255 = body),
+    ``range`` [h, w] float32 (m along the ray, 0 = no body; output size; None unless asked
+    for), its pose and its joint labels."""
+
+    image: np.ndarray
+    mask: np.ndarray
+    range: np.ndarray | None
+    T_world_camera: np.ndarray
+    labels: CameraLabels
+
+
+@dataclass(frozen=True, eq=False)
+class RenderedFrame:
+    """Everything one frame produces (poses 4x4 in the world, m)."""
+
+    index: int
+    T_world_headset: np.ndarray
+    cameras: dict[str, CameraFrame]
+    randomization: Randomization
+
+
+def rig_tile_plans(rig: Rig, render_size: tuple[int, int], output_size: tuple[int, int]) -> list[TilePlan]:
+    """Tile plans of every camera of ``rig`` at ``render_size`` (one shared tile size), with
+    margins wide enough for the tiles to be shrunk to ``output_size`` (see :func:`shrunk_plan`)."""
+    ratio = render_size[0] / output_size[0]
+    multiple = int(ratio) if ratio == int(ratio) and render_size[1] % output_size[1] == 0 else 1
+    return plan_cameras([c.camera for c in rig.rescaled(tuple(render_size)).cameras],
+                        margin=MARGIN_PX + math.ceil(2 * max(ratio, 1.0)), multiple=multiple)  # fmt: skip
+
+
+def headset_mount(rig: Rig, body: RiggedBody) -> np.ndarray:
+    """``T_head_headset`` for ``body``: the rig's mount moved to the body's eyes."""
+    T = rig.T_head_headset.copy()
+    T[:3, 3] += body.eyes_in_head - np.asarray(EYES_IN_HEAD_M)
+    return T
+
+
+def head_poses(posed: PosedBody) -> np.ndarray:
+    """``T_world_head`` [T, 4, 4] of the Head joint."""
+    T = np.broadcast_to(np.eye(4), (posed.num_frames, 4, 4)).copy()
+    T[:, :3, :3] = posed.rotations[:, HEAD]
+    T[:, :3, 3] = posed.joints[:, HEAD]
+    return T
+
+
+class FrameRenderer:
+    """Renders frames of one rig (one OpenGL context; reuse it for every sequence).
+
+    Args:
+        rig: the headset (any size; rescaled here).
+        body: a body of the model to be drawn (its topology and segments; every shape of
+            a model shares them).
+        render_size, output_size: (width, height) uniform scales of the rig's size.
+        timer: where stage times go.
+        plans: the tile plans of the rig at ``render_size`` (see :func:`rig_tile_plans`),
+            computed here if not given (a few seconds).
+    """
+
+    def __init__(self, rig: Rig, body: RiggedBody, render_size: tuple[int, int],
+                 output_size: tuple[int, int], timer: StageTimer | None = None,
+                 plans: list[TilePlan] | None = None):  # fmt: skip
+        self.rig = rig
+        self.rig_render = rig.rescaled(tuple(render_size))
+        self.rig_out = rig.rescaled(tuple(output_size))
+        self.timer = timer or StageTimer()
+        self.plans: list[TilePlan] = plans or rig_tile_plans(rig, render_size, output_size)
+        self.out_plans = [shrunk_plan(p, c.camera) for p, c in zip(self.plans, self.rig_out.cameras)]
+        self.backend = PyrenderBackend(body.faces, body.num_vertices, self.plans[0].size, mesh_parts(body))
+        W, H = self.plans[0].size
+        rows = max(len(p.tiles) for p in self.plans) * H
+        self._atlas = np.zeros((rows, W, 4), dtype=np.uint8)
+        self._z_atlas = np.ones((rows, W), dtype=np.float32)
+        ws, hs = self.out_plans[0].size
+        self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 4), dtype=np.uint8)
+        self._near: list[np.ndarray | None] = [None] * len(self.plans)
+        self._out_rays, self._out_valid, self._radius2 = [], [], []
+        for c in self.rig_out.cameras:
+            w, h = c.camera.size
+            u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+            rays, valid = valid_pixels_and_rays(c.camera, np.stack([u, v], -1))
+            rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
+            self._out_rays.append(rays.astype(np.float32))
+            self._out_valid.append(valid)
+            angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
+            self._radius2.append(((angle / c.camera.max_ray_angle) ** 2).astype(np.float32))
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return self.rig.labels
+
+    def close(self) -> None:
+        self.backend.close()
+
+    def camera_poses(self, T_world_headset: np.ndarray) -> dict[str, np.ndarray]:
+        return {c.label: T_world_headset @ c.T_headset_camera for c in self.rig.cameras}
+
+    def _joint_pixels(self, i: int, proj: JointProjection):
+        """Tile, column and bottom-up row each joint's render pixel is fetched from."""
+        plan = self.plans[i]
+        W, H = plan.image_size
+        c = np.rint(proj.uv_render[:, 0]).astype(int)
+        r = np.rint(proj.uv_render[:, 1]).astype(int)
+        ok = proj.in_frame & (c >= 0) & (c < W) & (r >= 0) & (r < H)
+        c, r = np.clip(c, 0, W - 1), np.clip(r, 0, H - 1)
+        ok &= plan.valid[r, c]
+        mx, my = plan.map_x[r, c], plan.map_y[r, c]
+        tile_h = plan.size[1]
+        k = np.floor(my / tile_h).astype(int)
+        return ok, k, np.rint(mx).astype(int), np.rint(my - k * tile_h).astype(int), plan.range_factor[r, c]
+
+    def render(self, scene: FrameScene, joints: np.ndarray, body: RiggedBody, draw: Randomization,
+               randomizer: DomainRandomizer, sequence_id: str, frame: int,
+               with_range: bool = False) -> dict[str, CameraFrame]:  # fmt: skip
+        """All cameras of one frame: sensor images, masks, joint labels (and output-size
+        range images if ``with_range``; else ``range`` is None)."""
+        tm = self.timer
+        with tm.stage("shading"):
+            colours = shade_vertices(scene.vertices, scene.normals, scene.surface, scene.lights,
+                                     scene.ambient, scene.eye)  # fmt: skip
+            self.backend.set_body(scene.vertices, colours)
+        out: dict[str, CameraFrame] = {}
+        read_all = with_range or not self.backend.reads_pixels
+        for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
+            T_wc = scene.T_world_cameras[rc.label]
+            plan = self.plans[i]
+            H = plan.size[1]
+            with tm.stage("labels"):
+                proj = project_joints(joints, T_wc, oc.camera, rc.camera)
+                ok, kk, cols, rows, factor = self._joint_pixels(i, proj)
+            window = np.ones(len(joints), dtype=np.float32)
+            with tm.stage("rasterising"):
+                for k, t in enumerate(plan.tiles):
+                    z_view = self._z_atlas[k * H : (k + 1) * H] if read_all else None
+                    self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
+                                             self._atlas[k * H : (k + 1) * H], z_view)  # fmt: skip
+                    sel = ok & (kk == k)
+                    if sel.any():
+                        window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not read_all
+                                       else z_view[rows[sel], cols[sel]])  # fmt: skip
+            with tm.stage("remapping"):
+                atlas = self._atlas[: len(plan.tiles) * H]
+                size = oc.camera.size
+                out_plan = self.out_plans[i]
+                ws, hs = out_plan.size
+                if (ws, hs) != plan.size:
+                    for k in range(len(plan.tiles)):
+                        cv2.resize(atlas[k * H : (k + 1) * H], (ws, hs), dst=self._small[k * hs : (k + 1) * hs],
+                                   interpolation=cv2.INTER_AREA)  # fmt: skip
+                    atlas = self._small[: len(plan.tiles) * hs]
+                body_rgba = shrink(assemble(out_plan, atlas).rgba, size)
+                coverage = body_rgba[..., 3]
+                rays_world = self._out_rays[i] @ T_wc[:3, :3].T.astype(np.float32)
+                bg = sample_background(scene.background, rays_world)
+                lum = composite(body_rgba[..., :3], coverage, bg)
+                mask = (coverage >= 0.5) & self._out_valid[i]
+                rng_out = None
+                if with_range:
+                    if self._near[i] is None:
+                        self._near[i] = nearest_map(plan)
+                    z = self.backend.linear_depth(self._z_atlas[: len(plan.tiles) * H])
+                    rng_out = _shrink_range(camera_range(plan, self._near[i], z), size)
+            with tm.stage("randomising"):
+                image = apply_sensor(lum, draw.sensor, self._radius2[i], self._out_valid[i],
+                                     randomizer.noise_rng(sequence_id, frame, rc.label))  # fmt: skip
+            with tm.stage("labels"):
+                surface = self.backend.linear_depth(window) * np.where(ok, factor, 0.0)
+                labels = joint_labels(proj, surface, mask, body.joint_depth)
+            out[rc.label] = CameraFrame(image, mask.astype(np.uint8) * 255, rng_out, T_wc, labels)
+        return out
+
+
+def _tile_pose(T_world_camera: np.ndarray, R_camera_tile: np.ndarray) -> np.ndarray:
+    T = T_world_camera.copy()
+    T[:3, :3] = T_world_camera[:3, :3] @ R_camera_tile
+    return T
+
+
+def _shrink_range(rng: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """Range at the output size: the nearest body surface within each output pixel (0 = none)."""
+    h, w = rng.shape
+    if (w, h) == tuple(size):
+        return rng
+    if w % size[0] or h % size[1]:
+        return cv2.resize(rng, tuple(size), interpolation=cv2.INTER_NEAREST)
+    sx, sy = w // size[0], h // size[1]
+    r = np.where(rng > 0, rng, np.inf).reshape(size[1], sy, size[0], sx).min(axis=(1, 3))
+    return np.where(np.isfinite(r), r, 0.0).astype(np.float32)
+
+
+def build_scene(posed: PosedBody, t: int, surface: Surface, draw: Randomization, randomizer: DomainRandomizer,
+                T_world_headset: np.ndarray, cameras: dict[str, np.ndarray]) -> FrameScene:  # fmt: skip
+    """The :class:`FrameScene` of frame ``t``: lights follow the pelvis, the eye is the headset."""
+    pelvis = posed.joints[t, 0].copy()
+    pelvis[2] = 0.0
+    lights = tuple(light.moved(pelvis) for light in draw.lighting.lights)
+    return FrameScene(
+        vertices=posed.vertices[t], normals=posed.normals[t], surface=surface, lights=lights,
+        ambient=draw.lighting.ambient, background=randomizer.background(draw.background),
+        T_world_cameras=cameras, eye=T_world_headset[:3, 3],
+    )  # fmt: skip

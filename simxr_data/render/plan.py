@@ -1,0 +1,182 @@
+"""What a render run will produce, decided before anything is drawn (plain data).
+
+:func:`make_plan` turns a :class:`RenderConfig` into sequences (which motion,
+which frames, which split) grouped into shards. The plan depends only on the
+arguments, so re-running a command re-makes the same plan and resumes it, and
+its hash (:attr:`DatasetPlan.config_hash`) tells a resumable folder from one
+rendered with other arguments.
+
+Motions: ``--motions builtin`` (the default) generates clip ``i`` with the
+built-in generator, activity ``ACTIVITY_NAMES[i % n]`` and seed ``seed + i``,
+in memory; ``--motions LIB`` renders the sequences of a motion library (index
+order), keeping its train/test split.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..builtin.generator import ACTIVITY_NAMES
+from ..errors import InputError
+from ..library import MotionLibrary, assign_split
+from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
+from ..rig import Rig, load_rig, rig_to_dict
+
+FORMAT_VERSION = 1
+DEFAULT_SEQUENCES = 8  # builtin motions
+DEFAULT_BUILTIN_FRAMES = 90  # 3 s per builtin sequence
+
+
+@dataclass(frozen=True)
+class RenderConfig:
+    """The arguments of a render run (see ``simxr-data render --help``)."""
+
+    out: Path
+    rig: str = "quest2"
+    motions: str = "builtin"
+    sequences: int | None = None
+    frames_per_sequence: int | None = None
+    workers: int = 1
+    seed: int = 0
+    randomize: str = "frame"
+    backgrounds: Path | None = None
+    render_size: tuple[int, int] | None = None
+    output_size: tuple[int, int] | None = None
+    body: str = "anny"
+    body_model: Path | None = None
+    randomize_shape: bool = False
+    masks: bool = False
+    depth: bool = False
+    sequences_per_shard: int = 2
+    progress: bool = True
+    command: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class SequenceJob:
+    """One sequence to render: its dataset index (timeline slot), ids, source and frames."""
+
+    index: int
+    sequence_id: str
+    motion_id: str
+    source: str  # "builtin" | "library"
+    activity: str
+    split: str
+    frame_start: int
+    frames: int
+    fps: float
+    motion_seed: int = 0  # builtin
+    clip_file: str = ""  # library: clip path
+
+
+@dataclass(frozen=True)
+class ShardJob:
+    """One shard: its file name and whole sequences."""
+
+    index: int
+    file: str
+    sequences: tuple[SequenceJob, ...]
+
+
+@dataclass(frozen=True)
+class DatasetPlan:
+    """Everything a run will write (see module doc)."""
+
+    config: RenderConfig
+    rig: Rig
+    render_size: tuple[int, int]
+    output_size: tuple[int, int]
+    shards: tuple[ShardJob, ...]
+    config_hash: str
+    background_files: tuple[Path, ...] = field(default=())
+
+    @property
+    def sequences(self) -> list[SequenceJob]:
+        return [s for shard in self.shards for s in shard.sequences]
+
+    @property
+    def frames(self) -> int:
+        return sum(s.frames for s in self.sequences)
+
+
+def shard_name(index: int) -> str:
+    return f"shard-{index:05d}.mcap"
+
+
+def _check_size(size: tuple[int, int] | None, base: tuple[int, int], what: str) -> tuple[int, int]:
+    if size is None:
+        return base
+    w, h = size
+    if w <= 0 or h <= 0 or w * base[1] != h * base[0]:
+        raise InputError(None, f"{what} {w}x{h} is not a uniform scale of the rig's {base[0]}x{base[1]}")
+    return (int(w), int(h))
+
+
+def _builtin_sequences(cfg: RenderConfig) -> list[SequenceJob]:
+    n = cfg.sequences if cfg.sequences is not None else DEFAULT_SEQUENCES
+    frames = cfg.frames_per_sequence or DEFAULT_BUILTIN_FRAMES
+    acts = [a for a in ACTIVITY_NAMES]
+    jobs = []
+    for i in range(n):
+        activity, mseed = acts[i % len(acts)], cfg.seed + i
+        mid = f"builtin_{activity}_{mseed:04d}"
+        jobs.append(SequenceJob(i, mid, mid, "builtin", activity, "", 0, frames, CANONICAL_FPS, mseed))
+    split = assign_split([j.sequence_id for j in jobs])
+    return [SequenceJob(**{**asdict(j), "split": split[j.sequence_id]}) for j in jobs]
+
+
+def _library_sequences(cfg: RenderConfig) -> tuple[list[SequenceJob], list[str]]:
+    lib = MotionLibrary(cfg.motions)
+    rows = list(lib.rows())
+    if cfg.sequences is not None:
+        rows = rows[: cfg.sequences]
+    if not rows:
+        raise InputError(cfg.motions, "the motion library has no sequences")
+    jobs, sums = [], []
+    for i, r in enumerate(rows):
+        frames = min(int(r["frames"]), cfg.frames_per_sequence or MAX_SEQUENCE_FRAMES)
+        jobs.append(SequenceJob(i, r["id"], r["id"], "library", r["activity"], r["split"], 0, frames,
+                                float(r["fps"]), 0, str(Path(cfg.motions) / r["file"])))  # fmt: skip
+        sums.append(r["checksum"])
+    return jobs, sums
+
+
+def make_plan(cfg: RenderConfig) -> DatasetPlan:
+    """The plan of a run; bad arguments raise :class:`InputError` (nothing is written)."""
+    from ..randomize.background import list_photos
+    from ..randomize.sampler import RANDOMIZE_MODES
+
+    if cfg.randomize not in RANDOMIZE_MODES:
+        raise InputError(None, f"--randomize must be one of {', '.join(RANDOMIZE_MODES)}")
+    if cfg.sequences is not None and cfg.sequences < 1:
+        raise InputError(None, "--sequences must be at least 1")
+    if cfg.frames_per_sequence is not None and cfg.frames_per_sequence < 1:
+        raise InputError(None, "--frames-per-sequence must be at least 1")
+    if cfg.body != "anny" and cfg.body_model is None:
+        raise InputError(None, f"--body {cfg.body} needs --body-model pointing at your own model files")
+    rig = load_rig(cfg.rig)
+    if not rig.render.monochrome:
+        raise InputError(cfg.rig, "render.monochrome: false (colour output) is not supported; "
+                                  "the renderer stores monochrome images")  # fmt: skip
+    render_size = _check_size(cfg.render_size, rig.render.size, "--render-size")
+    output_size = _check_size(cfg.output_size, rig.render.output_size, "--output-size")
+    photos = list_photos(cfg.backgrounds) if cfg.backgrounds is not None else ()
+    if cfg.motions == "builtin":
+        jobs, motion_sums = _builtin_sequences(cfg), ["builtin-generator-v1"]
+    else:
+        jobs, motion_sums = _library_sequences(cfg)
+    k = max(1, cfg.sequences_per_shard)
+    shards = tuple(ShardJob(i, shard_name(i), tuple(jobs[j : j + k])) for i, j in enumerate(range(0, len(jobs), k)))
+    hashed = {
+        "format_version": FORMAT_VERSION, "rig": rig_to_dict(rig), "motions": motion_sums,
+        "sequences": [{**asdict(s), "clip_file": ""} for s in jobs], "seed": cfg.seed, "randomize": cfg.randomize,
+        "backgrounds": [(p.name, hashlib.sha256(p.read_bytes()).hexdigest()) for p in photos],
+        "render_size": render_size, "output_size": output_size, "body": cfg.body,
+        "body_model": str(cfg.body_model or ""), "randomize_shape": cfg.randomize_shape,
+        "masks": cfg.masks, "depth": cfg.depth, "sequences_per_shard": k,
+    }  # fmt: skip
+    digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
+    return DatasetPlan(cfg, rig, render_size, output_size, shards, digest, tuple(photos))

@@ -1,0 +1,141 @@
+"""A render worker: one process, one renderer; renders whole shards.
+
+Everything a sequence needs is re-made from the plan alone (motion clip,
+body shape, random draws), so any worker can render any shard and the result
+does not depend on which one did or on how many there are. Posing is batched
+per sequence; per frame: random draw -> materials -> scene -> render ->
+messages.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from pathlib import Path
+
+import cv2
+import numpy as np
+import torch
+
+from ..body import RiggedBody, Skinner, load_body, pose_body, sample_phenotypes
+from ..builtin.generator import generate_clip
+from ..motion import MotionClip
+from ..randomize.clothing import body_surface
+from ..randomize.sampler import DomainRandomizer
+from ..randomness import rng_for
+from ..shards.calibration import calibration_fields
+from ..shards.frames import write_frame
+from ..shards.messages import frame_time_ns
+from ..shards.writer import ShardInfo, ShardWriter
+from .pipeline import FrameRenderer, build_scene, head_poses, headset_mount
+from .plan import DatasetPlan, SequenceJob, ShardJob
+from .tiles import TilePlan
+from .timing import StageTimer
+
+Progress = Callable[[int], None]
+
+
+def sequence_clip(seq: SequenceJob) -> MotionClip:
+    """The motion of a planned sequence (frames ``frame_start`` .. + ``frames``)."""
+    if seq.source == "builtin":
+        clip = generate_clip(seq.activity, seed=seq.motion_seed, duration=(seq.frames + 1) / seq.fps, fps=seq.fps)
+    else:
+        clip = MotionClip.load(seq.clip_file)
+    if clip.num_frames < seq.frame_start + seq.frames:
+        raise ValueError(f"motion {seq.motion_id} has {clip.num_frames} frames, fewer than planned")
+    return clip.slice(seq.frame_start, seq.frame_start + seq.frames)
+
+
+class Worker:
+    """Renders shards of one plan (construct once per process)."""
+
+    def __init__(self, plan: DatasetPlan, tile_plans: list[TilePlan] | None = None):
+        torch.set_num_threads(1)
+        cv2.setNumThreads(1)
+        cfg = plan.config
+        self.plan, self.out = plan, Path(cfg.out)
+        self.timer = StageTimer()
+        self.default_body = load_body(cfg.body, None, cfg.body_model)
+        self.renderer = FrameRenderer(plan.rig, self.default_body, plan.render_size, plan.output_size,
+                                      self.timer, tile_plans)  # fmt: skip
+        self.randomizer = DomainRandomizer(cfg.seed, cfg.randomize, plan.background_files)
+        self.calibrations = {c.label: calibration_fields(c.camera) for c in self.renderer.rig_out.cameras}
+        self._skinners: dict[int, Skinner] = {}
+
+    def close(self) -> None:
+        self.renderer.close()
+
+    def body_for(self, seq: SequenceJob) -> RiggedBody:
+        cfg = self.plan.config
+        if not cfg.randomize_shape:
+            return self.default_body
+        if cfg.body == "anny":
+            shape = sample_phenotypes(rng_for(cfg.seed, "body-shape", seq.sequence_id))
+        else:
+            shape = {f"beta{i}": float(b) for i, b in enumerate(rng_for(cfg.seed, "body-shape", seq.sequence_id).normal(0, 1, 10))}
+        return load_body(cfg.body, shape, cfg.body_model)
+
+    def _skinner(self, body: RiggedBody) -> Skinner:
+        key = id(body)
+        if key not in self._skinners:
+            if len(self._skinners) > 4:
+                self._skinners.clear()
+            self._skinners[key] = Skinner(body)
+        return self._skinners[key]
+
+    # ------------------------------------------------------------ rendering
+    def render_shard(self, shard: ShardJob, progress: Progress = lambda n: None) -> ShardInfo:
+        """Render ``shard`` into its file (temporary name until complete)."""
+        with ShardWriter(self.out / shard.file) as writer:
+            rows = [self.render_sequence(seq, writer, progress) for seq in shard.sequences]
+            return writer.commit(rows)
+
+    def render_sequence(self, seq: SequenceJob, writer: ShardWriter, progress: Progress) -> dict:
+        """Write one sequence; returns its index row (without the shard columns)."""
+        cfg, tm, rz = self.plan.config, self.timer, self.randomizer
+        body = self.body_for(seq)
+        with tm.stage("posing"):
+            posed = pose_body(body, sequence_clip(seq), self._skinner(body))
+            T_heads = head_poses(posed) @ headset_mount(self.plan.rig, body)
+        first = writer.messages
+        t0 = frame_time_ns(seq.index, 0, seq.fps)
+        writer.write_json("/sequence", self._sequence_info(seq, body, posed.clip), t0)
+        T_headset_cams = {c.label: c.T_headset_camera for c in self.plan.rig.cameras}
+        surface_of: tuple | None = None
+        for t in range(posed.num_frames):
+            t_ns = frame_time_ns(seq.index, t, seq.fps)
+            with tm.stage("randomising"):
+                draw = rz.draw(seq.sequence_id, t)
+                if surface_of is None or surface_of[0] != draw.outfit:
+                    surface_of = (draw.outfit, body_surface(body, draw.outfit))
+                cams = self.renderer.camera_poses(T_heads[t])
+                scene = build_scene(posed, t, surface_of[1], draw, rz, T_heads[t], cams)
+            frames = self.renderer.render(scene, posed.joints[t], body, draw, rz, seq.sequence_id, t, cfg.depth)
+            write_frame(writer, t_ns, t, frames, T_heads[t], T_headset_cams, posed, draw, self.calibrations,
+                        cfg.masks, cfg.depth, tm)  # fmt: skip
+            progress(1)
+        return {
+            "sequence": seq.sequence_id, "frame_start": seq.frame_start, "frames": seq.frames,
+            "split": seq.split, "motion_id": seq.motion_id, "activity": seq.activity, "seed": cfg.seed,
+            "rig": self.plan.rig.name, "start_time_ns": t0,
+            "end_time_ns": frame_time_ns(seq.index, seq.frames - 1, seq.fps),
+            "messages": writer.messages - first, "body_shape": json.dumps(body.shape, sort_keys=True),
+        }  # fmt: skip
+
+    def _sequence_info(self, seq: SequenceJob, body: RiggedBody, clip: MotionClip) -> dict:
+        rig = self.plan.rig
+        return {
+            "sequence": seq.sequence_id, "index": seq.index, "motion_id": seq.motion_id,
+            "activity": seq.activity, "split": seq.split, "seed": self.plan.config.seed,
+            "frame_start": seq.frame_start, "frames": seq.frames, "fps": seq.fps,
+            "skeleton_offsets": body.skeleton.offsets, "joint_names": list(body.skeleton.names),
+            "body": {"model": body.name, "shape": body.shape},
+            "root_scale": clip.metadata.get("root_scale", 1.0),
+            "T_head_headset": headset_mount(rig, body),
+            "render_size": list(self.plan.render_size), "output_size": list(self.plan.output_size),
+            "cameras": {c.label: {"model": c.camera.name, "params": list(c.camera.params),
+                                  "image_size": list(c.camera.size), "max_ray_angle": c.camera.max_ray_angle,
+                                  "valid_radius": c.camera.valid_radius,
+                                  "T_headset_camera": np.asarray(rc.T_headset_camera)}
+                        for c, rc in zip(self.renderer.rig_out.cameras, rig.cameras)},
+        }  # fmt: skip

@@ -1,0 +1,74 @@
+"""One rendered frame (or a sequence's header) as shard messages (see :mod:`.messages`)."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+from ..body.posing import PosedBody
+from ..randomize.sampler import Randomization
+from ..render.pipeline import CameraFrame
+from ..render.timing import StageTimer
+from .messages import (
+    HEADSET,
+    WORLD,
+    annotations_message,
+    calibration_message,
+    camera_topic,
+    depth_message,
+    image_message,
+    joints_message,
+    pose_message,
+    transforms_message,
+)
+from .writer import ShardWriter
+
+PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 3]
+
+
+def encode_png(image: np.ndarray) -> bytes:
+    """Lossless PNG bytes of a uint8 image (deterministic for the same pixels)."""
+    ok, buf = cv2.imencode(".png", image, PNG_PARAMS)
+    if not ok:  # pragma: no cover - cv2 fails only on invalid input
+        raise RuntimeError("PNG encoding failed")
+    return buf.tobytes()
+
+
+def messages_per_frame(cameras: int, masks: bool, depth: bool) -> int:
+    """How many messages one frame writes."""
+    return cameras * (3 + int(masks) + int(depth)) + 6
+
+
+def write_frame(writer: ShardWriter, t_ns: int, frame: int, cameras: dict[str, CameraFrame],
+                T_world_headset: np.ndarray, T_headset_cameras: dict[str, np.ndarray],
+                posed: PosedBody, draw: Randomization, calibrations: dict[str, dict],
+                masks: bool, depth: bool, timer: StageTimer) -> None:  # fmt: skip
+    """All messages of one frame, at log time ``t_ns``; ``frame`` indexes ``posed``."""
+    with timer.stage("encoding"):
+        pngs = {c: encode_png(cf.image) for c, cf in cameras.items()}
+        mask_pngs = {c: encode_png(cf.mask) for c, cf in cameras.items()} if masks else {}
+    with timer.stage("writing"):
+        for label, cf in cameras.items():
+            writer.write_proto(camera_topic(label, "image"), image_message(t_ns, label, pngs[label]), t_ns)
+            writer.write_proto(camera_topic(label, "calibration"),
+                               calibration_message(t_ns, label, calibrations[label]), t_ns)  # fmt: skip
+            lab = cf.labels
+            writer.write_proto(camera_topic(label, "joints"),
+                               annotations_message(t_ns, lab.uv, lab.in_frame, lab.visible), t_ns)  # fmt: skip
+            if masks:
+                writer.write_proto(camera_topic(label, "mask"), image_message(t_ns, label, mask_pngs[label]), t_ns)
+            if depth:
+                writer.write_proto(camera_topic(label, "depth"), depth_message(t_ns, label, cf.range), t_ns)
+        writer.write_proto("/headset/pose", pose_message(t_ns, T_world_headset), t_ns)
+        tf = [(WORLD, HEADSET, T_world_headset)] + [(HEADSET, c, T) for c, T in T_headset_cameras.items()]
+        writer.write_proto("/tf", transforms_message(t_ns, tf), t_ns)
+        writer.write_proto("/body/joints", joints_message(t_ns, posed.joints[frame], posed.rotations[frame]), t_ns)
+        clip = posed.clip
+        writer.write_json("/body/state", {
+            "frame": frame, "root_translation": clip.root_translation[frame],
+            "local_quats_xyzw": clip.local_quats[frame], "joint_positions": posed.joints[frame],
+        }, t_ns)  # fmt: skip
+        writer.write_json("/visibility", {"frame": frame, "cameras": {
+            c: {"uv": cf.labels.uv, "in_frame": cf.labels.in_frame, "visible": cf.labels.visible,
+                "range": cf.labels.range} for c, cf in cameras.items()}}, t_ns)  # fmt: skip
+        writer.write_json("/randomization", {"frame": frame, **draw.to_dict()}, t_ns)

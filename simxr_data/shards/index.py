@@ -1,0 +1,113 @@
+"""The files beside the shards: ``index.parquet`` (one row per sequence) and ``dataset.json``.
+
+index.parquet columns (:data:`INDEX_SCHEMA`): sequence id, shard file, the
+frame range taken from the motion (start, count), split, motion id, activity,
+render seed, rig name, first and last frame times in the shard (ns), the
+sequence's message count, the body shape (JSON), and the shard's sha256 and
+total message count (repeated on each of its rows).
+
+dataset.json: format name and version, completion flag, the rig as used
+(file schema), render and output sizes, topics, the command line, the run
+configuration and its hash, package versions, and counts.
+"""
+
+from __future__ import annotations
+
+import importlib.metadata
+import json
+import platform as _platform
+from pathlib import Path
+from typing import Any
+
+import pyarrow as pa
+import pyarrow.parquet as pq
+
+from ..atomic import atomic_path, atomic_write_bytes
+from ..errors import InputError
+from ..rig import rig_to_dict
+
+INDEX_NAME = "index.parquet"
+DATASET_NAME = "dataset.json"
+FORMAT = "simxr-dataset"
+FORMAT_VERSION = 1
+PACKAGES = ("simxr", "numpy", "torch", "pyrender", "PyOpenGL", "anny", "mcap", "mcap-protobuf-support",
+            "foxglove-schemas-protobuf", "opencv-python-headless", "pyarrow", "trimesh")  # fmt: skip
+
+INDEX_SCHEMA = pa.schema([
+    ("sequence", pa.string()), ("shard", pa.string()), ("frame_start", pa.int64()),
+    ("frames", pa.int64()), ("split", pa.string()), ("motion_id", pa.string()),
+    ("activity", pa.string()), ("seed", pa.int64()), ("rig", pa.string()),
+    ("start_time_ns", pa.int64()), ("end_time_ns", pa.int64()), ("messages", pa.int64()),
+    ("body_shape", pa.string()), ("shard_sha256", pa.string()), ("shard_messages", pa.int64()),
+])  # fmt: skip
+
+
+def package_versions() -> dict[str, str]:
+    out = {"python": _platform.python_version()}
+    for name in PACKAGES:
+        try:
+            out[name] = importlib.metadata.version(name)
+        except importlib.metadata.PackageNotFoundError:
+            out[name] = "not installed"
+    return out
+
+
+def write_index(folder: Path, rows: list[dict]) -> None:
+    """Write index.parquet atomically (rows in :data:`INDEX_SCHEMA` order of columns)."""
+    table = pa.Table.from_pylist(rows, schema=INDEX_SCHEMA)
+    with atomic_path(folder / INDEX_NAME) as tmp:
+        pq.write_table(table, tmp)
+
+
+def read_index(folder: Path) -> list[dict]:
+    path = Path(folder) / INDEX_NAME
+    if not path.exists():
+        raise InputError(folder, f"not a rendered dataset (no {INDEX_NAME})")
+    try:
+        return pq.read_table(path).to_pylist()
+    except Exception as exc:  # pyarrow raises several types for corrupt files
+        raise InputError(path, f"cannot read the index: {exc}") from None
+
+
+def dataset_json(plan, complete: bool, sequences: int = 0, frames: int = 0, shards: int = 0) -> dict[str, Any]:
+    """The dataset.json contents for a :class:`~simxr_data.render.plan.DatasetPlan`."""
+    from dataclasses import asdict
+
+    from .frames import messages_per_frame
+
+    cfg = plan.config
+    config = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()
+              if k not in ("out", "progress", "command", "workers")}  # fmt: skip
+    labels = list(plan.rig.labels)
+    topics = [f"/{c}/{k}" for c in labels for k in ("image", "calibration", "joints")]
+    topics += [f"/{c}/mask" for c in labels] if cfg.masks else []
+    topics += [f"/{c}/depth" for c in labels] if cfg.depth else []
+    topics += ["/headset/pose", "/tf", "/body/joints", "/body/state", "/visibility", "/randomization", "/sequence"]
+    return {
+        "format": FORMAT, "format_version": FORMAT_VERSION, "complete": complete,
+        "rig": rig_to_dict(plan.rig), "render_size": list(plan.render_size),
+        "output_size": list(plan.output_size), "cameras": labels, "topics": topics,
+        "messages_per_frame": messages_per_frame(len(labels), cfg.masks, cfg.depth),
+        "command": list(cfg.command), "config": config, "config_hash": plan.config_hash,
+        "packages": package_versions(), "sequences": sequences, "frames": frames, "shards": shards,
+    }  # fmt: skip
+
+
+def write_dataset_json(folder: Path, content: dict) -> None:
+    atomic_write_bytes(folder / DATASET_NAME, (json.dumps(content, indent=2, sort_keys=True) + "\n").encode())
+
+
+def read_dataset_json(folder: Path) -> dict:
+    path = Path(folder) / DATASET_NAME
+    if not path.exists():
+        raise InputError(folder, f"not a rendered dataset (no {DATASET_NAME})")
+    try:
+        data = json.loads(path.read_text())
+    except (OSError, ValueError) as exc:
+        raise InputError(path, f"cannot read: {exc}") from None
+    if data.get("format") != FORMAT:
+        raise InputError(path, f"not a {FORMAT} file")
+    if int(data.get("format_version", 0)) > FORMAT_VERSION:
+        raise InputError(path, f"format version {data['format_version']} is newer than this toolkit's "
+                               f"{FORMAT_VERSION}; upgrade simxr")  # fmt: skip
+    return data

@@ -1,0 +1,196 @@
+"""Rendering: exact fisheye geometry, range along the ray, labels that agree with pixels."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+import trimesh
+
+from simxr_data.body import anny_body, pose_body
+from simxr_data.builtin.generator import generate_clip
+from simxr_data.cameras.fov import outline_rays, valid_pixels_and_rays
+from simxr_data.randomize import DomainRandomizer, body_surface
+from simxr_data.render.backend import PyrenderBackend
+from simxr_data.render.fisheye import assemble, camera_range, nearest_map
+from simxr_data.render.pipeline import FrameRenderer, build_scene, head_poses, headset_mount
+from simxr_data.render.tiles import plan_cameras
+from simxr_data.rig import EYES_IN_HEAD_M, SHIPPED_RIGS, invert, load_rig
+from simxr_data.skeleton import JOINT_INDEX
+
+
+@pytest.fixture(scope="module")
+def body():
+    return anny_body()
+
+
+def _sphere_targets(camera, distance=0.5):
+    """Points at ``distance`` along the rays of pixels spread over the whole valid region:
+    the centre and rings at 30, 60 and 92 % of the way to the valid region's border."""
+    c = np.array(camera.principal_point)
+    border = np.asarray(camera.project(outline_rays(camera, count=10)))
+    pix = np.concatenate([c[None]] + [c + f * (border - c) for f in (0.3, 0.6, 0.92)])
+    rays, ok = valid_pixels_and_rays(camera, pix)
+    return rays[ok] * distance
+
+
+def _render_spheres(camera, centres, radius):
+    """Alpha (coverage) and range images of small spheres at ``centres`` (camera frame)."""
+    unit = trimesh.creation.icosphere(subdivisions=3)
+    verts = np.concatenate([unit.vertices * radius + c for c in centres]).astype(np.float32)
+    faces = np.concatenate([unit.faces + i * len(unit.vertices) for i in range(len(centres))])
+    parts = np.repeat(np.arange(len(centres)), len(unit.vertices))
+    plan = plan_cameras([camera])[0]
+    backend = PyrenderBackend(faces, len(verts), plan.size, parts)
+    try:
+        backend.set_body(verts, np.ones((len(verts), 3), np.float32))
+        W, H = plan.size
+        atlas = np.zeros((len(plan.tiles) * H, W, 4), np.uint8)
+        z = np.ones((len(plan.tiles) * H, W), np.float32)
+        for k, t in enumerate(plan.tiles):
+            T = np.eye(4)
+            T[:3, :3] = t.R_camera_tile  # the camera sits at the world origin
+            backend.render_into(T, (t.fx, t.fy, t.cx, t.cy), atlas[k * H : (k + 1) * H], z[k * H : (k + 1) * H])
+        alpha = assemble(plan, atlas).rgba[..., 3]
+        rng = camera_range(plan, nearest_map(plan), backend.linear_depth(z))
+    finally:
+        backend.close()
+    return alpha, rng, plan
+
+
+@pytest.mark.parametrize("rig_name", SHIPPED_RIGS)
+def test_projection_truth_spheres_land_on_the_model_projection(rig_name):
+    """Blob centroids of rendered spheres sit within 1 px of the camera model's projection of
+    their centres, over the whole field of view, for every camera (640x480); the range image
+    holds the distance along the ray (to the sphere's front), not the z-depth."""
+    rig = load_rig(rig_name)
+    for cam in rig.cameras:
+        model = cam.camera
+        centres = _sphere_targets(model)
+        alpha, rng, plan = _render_spheres(model, centres, 0.01)
+        expected = np.asarray(model.project(centres))
+        n, labels, _, _ = cv2.connectedComponentsWithStats((alpha > 0).astype(np.uint8))
+        assert n - 1 == len(centres), f"{rig_name}/{cam.label}: {n - 1} blobs for {len(centres)} spheres"
+        ys, xs = np.mgrid[: alpha.shape[0], : alpha.shape[1]]
+        w = alpha.astype(np.float64)
+        for k in range(1, n):
+            m = labels == k
+            centroid = np.array([(xs[m] * w[m]).sum(), (ys[m] * w[m]).sum()]) / w[m].sum()
+            i = int(np.argmin(np.linalg.norm(expected - centroid, axis=1)))
+            err = np.linalg.norm(expected[i] - centroid)
+            assert err < 1.0, f"{rig_name}/{cam.label}: sphere {i} off by {err:.2f} px"
+            c = np.rint(expected[i]).astype(int)
+            assert abs(rng[c[1], c[0]] - (0.5 - 0.01)) < 0.004  # range along the ray
+        assert (alpha[~plan.valid] == 0).all()
+
+
+@pytest.mark.parametrize("rig_name", SHIPPED_RIGS)
+def test_tiles_cover_every_valid_pixel_at_full_density(rig_name):
+    rig = load_rig(rig_name)
+    for size in ((160, 120),):  # 640x480: the projection test renders through those plans
+        plans = plan_cameras([c.camera for c in rig.rescaled(size).cameras])
+        for plan in plans:
+            W, H = plan.size
+            v = plan.valid
+            k = np.floor(plan.map_y / H)
+            assert (plan.map_x[v] >= 0).all() and (plan.map_x[v] <= W - 1).all()
+            assert (plan.map_y[v] - k[v] * H >= 0).all() and (plan.map_y[v] - k[v] * H <= H - 1).all()
+            # neighbouring camera pixels (same tile) are at least one tile pixel apart
+            same = v[:, 1:] & v[:, :-1] & (k[:, 1:] == k[:, :-1])
+            step = np.hypot(np.diff(plan.map_x, axis=1), np.diff(plan.map_y, axis=1))[same]
+            assert step.min() > 0.98
+
+
+@pytest.fixture(scope="module")
+def frames(body):
+    """A few rendered quest2 frames of a reaching motion (arms in view), with ranges."""
+    rig = load_rig("quest2")
+    posed = pose_body(body, generate_clip("reach", seed=2, duration=3.0))
+    fr = FrameRenderer(rig, body, (320, 240), (160, 120))
+    rz = DomainRandomizer(0)
+    T_heads = head_poses(posed) @ headset_mount(rig, body)
+    out = []
+    plans = fr.plans
+    try:
+        for t in range(0, posed.num_frames, 6):
+            draw = rz.draw("s", t)
+            scene = build_scene(posed, t, body_surface(body, draw.outfit), draw, rz, T_heads[t],
+                                fr.camera_poses(T_heads[t]))  # fmt: skip
+            out.append((t, fr.render(scene, posed.joints[t], body, draw, rz, "s", t, with_range=True)))
+    finally:
+        fr.close()
+    return rig.rescaled((160, 120)), posed, T_heads, out, plans
+
+
+def test_labels_agree_with_pixels(body, frames):
+    rig, posed, _, rendered, _ = frames
+    counts = {"visible": 0, "occluded": 0, "out": 0}
+    for t, cams in rendered:
+        for cam in rig.cameras:
+            cf = cams[cam.label]
+            lab = cf.labels
+            _, valid = valid_pixels_and_rays(cam.camera, np.stack(np.meshgrid(np.arange(160.0), np.arange(120.0)), -1))
+            assert (cf.image[~valid] == 0).all()  # black outside the valid region
+            uv = np.rint(lab.uv).astype(int)
+            for j in range(24):
+                if lab.visible[j]:
+                    counts["visible"] += 1
+                    assert lab.in_frame[j] and cf.mask[uv[j, 1], uv[j, 0]] == 255
+                    surface = cf.range[uv[j, 1], uv[j, 0]]
+                    assert surface < lab.range[j] + 0.05  # the seen surface is not far behind it
+                elif lab.in_frame[j]:
+                    counts["occluded"] += 1
+                else:
+                    counts["out"] += 1
+                    p = (posed.joints[t, j] - cf.T_world_camera[:3, 3]) @ cf.T_world_camera[:3, :3]
+                    ahead = np.arctan2(np.linalg.norm(p[:2]), p[2]) <= cam.camera.max_ray_angle
+                    if ahead:  # a joint in front but out of frame projects outside the valid region
+                        assert not bool(cam.camera.pixel_valid(lab.uv[j]))
+    assert min(counts.values()) > 0, counts
+
+
+def test_occluded_joints_are_behind_body_surfaces(body, frames):
+    """An in-frame joint is occluded because another surface lies well in front of it."""
+    _, _, _, rendered, _ = frames
+    seen = 0
+    for _, cams in rendered:
+        for cf in cams.values():
+            lab = cf.labels
+            uv = np.rint(lab.uv).astype(int)
+            for j in np.flatnonzero(lab.in_frame & ~lab.visible):
+                if cf.mask[uv[j, 1], uv[j, 0]]:
+                    seen += 1
+                    surface = cf.range[uv[j, 1], uv[j, 0]]
+                    assert surface < lab.range[j] - 0.5 * body.joint_depth[j]
+    assert seen > 0
+
+
+def test_headset_follows_the_head(body, frames):
+    rig, _, _, rendered, _ = frames
+    mount = headset_mount(load_rig("quest2"), body)
+    assert np.allclose(mount[:3, 3] - load_rig("quest2").T_head_headset[:3, 3],
+                       body.eyes_in_head - np.asarray(EYES_IN_HEAD_M))  # fmt: skip
+    posed = frames[1]
+    rel = []
+    for t, cams in rendered:
+        T_head = np.eye(4)
+        T_head[:3, :3], T_head[:3, 3] = posed.rotations[t, JOINT_INDEX["Head"]], posed.joints[t, JOINT_INDEX["Head"]]
+        rel.append(invert(T_head) @ cams["cam1"].T_world_camera)
+    assert np.allclose(rel, rel[0], atol=1e-9)  # the camera is rigidly mounted on the head
+    assert np.allclose(rel[0], mount @ rig.camera("cam1").T_headset_camera)
+
+
+def test_same_frame_renders_identical_bytes(body, frames):
+    _, posed, T_heads, rendered, plans = frames
+    t, cams = rendered[1]
+    fr = FrameRenderer(load_rig("quest2"), body, (320, 240), (160, 120), plans=plans)
+    try:
+        rz = DomainRandomizer(0)
+        draw = rz.draw("s", t)
+        scene = build_scene(posed, t, body_surface(body, draw.outfit), draw, rz, T_heads[t], fr.camera_poses(T_heads[t]))
+        again = fr.render(scene, posed.joints[t], body, draw, rz, "s", t)
+    finally:
+        fr.close()
+    for label, cf in cams.items():
+        assert np.array_equal(cf.image, again[label].image)
+        assert np.array_equal(cf.labels.visible, again[label].labels.visible)

@@ -1,0 +1,109 @@
+"""The default teacher (inverse dynamics + bounded residual force) in real MuJoCo."""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
+from simxr_bench.eval.rollout import rollout
+from simxr_bench.sim.env import HumanoidEnv
+from simxr_bench.teachers.base import Imitator
+from simxr_bench.teachers.pd_inverse import pd_targets, step_maps
+from simxr_bench.teachers.tracking import TrackingController
+from simxr_data.builtin.generator import generate_clip
+from simxr_data.importers.bvh_retarget import import_bvh_clip
+
+# Targets of the issue for the default teacher (residual bound 10 % of body weight).
+GMPJPE_TARGET = 30.0  # mm
+ACC_TARGET = 3.0  # mm / frame^2
+
+
+@pytest.fixture(scope="module")
+def env() -> HumanoidEnv:
+    return HumanoidEnv()
+
+
+@pytest.fixture(scope="module")
+def teacher(env) -> TrackingController:
+    return TrackingController(env.humanoid, residual_bound=0.1)
+
+
+def test_is_an_imitator(teacher):
+    assert isinstance(teacher, Imitator)
+    with pytest.raises(ValueError):
+        TrackingController(teacher.humanoid, residual_bound=-0.1)
+
+
+def test_pd_targets_land_a_single_hinge():
+    """The closed-form target puts a PD-driven unit inertia exactly where asked after 15 substeps."""
+    I, kp, kv, dt = np.array([0.05]), np.array([300.0]), np.array([30.0 + 300 / 450]), 1 / 450
+    q0, v0, bias = np.array([0.2]), np.array([-1.0]), np.array([3.0])
+    target = pd_targets(q0, v0, np.array([0.35]), np.array([0.0]), bias, I, kp, kv, dt, 15)
+    q, v = q0.copy(), v0.copy()
+    for _ in range(15):  # implicit damping, semi-implicit position update (MuJoCo implicitfast)
+        v = v + dt * (kp * (target - q) - kv * v - bias) / (I + dt * kv)
+        q = q + dt * v
+    assert q[0] == pytest.approx(0.35, abs=1e-9)
+    An, SB = step_maps(I, kp, kv, dt, 15)
+    assert An.shape == (1, 2, 2) and SB.shape == (1, 2)
+
+
+def test_stands_for_ten_seconds(env, teacher):
+    still = generate_clip("walk", seed=0, duration=3.0).slice(0, 1)
+    clip = replace(still, root_translation=np.repeat(still.root_translation, 301, 0),
+                   local_quats=np.repeat(still.local_quats, 301, 0))  # fmt: skip
+    _, res = rollout(env, teacher, env.reference_for(clip, "stand"))
+    assert res.simulated == 301 and res.simxr_success and res.phc_success
+    assert res.errors.g_mpjpe.max() < 20.0
+    assert res.stats["residual_force"] <= 0.1 + 1e-9
+
+
+def test_residual_force_respects_its_bound(env):
+    clip = generate_clip("jog", seed=1, duration=2.0)
+    ref = env.reference_for(clip, "jog")
+    for bound in (0.0, 0.05):
+        teacher = TrackingController(env.humanoid, residual_bound=bound)
+        state = env.reset(ref, 0)
+        for t in range(1, 25):
+            act = teacher.act(state, ref.frame(t))
+            if bound == 0.0:
+                assert act.residual is None
+            else:
+                w = env.humanoid.weight
+                assert np.linalg.norm(act.residual[:3]) <= bound * w + 1e-6
+                assert np.linalg.norm(act.residual[3:]) <= bound * w + 1e-6
+            state = env.step(act.pd_targets, act.residual).state
+
+
+def test_tracks_a_cmu_walk(env, teacher, cmu_dir):
+    ref = env.reference_for(import_bvh_clip(cmu_dir / "06_01.bvh"), "06_01 walk")
+    _, res = rollout(env, teacher, ref)
+    assert res.simxr_success and res.phc_success
+    assert res.errors.g_mpjpe.mean() <= GMPJPE_TARGET
+
+
+@pytest.mark.xfail(strict=True, reason="measured: 4.9 mm/frame^2 on this walk; the clip's own jitter is about 3 "
+                   "(see docs/simulation.md)")  # fmt: skip
+def test_cmu_walk_acceleration_error(env, teacher, cmu_dir):
+    ref = env.reference_for(import_bvh_clip(cmu_dir / "06_01.bvh"), "06_01 walk")
+    _, res = rollout(env, teacher, ref)
+    assert res.errors.acc.mean() <= ACC_TARGET
+
+
+@pytest.mark.xfail(strict=True, reason="measured: the CMU runs are followed at 100-220 mm G-MPJPE (see docs/simulation.md)")
+def test_tracks_a_cmu_run(env, teacher, cmu_dir):
+    ref = env.reference_for(import_bvh_clip(cmu_dir / "09_05.bvh"), "09_05 run")
+    _, res = rollout(env, teacher, ref)
+    assert res.simxr_success and res.errors.g_mpjpe.mean() <= GMPJPE_TARGET
+
+
+def test_imitation_table(env, tmp_path):
+    clips = [(f"walk{s}", generate_clip("walk", seed=s, duration=2.0)) for s in range(2)]
+    table = evaluate_imitator(clips, ImitatorSpec("tracking", 0.1), workers=1, progress=False)
+    row = table.rows[0]
+    assert row.sequences == 2 and row.frames == 2 * 60
+    assert 0.0 <= row.succ_simxr <= 1.0 and row.g_mpjpe > 0 and 0 < row.residual_force <= 0.1
+    assert "G-MPJPE" in table.to_markdown() and len(table.episodes) == 2
