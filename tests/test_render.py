@@ -125,11 +125,13 @@ def frames(body):
 def test_labels_agree_with_pixels(body, frames):
     rig, posed, _, rendered, _ = frames
     counts = {"visible": 0, "occluded": 0, "out": 0}
+    grid = np.stack(np.meshgrid(np.arange(160.0), np.arange(120.0)), -1)
+    valid_of = {cam.label: valid_pixels_and_rays(cam.camera, grid)[1] for cam in rig.cameras}
     for t, cams in rendered:
         for cam in rig.cameras:
             cf = cams[cam.label]
             lab = cf.labels
-            _, valid = valid_pixels_and_rays(cam.camera, np.stack(np.meshgrid(np.arange(160.0), np.arange(120.0)), -1))
+            valid = valid_of[cam.label]
             assert (cf.image[~valid] == 0).all()  # black outside the valid region
             uv = np.rint(lab.uv).astype(int)
             for j in range(24):

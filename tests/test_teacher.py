@@ -85,7 +85,7 @@ def test_tracks_a_cmu_walk(env, teacher, cmu_dir):
     assert res.errors.g_mpjpe.mean() <= GMPJPE_TARGET
 
 
-@pytest.mark.xfail(strict=True, reason="measured: 4.9 mm/frame^2 on this walk; the clip's own jitter is about 3 "
+@pytest.mark.xfail(strict=True, reason="measured: 5.1 mm/frame^2 on this walk; the clip's own jitter is about 3 "
                    "(see docs/simulation.md)")  # fmt: skip
 def test_cmu_walk_acceleration_error(env, teacher, cmu_dir):
     ref = env.reference_for(import_bvh_clip(cmu_dir / "06_01.bvh"), "06_01 walk")
@@ -93,7 +93,7 @@ def test_cmu_walk_acceleration_error(env, teacher, cmu_dir):
     assert res.errors.acc.mean() <= ACC_TARGET
 
 
-@pytest.mark.xfail(strict=True, reason="measured: the CMU runs are followed at 100-220 mm G-MPJPE (see docs/simulation.md)")
+@pytest.mark.xfail(strict=True, reason="measured: 98 mm G-MPJPE on this run, 100-220 mm on the others (see docs/simulation.md)")
 def test_tracks_a_cmu_run(env, teacher, cmu_dir):
     ref = env.reference_for(import_bvh_clip(cmu_dir / "09_05.bvh"), "09_05 run")
     _, res = rollout(env, teacher, ref)

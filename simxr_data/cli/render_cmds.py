@@ -23,7 +23,7 @@ def _size(ctx, param, value):
     return (w, h)
 
 
-@click.command("render")
+@click.command("render", short_help="Render a worn headset's camera views into MCAP shards.")
 @click.option("--rig", default="quest2", show_default=True, help="quest2, aria, unrealego or a rig YAML file.")
 @click.option("--motions", default="builtin", show_default=True,
               help="A motion library folder (simxr-data import) or 'builtin' (generated in memory).")
@@ -76,7 +76,7 @@ def render_command(rig, motions, out, sequences, frames_per_sequence, workers, s
     )
 
 
-@click.command("verify")
+@click.command("verify", short_help="Check every shard of a rendered dataset.")
 @click.argument("folder", type=click.Path(path_type=Path))
 def verify_command(folder):
     """Check every shard of a dataset folder; exit 1 and name the bad shards if any."""
@@ -93,7 +93,7 @@ def verify_command(folder):
         sys.exit(1)
 
 
-@click.command("preview")
+@click.command("preview", short_help="Contact sheet (and video) of a rendered dataset.")
 @click.argument("folder", type=click.Path(path_type=Path))
 @click.option("--sequence", default=None, help="Sequence id [the first].")
 @click.option("--out", type=click.Path(path_type=Path), default=None, help="PNG to write [FOLDER/preview.png].")

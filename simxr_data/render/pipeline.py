@@ -14,9 +14,8 @@ headset itself is not drawn, so it occludes nothing.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
+from dataclasses import dataclass
 
 import cv2
 import numpy as np
