@@ -1,0 +1,1 @@
+"""Click commands of simxr-bench, registered in simxr_bench.cli."""

@@ -1,0 +1,1 @@
+"""Evaluation: rolling imitators through motions and tabulating the metrics."""

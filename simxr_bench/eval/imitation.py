@@ -15,6 +15,7 @@ import time
 from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 
+import mujoco
 import numpy as np
 from tqdm import tqdm
 
@@ -147,6 +148,9 @@ _WORKER: dict = {}
 
 
 def _init_worker(spec: ImitatorSpec, rig: str | None) -> None:
+    # A diverging episode is detected (HumanoidEnv.unstable) and scored as a failure;
+    # MuJoCo's own "simulation is unstable" lines would only clutter the table.
+    mujoco.set_mju_user_warning(lambda message: None)
     humanoid = humanoid_for()
     _WORKER["env"] = HumanoidEnv(humanoid, rig)
     _WORKER["imitator"] = spec.build(humanoid)

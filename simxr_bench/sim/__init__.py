@@ -1,0 +1,1 @@
+"""Simulation: the MuJoCo humanoid, reference motions, the environment, features."""

@@ -1,0 +1,1 @@
+"""Imitators: the Imitator interface, the default tracking teacher, the PPO imitator."""

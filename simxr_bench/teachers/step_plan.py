@@ -58,8 +58,9 @@ def blend(a_pos: np.ndarray, a_vel: np.ndarray, velocity_weight: float) -> np.nd
 
 
 def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray, plan_qvel: np.ndarray, h: float,
-                      hinge_weight: float, root_weight: float) -> np.ndarray:  # fmt: skip
-    """The planned acceleration [75] (module doc); ``*_weight`` are w for hinges and root."""
+                      hinge_weight: float, root_weight: float, root_xy_weight: float | None = None) -> np.ndarray:  # fmt: skip
+    """The planned acceleration [75] (module doc); ``*_weight`` are w for the hinges, the
+    root and (if given) the root's horizontal position apart."""
     a = np.empty(NV)
     shape = (NUM_HINGE_JOINTS, 3)
     q1, flip = nearest_equivalent(plan_qpos[HINGE_QPOS].reshape(shape), qpos[HINGE_QPOS].reshape(shape))
@@ -68,6 +69,9 @@ def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray,
     a[HINGE_DOF] = blend(2.0 * (q1.reshape(-1) - qpos[HINGE_QPOS] - vh * h) / (h * h), (v1 - vh) / h, hinge_weight)
     a[:3] = blend(2.0 * (plan_qpos[:3] - qpos[:3] - qvel[:3] * h) / (h * h), (plan_qvel[:3] - qvel[:3]) / h,
                   root_weight)  # fmt: skip
+    if root_xy_weight is not None:
+        a[:2] = blend(2.0 * (plan_qpos[:2] - qpos[:2] - qvel[:2] * h) / (h * h), (plan_qvel[:2] - qvel[:2]) / h,
+                      root_xy_weight)  # fmt: skip
     q0 = qpos[3:7] / np.linalg.norm(qpos[3:7])
     rel = quat_mul(q0 * np.array([1.0, -1.0, -1.0, -1.0]), plan_qpos[3:7] / np.linalg.norm(plan_qpos[3:7]))
     w1 = quat_apply(rel, plan_qvel[3:6])  # reference angular velocity in the simulated Pelvis axes

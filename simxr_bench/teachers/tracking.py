@@ -51,6 +51,7 @@ class TrackingGains:
 
     velocity_weight: float = 0.5  # hinges: w of step_plan (0.5 = deadbeat)
     root_velocity_weight: float = 1.0  # Pelvis: w of step_plan
+    root_xy_velocity_weight: float | None = None  # Pelvis horizontal position apart (None: as above)
     plant_feet: bool = True  # step 2 on or off
     plant_root_weight: float = 100.0  # Pelvis weight (x its mass) in step 2: the legs give way
     stance_gap: float = 0.01  # m, step 2's stance test
@@ -128,7 +129,7 @@ class TrackingController(Imitator):
         h, g = self.h, self.gains
         # 1. plan
         a = step_acceleration(state.qpos, state.qvel, reference_next.plan_qpos, reference_next.qvel, h,
-                              g.velocity_weight, g.root_velocity_weight)  # fmt: skip
+                              g.velocity_weight, g.root_velocity_weight, g.root_xy_velocity_weight)  # fmt: skip
         # 2. ground contacts of the current state; stance feet stay planted
         dc = self._d_contact
         dc.qpos[:] = state.qpos

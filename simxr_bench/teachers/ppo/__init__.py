@@ -1,0 +1,1 @@
+"""The PPO imitator: policy and checkpoints, reward, trainer, Imitator wrapper."""
