@@ -18,7 +18,7 @@ from mcap.reader import make_reader
 
 from ..errors import InputError
 from .index import read_dataset_json, read_index
-from .writer import sha256_file
+from ..library import sha256_file
 
 
 @dataclass

@@ -10,7 +10,6 @@ chunk. A metadata record ``simxr.shard`` lists the shard's sequences.
 
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 from dataclasses import dataclass
@@ -21,6 +20,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
 from ..atomic import temporary_sibling
+from ..library import sha256_file
 from .messages import JSON_SCHEMAS, JSON_TOPICS, json_bytes
 
 SHARD_METADATA = "simxr.shard"
@@ -35,14 +35,6 @@ class ShardInfo:
     sha256: str
     messages: int
     sequences: tuple[dict, ...]
-
-
-def sha256_file(path: str | Path) -> str:
-    h = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            h.update(block)
-    return h.hexdigest()
 
 
 class ShardWriter:
