@@ -212,7 +212,22 @@ def rig_from_aria_calibration(
     about 2 mm). The mount puts the CPF at the eyes (:data:`EYES_IN_HEAD_M`).
     """
     path = Path(path)
-    doc = read_calibration_record(path, record)
+    return rig_from_calibration_doc(read_calibration_record(path, record), path, cameras, subtype,
+                                    name, f"{path.name} (record {record}) by simxr-data rig import-aria")  # fmt: skip
+
+
+def rig_from_calibration_doc(
+    doc: dict[str, Any],
+    path: str | Path,
+    cameras: Sequence[str] = DEFAULT_CAMERAS,
+    subtype: str | None = None,
+    name: str | None = None,
+    origin_text: str | None = None,
+) -> Rig:
+    """As :func:`rig_from_aria_calibration`, from a parsed calibration dict (e.g. the
+    ``calib_json`` tag of a VRS file); ``path`` names the source in errors, ``origin_text``
+    in the rig's ``source`` text."""
+    path = Path(path)
     info = doc.get("DeviceClassInfo") or {}
     if info.get("DeviceClass", "Aria") != "Aria":
         raise InputError(
@@ -270,7 +285,7 @@ def rig_from_aria_calibration(
             f"{', '.join(cameras)} with the exact parameters of its {kind} calibration."
         ),
         source=(
-            f"Imported from {path.name} (record {record}) by simxr-data rig import-aria. "
+            f"Imported from {origin_text or path.name}. "
             f"Headset frame = CPF, T_device_cpf from Aria Gen1 CAD extrinsics for {subtype} "
             f"(subtype {subtype_from}), as projectaria_tools defines it. "
             f"Camera serials: {serials}. Mount: CPF at the eyes of the default body, "

@@ -36,6 +36,7 @@ from scipy.spatial.transform import Rotation
 
 from .atomic import atomic_path
 from .cameras import CameraModel, CameraParameterError, make_camera
+from .cameras.rotate import turn_camera
 from .errors import InputError
 from .rotations import rotmat_to_quat
 from .skeleton import DEFAULT_SKELETON, JOINT_INDEX
@@ -51,6 +52,7 @@ QUATERNION_TOLERANCE = 1e-6  # | |q| - 1 | allowed in a file
 MAX_HEADSET_OFFSET_M = 0.3  # the headset must sit on the head
 MAX_CAMERA_OFFSET_M = 0.5  # cameras must sit on the headset
 BODY_VIEW_MARGIN_RAD = math.radians(60.0)  # see check_camera_sees_body
+_ANY_CAMERA = make_camera("pinhole", [1.0, 1.0, 0.0, 0.0], [1, 1])  # for turn_camera's rotation only
 
 
 # ------------------------------------------------------------------ transforms
@@ -141,6 +143,30 @@ class Rig:
     def rescaled(self, size: tuple[int, int]) -> Rig:
         """All cameras resampled to ``size`` (e.g. ``render.size`` or ``render.output_size``)."""
         return replace(self, cameras=tuple(c.rescaled(size) for c in self.cameras))
+
+
+# ------------------------------------------------------------------ upright images
+def upright_turns(T_headset_camera: np.ndarray) -> int:
+    """Clockwise quarter turns that make a camera's image rows run down: the turned
+    image's +v axis nearest the headset's down (-y). Aria's SLAM cameras are mounted
+    sideways (image +u points down), so their images need one turn."""
+    down = np.array([0.0, -1.0, 0.0])
+    scores = [float(down @ (T_headset_camera[:3, :3] @ turn_camera(_ANY_CAMERA, k)[1].T)[:, 1]) for k in range(4)]
+    return int(np.argmax(scores))
+
+
+def upright_rig(rig: Rig) -> tuple[Rig, dict[str, int]]:
+    """``rig`` with every camera's image turned upright (exact models, see
+    :mod:`simxr_data.cameras.rotate`), and the clockwise quarter turns per camera label."""
+    cameras, turns = [], {}
+    for c in rig.cameras:
+        k = upright_turns(c.T_headset_camera)
+        camera, R = turn_camera(c.camera, k)
+        T = c.T_headset_camera.copy()
+        T[:3, :3] = T[:3, :3] @ R.T
+        cameras.append(RigCamera(c.label, camera, T))
+        turns[c.label] = k
+    return replace(rig, cameras=tuple(cameras)), turns
 
 
 # ------------------------------------------------------------------ body check

@@ -301,3 +301,35 @@ def test_bad_parameters_name_the_field():
     with pytest.raises(CameraParameterError, match="focal"):
         make_camera("kb4", [-240, 240, 320, 240, 0, 0, 0, 0], (640, 480))
     assert set(MODELS) == {"pinhole", "kb4", "fisheye624", "fisheye62"}
+
+
+# ------------------------------------------------------------------ quarter turns
+@pytest.mark.parametrize("rig_name", ["quest2", "aria", "unrealego"])
+def test_turned_camera_is_exact(rig_name):
+    """A turned model projects every point where the original's pixel lands after the turn,
+    and agrees on validity, for 0-3 clockwise quarter turns (all models of the shipped rigs)."""
+    from simxr_data.cameras.rotate import turn_camera, turn_pixels
+    from simxr_data.rig import load_rig
+
+    rng = np.random.default_rng(4)
+    p = rng.normal(size=(2000, 3))
+    p[:, 2] = np.abs(p[:, 2]) + 0.05
+    for c in load_rig(rig_name).cameras:
+        cam = c.camera
+        for k in range(4):
+            turned, R = turn_camera(cam, k)
+            assert turned.size == (cam.size if k % 2 == 0 else cam.size[::-1])
+            expect = turn_pixels(cam.project(p), cam.size, k)
+            assert np.abs(turned.project(p @ R.T) - expect).max() < 1e-9
+            assert (turned.valid(p @ R.T) == cam.valid(p)).all()
+
+
+def test_turned_image_matches_turned_pixels():
+    from simxr_data.cameras.rotate import turn_image, turn_pixels
+
+    image = np.arange(6 * 4, dtype=np.uint8).reshape(4, 6)  # 6 wide, 4 high
+    for k in range(4):
+        turned = turn_image(image, k)
+        for u, v in ((0, 0), (5, 1), (2, 3)):
+            u2, v2 = turn_pixels(np.array([u, v]), (6, 4), k).astype(int)
+            assert turned[v2, u2] == image[v, u]

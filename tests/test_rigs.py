@@ -355,3 +355,30 @@ def test_cli_show_check_and_import(tmp_path):
             rig_group, ["import-aria", str(ARIA_JSON), "--out", str(out), "--camera", "camera-xyz"]
         )
         assert result.exit_code == 2 and "error:" in result.output
+
+
+def test_upright_rig_turns_aria_once_and_keeps_geometry():
+    """Aria's SLAM images are sideways (+u points down): one clockwise turn makes +v point
+    down; the turned cameras see every point where the originals do."""
+    from simxr_data.rig import upright_rig
+
+    rig = load_rig("aria")
+    upright, turns = upright_rig(rig)
+    assert turns == {"camera-slam-left": 1, "camera-slam-right": 1}
+    for before, after in zip(rig.cameras, upright.cameras):
+        assert after.camera.size == (480, 640)
+        assert after.T_headset_camera[1, 1] < -0.5  # image +v along headset -y (down)
+        assert np.allclose(after.T_headset_camera[:3, 3], before.T_headset_camera[:3, 3])
+        p_headset = np.array([[0.1, -0.3, 0.4], [-0.2, -0.5, 0.3]])
+
+        def pix(c):
+            T = np.linalg.inv(c.T_headset_camera)
+            return c.camera.project(p_headset @ T[:3, :3].T + T[:3, 3])
+
+        assert np.allclose(pix(after), turn_pixels_cw(pix(before), before.camera.size), atol=1e-9)
+
+
+def turn_pixels_cw(uv, size):
+    from simxr_data.cameras.rotate import turn_pixels
+
+    return turn_pixels(uv, size, 1)

@@ -46,17 +46,28 @@ class FitReport:
 
 
 def resample_joints(seq: AdtSequence, fps: float) -> tuple[np.ndarray, np.ndarray]:
-    """Joints at ``fps`` over the skeleton/trajectory overlap: (t_ns [T], joints [T, 51, 3]).
-
-    Linear interpolation in time; a sample is NaN if either neighbour is.
-    """
+    """Joints at ``fps`` over the skeleton/trajectory overlap: (t_ns [T], joints [T, 51, 3])."""
     start, stop = seq.overlap_ns()
-    t = start + np.arange(int((stop - start) * 1e-9 * fps) + 1) * (1e9 / fps)
-    idx = np.clip(np.searchsorted(seq.skeleton_t_ns, t, side="right") - 1, 0, len(seq.skeleton_t_ns) - 2)
-    t0, t1 = seq.skeleton_t_ns[idx], seq.skeleton_t_ns[idx + 1]
-    w = ((t - t0) / np.maximum(t1 - t0, 1))[:, None, None]
+    t = (start + np.arange(int((stop - start) * 1e-9 * fps) + 1) * (1e9 / fps)).astype(np.int64)
+    return t, joints_at(seq, t)
+
+
+def joints_at(seq: AdtSequence, t_ns: np.ndarray, hold_ns: int = 0) -> np.ndarray:
+    """Skeleton joints [T, 51, 3] at times ``t_ns`` [T] (device time).
+
+    Linear interpolation between the skeleton's samples (NaN if either neighbour
+    is); up to ``hold_ns`` before the first or after the last sample the end sample
+    is held; further out the joints are NaN.
+    """
+    ts = seq.skeleton_t_ns
+    t = np.asarray(t_ns, dtype=np.int64)
+    tc = np.clip(t, ts[0], ts[-1])
+    idx = np.clip(np.searchsorted(ts, tc, side="right") - 1, 0, len(ts) - 2)
+    t0, t1 = ts[idx], ts[idx + 1]
+    w = ((tc - t0) / np.maximum(t1 - t0, 1))[:, None, None]
     joints = (1 - w) * seq.joints[idx] + w * seq.joints[idx + 1]
-    return t.astype(np.int64), joints
+    joints[(t < ts[0] - hold_ns) | (t > ts[-1] + hold_ns)] = np.nan
+    return joints
 
 
 def valid_runs(joints: np.ndarray, min_frames: int) -> list[tuple[int, int]]:

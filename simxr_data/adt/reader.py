@@ -138,3 +138,27 @@ def _read_trajectory(path: Path) -> tuple[np.ndarray, np.ndarray]:
     T[:, :3, :3] = ADT_TO_WORLD @ Rotation.from_quat(values[:, 4:8]).as_matrix()
     T[:, :3, 3] = values[:, 1:4] @ ADT_TO_WORLD.T
     return t_ns, T
+
+
+def device_poses_at(seq: AdtSequence, t_ns: np.ndarray, hold_ns: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``T_world_device`` [T, 4, 4] at times ``t_ns`` [T] and whether each is known [T].
+
+    Translation interpolated linearly, rotation by slerp; up to ``hold_ns``
+    outside the trajectory the end pose is held; further out unknown (identity).
+    """
+    from scipy.spatial.transform import Slerp
+
+    ts, T = seq.device_t_ns, seq.T_world_device
+    t = np.asarray(t_ns, dtype=np.int64)
+    known = (t >= ts[0] - hold_ns) & (t <= ts[-1] + hold_ns)
+    tc = np.clip(t, ts[0], ts[-1]).astype(np.float64)
+    out = np.tile(np.eye(4), (len(t), 1, 1))
+    if len(ts) == 1:
+        out[:] = T[0]
+    else:
+        tf = ts.astype(np.float64)
+        out[:, :3, :3] = Slerp(tf, Rotation.from_matrix(T[:, :3, :3]))(tc).as_matrix()
+        for k in range(3):
+            out[:, k, 3] = np.interp(tc, tf, T[:, k, 3])
+    out[~known] = np.eye(4)
+    return out, known

@@ -8,8 +8,8 @@ from __future__ import annotations
 
 import click
 
+from .adt_cmds import adt_shards_command, fit_smpl_command
 from .base import SimxrGroup
-from .adt_cmds import fit_smpl_command
 from .motion_cmds import import_command, info_command
 from .render_cmds import preview_command, render_command, verify_command
 from .rig_cmds import rig_group
@@ -28,6 +28,7 @@ def main() -> None:
 main.add_command(import_command)
 main.add_command(info_command)
 main.add_command(fit_smpl_command)
+main.add_command(adt_shards_command)
 
 main.add_command(rig_group)
 

@@ -3,13 +3,15 @@
 from __future__ import annotations
 
 import os
+import sys
 from pathlib import Path
 
 import click
 
 from ..adt.fit import FitConfig
 from ..adt.pipeline import ADT_MIN_FRAMES, fit_adt
-from ..motion import CANONICAL_FPS
+from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
+from .base import size_option
 
 
 @click.command("fit-smpl", short_help="Fit SMPL-24 to Aria Digital Twin skeletons into a motion library.")
@@ -38,3 +40,58 @@ def fit_smpl_command(path, out, workers, fps, min_frames, iterations):
     rate = report.fitted_frames / report.seconds if report.seconds else 0.0
     click.echo(f"{report.sequences} ADT sequences, {report.fitted_frames} frames fitted, {report.added} clips added "
                f"to {out} [{report.seconds:.1f} s, {rate:.0f} frames/s]")
+
+
+@click.command("adt-shards", short_help="Write ADT sequences (real SLAM images, fitted bodies) as dataset shards.")
+@click.argument("path", type=click.Path(path_type=Path))
+@click.option("--rig", default="aria", show_default=True,
+              help="The Aria rig whose mount (head -> headset) and output size apply; the camera calibration "
+                   "always comes from each sequence's video.vrs.")  # fmt: skip
+@click.option("--out", required=True, type=click.Path(path_type=Path), help="Dataset folder (created; re-run to resume).")
+@click.option("--output-size", callback=size_option, default=None,
+              help="Stored WxH of the upright images [the rig's output size turned: 120x160].")
+@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the train/test split by sequence.")
+@click.option("--test-fraction", default=0.2, show_default=True, type=click.FloatRange(0.0, 1.0))
+@click.option("--workers", default=min(2, os.cpu_count() or 1), show_default=True, type=click.IntRange(1),
+              help="ADT sequences processed in parallel (one process each).")
+@click.option("--min-frames", default=ADT_MIN_FRAMES, show_default=True, type=click.IntRange(1),
+              help="Shortest run of tracked frames kept.")
+@click.option("--max-frames", default=MAX_SEQUENCE_FRAMES, show_default=True, type=click.IntRange(2),
+              help="Longer runs are split into sequences of at most this many frames.")
+@click.option("--iterations", default=FitConfig.adam_iters, show_default=True, type=click.IntRange(1),
+              help="Adam iterations per fitting window (L-BFGS follows).")
+def adt_shards_command(path, rig, out, output_size, seed, test_fraction, workers, min_frames, max_frames, iterations):
+    """Turn Aria Digital Twin sequences into the shard format of `simxr-data render`.
+
+    PATH is one ADT sequence folder or a folder of them. Per frame: both SLAM
+    images from video.vrs (turned upright, resized), the device pose as the
+    headset pose, the VRS calibration, the SMPL-24 body fitted to the ADT
+    skeleton as ground truth, in-frame flags of its joints. Open the result with
+    simxr_data.Dataset, check it with `simxr-data verify`.
+    """
+    from tqdm import tqdm
+
+    from ..adt.shards import AdtShardConfig, write_adt_shards
+
+    cfg = AdtShardConfig(path=path, out=out, rig=rig, output_size=output_size, seed=seed, test_fraction=test_fraction,
+                         min_frames=min_frames, max_frames=max_frames, fit=FitConfig(adam_iters=iterations),
+                         workers=workers, command=tuple(sys.argv))  # fmt: skip
+    bar: list[tqdm] = []
+
+    def progress(name: str, total: int) -> None:
+        if not name:
+            bar.append(tqdm(total=total, unit="sequence", desc="ADT sequences"))
+            return
+        bar[0].update(1)
+        bar[0].set_postfix_str(name)
+
+    try:
+        report = write_adt_shards(cfg, progress)
+    finally:
+        if bar:
+            bar[0].close()
+    for item in report.skipped:
+        click.echo(f"warning: skipped {item}", err=True)
+    click.echo(f"{report.adt_sequences} ADT sequences -> {report.sequences} sequences, {report.frames} frames in "
+               f"{report.out} ({report.shards_written} shards written, {report.shards_kept} kept) "
+               f"[{report.seconds:.1f} s]")  # fmt: skip

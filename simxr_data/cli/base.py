@@ -18,3 +18,16 @@ class SimxrGroup(click.Group):
         except InputError as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(2)
+
+
+def size_option(ctx, param, value):
+    """click callback: ``WIDTHxHEIGHT`` -> (width, height), None stays None."""
+    if value is None:
+        return None
+    try:
+        w, h = (int(v) for v in value.lower().split("x"))
+    except ValueError:
+        raise click.BadParameter(f"expected WIDTHxHEIGHT, e.g. 640x480; got {value!r}") from None
+    if w <= 0 or h <= 0:
+        raise click.BadParameter("width and height must be positive")
+    return (w, h)

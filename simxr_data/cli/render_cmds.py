@@ -9,18 +9,7 @@ import click
 
 from ..body import BODY_MODELS
 from ..randomize.sampler import RANDOMIZE_MODES
-
-
-def _size(ctx, param, value):
-    if value is None:
-        return None
-    try:
-        w, h = (int(v) for v in value.lower().split("x"))
-    except ValueError:
-        raise click.BadParameter(f"expected WIDTHxHEIGHT, e.g. 640x480; got {value!r}") from None
-    if w <= 0 or h <= 0:
-        raise click.BadParameter("width and height must be positive")
-    return (w, h)
+from .base import size_option as _size
 
 
 @click.command("render", short_help="Render a worn headset's camera views into MCAP shards.")

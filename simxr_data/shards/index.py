@@ -31,7 +31,7 @@ DATASET_NAME = "dataset.json"
 FORMAT = "simxr-dataset"
 FORMAT_VERSION = 1
 PACKAGES = ("simxr", "numpy", "torch", "pyrender", "PyOpenGL", "anny", "mcap", "mcap-protobuf-support",
-            "foxglove-schemas-protobuf", "opencv-python-headless", "pyarrow", "trimesh")  # fmt: skip
+            "foxglove-schemas-protobuf", "opencv-python-headless", "pyarrow", "trimesh", "projectaria-tools")  # fmt: skip
 
 INDEX_SCHEMA = pa.schema([
     ("sequence", pa.string()), ("shard", pa.string()), ("frame_start", pa.int64()),
@@ -69,28 +69,40 @@ def read_index(folder: Path) -> list[dict]:
         raise InputError(path, f"cannot read the index: {exc}") from None
 
 
+def topics(cameras: list[str], masks: bool, depth: bool) -> list[str]:
+    """Every topic of a dataset with these cameras (see :mod:`.messages`)."""
+    out = [f"/{c}/{k}" for c in cameras for k in ("image", "calibration", "joints")]
+    out += [f"/{c}/mask" for c in cameras] if masks else []
+    out += [f"/{c}/depth" for c in cameras] if depth else []
+    return out + ["/headset/pose", "/tf", "/body/joints", "/body/state", "/visibility", "/randomization", "/sequence"]
+
+
+def describe_dataset(rig, render_size, output_size, masks: bool, depth: bool, command, config: dict,
+                     config_hash: str, complete: bool, sequences: int, frames: int, shards: int,
+                     **extra: Any) -> dict[str, Any]:  # fmt: skip
+    """The dataset.json contents (see the module doc); ``extra`` adds source-specific keys."""
+    from .frames import messages_per_frame
+
+    labels = list(rig.labels)
+    return {
+        "format": FORMAT, "format_version": FORMAT_VERSION, "complete": complete,
+        "rig": rig_to_dict(rig), "render_size": list(render_size), "output_size": list(output_size),
+        "cameras": labels, "topics": topics(labels, masks, depth),
+        "messages_per_frame": messages_per_frame(len(labels), masks, depth),
+        "command": list(command), "config": config, "config_hash": config_hash,
+        "packages": package_versions(), "sequences": sequences, "frames": frames, "shards": shards, **extra,
+    }  # fmt: skip
+
+
 def dataset_json(plan, complete: bool, sequences: int = 0, frames: int = 0, shards: int = 0) -> dict[str, Any]:
     """The dataset.json contents for a :class:`~simxr_data.render.plan.DatasetPlan`."""
     from dataclasses import asdict
 
-    from .frames import messages_per_frame
-
     cfg = plan.config
     config = {k: (str(v) if isinstance(v, Path) else v) for k, v in asdict(cfg).items()
               if k not in ("out", "progress", "command", "workers")}  # fmt: skip
-    labels = list(plan.rig.labels)
-    topics = [f"/{c}/{k}" for c in labels for k in ("image", "calibration", "joints")]
-    topics += [f"/{c}/mask" for c in labels] if cfg.masks else []
-    topics += [f"/{c}/depth" for c in labels] if cfg.depth else []
-    topics += ["/headset/pose", "/tf", "/body/joints", "/body/state", "/visibility", "/randomization", "/sequence"]
-    return {
-        "format": FORMAT, "format_version": FORMAT_VERSION, "complete": complete,
-        "rig": rig_to_dict(plan.rig), "render_size": list(plan.render_size),
-        "output_size": list(plan.output_size), "cameras": labels, "topics": topics,
-        "messages_per_frame": messages_per_frame(len(labels), cfg.masks, cfg.depth),
-        "command": list(cfg.command), "config": config, "config_hash": plan.config_hash,
-        "packages": package_versions(), "sequences": sequences, "frames": frames, "shards": shards,
-    }  # fmt: skip
+    return describe_dataset(plan.rig, plan.render_size, plan.output_size, cfg.masks, cfg.depth, cfg.command,
+                            config, plan.config_hash, complete, sequences, frames, shards)  # fmt: skip
 
 
 def write_dataset_json(folder: Path, content: dict) -> None:
@@ -111,3 +123,26 @@ def read_dataset_json(folder: Path) -> dict:
         raise InputError(path, f"format version {data['format_version']} is newer than this toolkit's "
                                f"{FORMAT_VERSION}; upgrade simxr")  # fmt: skip
     return data
+
+
+def prepare_dataset_folder(out: Path, config_hash: str, description: dict) -> Path:
+    """Create or check a dataset folder before writing shards into it; returns it.
+
+    A new or empty folder is taken; a folder holding a dataset written with the same
+    arguments (``config_hash``) is resumed; anything else is refused. Leftover temporary
+    files of a killed run are removed and ``description`` (``complete: false``) written.
+    """
+    out = Path(out)
+    if out.exists() and not out.is_dir():
+        raise InputError(out, "output exists and is not a folder")
+    if out.is_dir() and any(out.iterdir()):
+        if not (out / DATASET_NAME).exists():
+            raise InputError(out, "output folder is not empty and holds no dataset; choose an empty or new folder")
+        if read_dataset_json(out).get("config_hash") != config_hash:
+            raise InputError(out / DATASET_NAME, "this folder holds a dataset written with other arguments; "
+                                                 "re-run with the same arguments to resume, or choose another --out")  # fmt: skip
+    out.mkdir(parents=True, exist_ok=True)
+    for tmp in out.glob(".*.tmp"):
+        tmp.unlink()
+    write_dataset_json(out, description)
+    return out

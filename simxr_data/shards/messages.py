@@ -141,6 +141,14 @@ def annotations_message(t_ns: int, uv: np.ndarray, in_frame: np.ndarray, visible
     return ImageAnnotations(points=groups)
 
 
+def sequence_cameras(rig) -> dict[str, dict]:
+    """The exact camera models and poses of a rig (at the stored image size), as the
+    /sequence message lists them."""
+    return {c.label: {"model": c.camera.name, "params": list(c.camera.params), "image_size": list(c.camera.size),
+                      "max_ray_angle": c.camera.max_ray_angle, "valid_radius": c.camera.valid_radius,
+                      "T_headset_camera": np.asarray(c.T_headset_camera)} for c in rig.cameras}  # fmt: skip
+
+
 def json_bytes(payload: dict[str, Any]) -> bytes:
     """Compact, deterministic JSON (floats as Python writes them)."""
     return json.dumps(payload, separators=(",", ":"), sort_keys=True, default=_plain).encode("utf-8")

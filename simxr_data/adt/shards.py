@@ -1,0 +1,343 @@
+"""``adt-shards``: ADT sequences as dataset shards, in the format of ``simxr-data render``.
+
+Per ADT sequence folder (one shard, ``shard-NNNNN.mcap``, NNNNN its place in
+the sorted list of folders):
+
+1. **Frames** are the SLAM captures of ``video.vrs`` (30 Hz, both cameras
+   together) inside the time the skeleton and the device trajectory cover
+   (an end sample is held for up to one skeleton interval).
+2. **Body**: the ADT skeleton interpolated to the capture times and fitted
+   with SMPL-24 (:func:`~simxr_data.adt.fit.fit_sequence`) per run of tracked
+   frames; runs longer than ``max_frames`` are split. Each piece is one
+   sequence of the shard, named as ``fit-smpl`` names its clips
+   (``adt_<sequence>_<run>_<piece>``); its skeleton (fitted bone lengths) is in
+   the /sequence message.
+3. **Headset**: ``T_world_headset = T_world_device @ T_device_cpf`` (ADT's
+   trajectory, the VRS calibration's CPF), the rig's headset frame.
+4. **Images**: monochrome as recorded, turned upright (Aria's SLAM cameras are
+   mounted sideways; one clockwise quarter turn, as SimXR does) and area-
+   resized to the output size (default: the rig's 160x120 turned, i.e. 120
+   wide and 160 high). Camera models: the VRS calibration, turned and rescaled
+   exactly (:mod:`simxr_data.cameras.rotate`).
+5. **Labels**: uv and in-frame flags of the fitted joints from the real
+   calibration. There is no rendered body to depth-test against, so
+   ``visible`` equals ``in_frame`` (the /sequence message says so:
+   ``"visibility": "in_frame"``).
+
+The split is seeded and by ADT sequence (8:2 by default, as the paper).
+/randomization carries no drawn values, only where the frame came from
+(``{"source": "adt", "device_time_ns": ..., "vrs_frame": ...}``). Writing is
+resumable and atomic like ``render``: finished shards are kept, index.parquet
+and dataset.json are written last.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import multiprocessing
+import time
+from collections.abc import Iterator
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from ..cameras.rotate import turn_image
+from ..errors import InputError
+from ..library import assign_split
+from ..motion import MAX_SEQUENCE_FRAMES, MotionClip
+from ..render.labels import CameraLabels, project_joints
+from ..render.pipeline import CameraFrame
+from ..render.timing import StageTimer
+from ..rig import Rig, load_rig, resolve_rig_path, upright_rig
+from ..shards.calibration import calibration_fields
+from ..shards.frames import BodyFrame, write_frame_messages
+from ..shards.index import describe_dataset, prepare_dataset_folder, write_dataset_json, write_index
+from ..shards.messages import frame_time_ns, sequence_cameras
+from ..shards.writer import ShardInfo, ShardWriter, read_shard_info
+from ..skeleton import JOINT_INDEX
+from .correspondence import CORE
+from .fit import FitConfig, fit_sequence
+from .pipeline import ADT_MIN_FRAMES, joints_at, valid_runs
+from .reader import AdtSequence, device_poses_at, find_sequences, read_sequence
+from .vrs import SLAM_STREAMS, SlamRecording, open_slam_recording
+
+HEAD = JOINT_INDEX["Head"]
+PIECES_PER_SEQUENCE = 1000  # sequence index = folder index * this + piece (log times stay unique)
+
+
+@dataclass(frozen=True)
+class AdtShardConfig:
+    """Arguments of :func:`write_adt_shards` (everything but ``out``, ``workers``,
+    ``progress`` and ``command`` enters the dataset's configuration hash)."""
+
+    path: Path
+    out: Path
+    rig: str = "aria"
+    output_size: tuple[int, int] | None = None  # (width, height) upright; None: the rig's, turned
+    seed: int = 0  # split seed
+    test_fraction: float = 0.2
+    min_frames: int = ADT_MIN_FRAMES
+    max_frames: int = MAX_SEQUENCE_FRAMES
+    fit: FitConfig = field(default_factory=FitConfig)
+    workers: int = 2
+    progress: bool = True
+    command: tuple[str, ...] = ()
+
+    def hashed(self) -> dict:
+        d = asdict(self)
+        for k in ("out", "workers", "progress", "command"):
+            d.pop(k)
+        d["path"] = str(Path(self.path).resolve())
+        return d
+
+
+@dataclass
+class AdtShardReport:
+    """What a run did: ADT sequences found, shards written / kept, sequences and frames
+    in the dataset, skipped ADT sequences ("name: reason"), wall seconds."""
+
+    out: Path
+    adt_sequences: int = 0
+    shards_written: int = 0
+    shards_kept: int = 0
+    sequences: int = 0
+    frames: int = 0
+    skipped: list[str] = field(default_factory=list)
+    seconds: float = 0.0
+
+
+# ------------------------------------------------------------------ one ADT sequence
+def _check_rig(rig: Rig, where: Path) -> None:
+    """ADT is recorded with Aria glasses: the rig must name Aria SLAM cameras."""
+    missing = [c for c in rig.labels if c not in SLAM_STREAMS]
+    if missing:
+        raise InputError(where, f"rig {rig.name!r}: camera {missing[0]!r} is not an Aria SLAM camera "
+                                f"({', '.join(SLAM_STREAMS)}); use --rig aria or an Aria rig file")  # fmt: skip
+
+
+def _output_rig(rig: Rig, output_size: tuple[int, int], where: Path) -> tuple[Rig, dict[str, int]]:
+    """``rig``'s cameras turned upright and rescaled to ``output_size``."""
+    rig, turns = upright_rig(rig)
+    w, h = rig.cameras[0].camera.size
+    if abs(output_size[0] / w - output_size[1] / h) > 1e-9:
+        raise InputError(where, f"output size {output_size[0]}x{output_size[1]} is not a uniform scale of the "
+                                f"upright {w}x{h} images; use e.g. {w // 4}x{h // 4}")  # fmt: skip
+    return rig.rescaled(tuple(output_size)), turns
+
+
+def _output_size(cfg: AdtShardConfig, rig: Rig) -> tuple[int, int]:
+    return cfg.output_size or (rig.render.output_size[1], rig.render.output_size[0])
+
+
+def _frames_in_range(seq: AdtSequence, rec: SlamRecording) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """VRS frame indices whose capture time the skeleton and trajectory cover, their
+    joints [T, 51, 3] and device poses [T, 4, 4]."""
+    hold = int(np.median(np.diff(seq.skeleton_t_ns))) if len(seq.skeleton_t_ns) > 1 else 0
+    joints = joints_at(seq, rec.t_ns, hold)
+    T_wd, known = device_poses_at(seq, rec.t_ns, hold)
+    keep = np.flatnonzero(known)
+    return keep, joints[keep], T_wd[keep]
+
+
+def _fps(t_ns: np.ndarray) -> float:
+    """Nominal frame rate of capture times (30 Hz for ADT's SLAM cameras)."""
+    if len(t_ns) < 2:
+        return 30.0
+    return float(round(1e9 / float(np.median(np.diff(t_ns))), 3))
+
+
+def _mean_mount(T_world_head: np.ndarray, T_world_headset: np.ndarray) -> tuple[np.ndarray, float, float]:
+    """The mean ``T_head_headset`` over frames and its spread (m, deg): how the real
+    device sat on the fitted head."""
+    rel = np.einsum("tji,tjk->tik", T_world_head[:, :3, :3], T_world_headset[:, :3, :3])
+    pos = np.einsum("tji,tj->ti", T_world_head[:, :3, :3], T_world_headset[:, :3, 3] - T_world_head[:, :3, 3])
+    rots = Rotation.from_matrix(rel)
+    mean = rots.mean()
+    T = np.eye(4)
+    T[:3, :3], T[:3, 3] = mean.as_matrix(), pos.mean(axis=0)
+    spread_m = float(np.linalg.norm(pos - pos.mean(axis=0), axis=1).max())
+    spread_deg = float(np.degrees((mean.inv() * rots).magnitude().max()))
+    return T, spread_m, spread_deg
+
+
+def _camera_frame(rec: SlamRecording, label: str, vrs_frame: int, turns: int, cam_out, T_wc: np.ndarray,
+                  joints: np.ndarray) -> CameraFrame:  # fmt: skip
+    image = turn_image(rec.image(label, vrs_frame), turns)
+    image = cv2.resize(image, cam_out.size, interpolation=cv2.INTER_AREA)
+    proj = project_joints(joints, T_wc, cam_out, cam_out)
+    labels = CameraLabels(proj.uv, proj.in_frame, proj.in_frame.copy(), np.linalg.norm(proj.points, axis=1))
+    return CameraFrame(image, np.zeros_like(image), None, T_wc, labels)
+
+
+def shard_sequence(folder: Path, shard_path: Path, folder_index: int, split: str, cfg: AdtShardConfig,
+                   mount_rig: Rig) -> ShardInfo:  # fmt: skip
+    """Fit and write one ADT sequence folder as one shard (raises InputError on bad input)."""
+    seq = read_sequence(folder)
+    rec = open_slam_recording(folder, mount_rig.labels)
+    rig_out, turns = _output_rig(rec.rig, _output_size(cfg, mount_rig), rec.path)
+    frames, joints, T_world_device = _frames_in_range(seq, rec)
+    runs = valid_runs(joints, cfg.min_frames)
+    if not runs:
+        raise InputError(folder, f"no run of {cfg.min_frames}+ SLAM frames inside the skeleton's time with all "
+                                 f"joints tracked ({len(frames)} of {len(rec.t_ns)} frames overlap it)")  # fmt: skip
+    T_world_headset = T_world_device @ rec.T_device_cpf
+    calibrations = {c.label: calibration_fields(c.camera) for c in rig_out.cameras}
+    T_headset_cams = {c.label: c.T_headset_camera for c in rig_out.cameras}
+    timer = StageTimer()
+    rows = []
+    with ShardWriter(shard_path) as writer:
+        piece_index = 0
+        for r, (a, b) in enumerate(runs):
+            fit = fit_sequence(joints[a:b], cfg.fit)
+            fps = _fps(rec.t_ns[frames[a:b]])
+            clip = MotionClip(fps, fit.root_translation, fit.local_quats, fit.skeleton, {"source_file": folder.name})
+            for k, piece in enumerate(clip.split_sequences(cfg.max_frames, cfg.min_frames)):
+                offset = a + piece.metadata["frame_offset"]
+                rows.append(_write_piece(writer, piece, fit.residual[offset - a : offset - a + piece.num_frames],
+                                         f"adt_{seq.name}_{r:02d}_{k:03d}", folder_index * PIECES_PER_SEQUENCE + piece_index,
+                                         frames[offset : offset + piece.num_frames], T_world_headset[offset:],
+                                         rec, seq, split, cfg, mount_rig, rig_out, turns, calibrations,
+                                         T_headset_cams, timer))  # fmt: skip
+                piece_index += 1
+        return writer.commit(rows)
+
+
+def _write_piece(writer, clip: MotionClip, residual, sequence_id, index, vrs_frames, T_world_headset, rec, seq,
+                 split, cfg, mount_rig, rig_out, turns, calibrations, T_headset_cams, timer) -> dict:  # fmt: skip
+    positions, rotations = clip.global_transforms()
+    T_world_head = np.tile(np.eye(4), (clip.num_frames, 1, 1))
+    T_world_head[:, :3, :3], T_world_head[:, :3, 3] = rotations[:, HEAD], positions[:, HEAD]
+    mount, spread_m, spread_deg = _mean_mount(T_world_head, T_world_headset[: clip.num_frames])
+    first = writer.messages
+    t0 = frame_time_ns(index, 0, clip.fps)
+    device_t = rec.t_ns[vrs_frames]
+    core = residual[:, CORE]
+    writer.write_json("/sequence", {
+        "sequence": sequence_id, "index": index, "motion_id": seq.name, "activity": "adt", "split": split,
+        "seed": cfg.seed, "frame_start": int(vrs_frames[0]), "frames": clip.num_frames, "fps": clip.fps,
+        "skeleton_offsets": clip.skeleton.offsets, "joint_names": list(clip.skeleton.names),
+        "body": {"model": "smpl24-fit", "shape": {}}, "root_scale": 1.0,
+        "T_head_headset": mount_rig.T_head_headset, "T_head_headset_measured": mount,
+        "mount_spread": {"m": spread_m, "deg": spread_deg},
+        "render_size": list(rec.rig.cameras[0].camera.size), "output_size": list(rig_out.cameras[0].camera.size),
+        "cameras": sequence_cameras(rig_out), "image_quarter_turns": turns,
+        "source": "adt", "adt_sequence": seq.name, "device_serial": seq.serial, "skeleton": seq.skeleton_name,
+        "vrs_frames": vrs_frames, "device_time_ns": device_t, "visibility": "in_frame",
+        "fit_error_mm": {"mean": float(np.nanmean(core) * 1000), "max": float(np.nanmax(core) * 1000)},
+    }, t0)  # fmt: skip
+    for t in range(clip.num_frames):
+        t_ns = frame_time_ns(index, t, clip.fps)
+        T_wh = T_world_headset[t]
+        cams = {c.label: _camera_frame(rec, c.label, int(vrs_frames[t]), turns[c.label], c.camera,
+                                       T_wh @ c.T_headset_camera, positions[t]) for c in rig_out.cameras}  # fmt: skip
+        body = BodyFrame(positions[t], rotations[t], clip.root_translation[t], clip.local_quats[t])
+        source = {"source": "adt", "device_time_ns": int(device_t[t]), "vrs_frame": int(vrs_frames[t])}
+        write_frame_messages(writer, t_ns, t, cams, T_wh, T_headset_cams, body, source, calibrations,
+                             False, False, timer)  # fmt: skip
+    return {
+        "sequence": sequence_id, "frame_start": int(vrs_frames[0]), "frames": clip.num_frames, "split": split,
+        "motion_id": seq.name, "activity": "adt", "seed": cfg.seed, "rig": mount_rig.name, "start_time_ns": t0,
+        "end_time_ns": frame_time_ns(index, clip.num_frames - 1, clip.fps), "messages": writer.messages - first,
+        "body_shape": "{}",
+    }  # fmt: skip
+
+
+# ------------------------------------------------------------------ the dataset
+def _config_hash(cfg: AdtShardConfig) -> str:
+    return hashlib.sha256(json.dumps(cfg.hashed(), sort_keys=True, default=str).encode()).hexdigest()[:16]
+
+
+def _description(cfg: AdtShardConfig, rig: Rig, complete: bool, sequences=0, frames=0, shards=0) -> dict:
+    upright, _ = upright_rig(rig)
+    out = _output_size(cfg, rig)
+    return describe_dataset(
+        upright.rescaled(tuple(out)), upright.cameras[0].camera.size, out, False, False, cfg.command,
+        cfg.hashed(), _config_hash(cfg), complete, sequences, frames, shards,
+        source="adt", calibration="per sequence, from each video.vrs (see the /sequence messages); "
+                                  "'rig' is the shipped rig, turned upright",
+    )  # fmt: skip
+
+
+def _shard_job(folder: Path, shard_path: Path, folder_index: int, split: str, cfg: AdtShardConfig, rig: Rig):
+    try:
+        return shard_sequence(folder, shard_path, folder_index, split, cfg, rig)
+    except InputError as err:
+        return err
+
+
+def _one_thread() -> None:
+    import torch
+
+    torch.set_num_threads(1)
+
+
+def _run_jobs(todo: list[tuple], workers: int) -> Iterator[tuple[tuple, ShardInfo | InputError]]:
+    """(job, outcome) as each job finishes: in this process, or in ``workers`` processes."""
+    if workers <= 1 or len(todo) <= 1:
+        for job in todo:
+            yield job, _shard_job(*job)
+        return
+    ctx = multiprocessing.get_context("spawn")  # torch's thread pool does not survive fork
+    with ProcessPoolExecutor(min(workers, len(todo)), mp_context=ctx, initializer=_one_thread) as pool:
+        futures = {pool.submit(_shard_job, *job): job for job in todo}
+        for fut in as_completed(futures):
+            yield futures[fut], fut.result()
+
+
+def write_adt_shards(cfg: AdtShardConfig, progress=None) -> AdtShardReport:
+    """Write (or finish writing) the ADT dataset ``cfg`` describes; see the module doc.
+    ``progress(name, total)`` is called once with name "" before the ``total`` ADT sequences
+    to write start, then as each is done (or skipped)."""
+    t_start = time.perf_counter()
+    folders = find_sequences(cfg.path)
+    single = len(folders) == 1 and Path(cfg.path) == folders[0]
+    rig = load_rig(cfg.rig)
+    _check_rig(rig, resolve_rig_path(cfg.rig))
+    _output_rig(rig, _output_size(cfg, rig), resolve_rig_path(cfg.rig))  # refuse a bad size before writing
+    out = prepare_dataset_folder(Path(cfg.out), _config_hash(cfg), _description(cfg, rig, False))
+    splits = assign_split([f.name for f in folders], cfg.seed, cfg.test_fraction)
+    report = AdtShardReport(out, adt_sequences=len(folders))
+    done: dict[int, ShardInfo] = {}
+    todo = []
+    for i, folder in enumerate(folders):
+        path = out / f"shard-{i:05d}.mcap"
+        try:
+            info = read_shard_info(path) if path.exists() else None
+        except Exception:  # unreadable: write again
+            info = None
+        if info is not None and info.sequences:
+            done[i] = info
+        else:
+            todo.append((folder, path, i, splits[folder.name], cfg, rig))
+    report.shards_kept = len(done)
+    if progress:
+        progress("", len(todo))
+    for job, outcome in _run_jobs(todo, cfg.workers):
+        folder, i = job[0], job[2]
+        if progress:
+            progress(folder.name, len(todo))
+        if isinstance(outcome, InputError):
+            if single:
+                raise outcome
+            report.skipped.append(f"{folder.name}: {outcome.problem}")
+            continue
+        done[i] = outcome
+        report.shards_written += 1
+    rows = []
+    for i in sorted(done):
+        info = done[i]
+        rows += [{**r, "shard": info.file, "shard_sha256": info.sha256, "shard_messages": info.messages}
+                 for r in info.sequences]  # fmt: skip
+    write_index(out, rows)
+    report.sequences, report.frames = len(rows), sum(int(r["frames"]) for r in rows)
+    write_dataset_json(out, _description(cfg, rig, True, report.sequences, report.frames, len(done)))
+    report.seconds = time.perf_counter() - t_start
+    return report
+
+
+__all__ = ["AdtShardConfig", "AdtShardReport", "shard_sequence", "write_adt_shards"]

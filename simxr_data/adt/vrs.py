@@ -1,0 +1,128 @@
+"""The SLAM cameras of an ADT sequence's ``video.vrs``: images, capture times, calibration.
+
+Read with projectaria_tools' VRS data provider. Streams 1201-1
+(camera-slam-left) and 1201-2 (camera-slam-right) hold 640x480 monochrome
+images, captured together (their device-time stamps differ by microseconds);
+frame i of the recording is image i of both streams. The factory calibration
+is the file's ``calib_json`` tag, turned into a rig by
+:func:`~simxr_data.aria_calibration.rig_from_calibration_doc` (headset frame
+= CPF); ``T_device_cpf`` is projectaria's own ``get_transform_device_cpf()``.
+Times are device time in ns, the time base of ADT's skeletons and trajectory.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import os
+import sys
+import tempfile
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..aria_calibration import DEFAULT_CAMERAS, rig_from_calibration_doc
+from ..errors import InputError
+from ..rig import Rig
+
+VRS_NAME = "video.vrs"
+SLAM_STREAMS: dict[str, str] = {"camera-slam-left": "1201-1", "camera-slam-right": "1201-2"}
+MAX_STREAM_SKEW_NS = 1_000_000  # images of one frame must be captured within 1 ms of each other
+
+
+@dataclass(eq=False)
+class SlamRecording:
+    """An open ``video.vrs``: per frame i, the SLAM images ``image(label, i)``.
+
+    Attributes:
+        path: the VRS file.
+        rig: its SLAM cameras in the CPF headset frame (the file's calibration).
+        T_device_cpf: [4, 4] the CPF in the device frame (m).
+        t_ns: [N] capture time of each frame (device time, ns; first camera's).
+    """
+
+    path: Path
+    rig: Rig
+    T_device_cpf: np.ndarray
+    t_ns: np.ndarray
+    _provider: Any
+    _streams: dict[str, Any]
+
+    @property
+    def labels(self) -> tuple[str, ...]:
+        return self.rig.labels
+
+    def image(self, label: str, index: int) -> np.ndarray:
+        """Frame ``index`` of camera ``label``: [480, 640] uint8, as recorded (sideways)."""
+        data, _ = self._provider.get_image_data_by_index(self._streams[label], int(index))
+        image = data.to_numpy_array()
+        if image.ndim != 2 or image.dtype != np.uint8:
+            raise InputError(self.path, f"{label} frame {index}: expected a monochrome 8-bit image, got "
+                                        f"{image.dtype} {image.shape}")  # fmt: skip
+        return image
+
+
+def open_slam_recording(folder: str | Path, cameras: tuple[str, ...] = DEFAULT_CAMERAS) -> SlamRecording:
+    """Open ``folder/video.vrs`` (raises :class:`InputError` naming the file and the problem)."""
+    path = Path(folder) / VRS_NAME
+    if not path.is_file():
+        raise InputError(Path(folder), f"no {VRS_NAME} (the SLAM images and the calibration come from it)")
+    from projectaria_tools.core import data_provider
+    from projectaria_tools.core.sensor_data import TimeDomain
+    from projectaria_tools.core.stream_id import StreamId
+
+    with _quiet_stderr() as log:
+        provider = data_provider.create_vrs_data_provider(str(path))
+    if provider is None:
+        raise InputError(path, f"projectaria_tools cannot open this VRS file ({log.last_line()})")
+    try:
+        doc = json.loads(provider.get_file_tags()["calib_json"])
+    except (KeyError, ValueError) as exc:
+        raise InputError(path, f"no readable factory calibration (calib_json tag): {exc}") from None
+    rig = rig_from_calibration_doc(doc, path, cameras, origin_text=f"{path.parent.name}/{VRS_NAME}")
+    streams, times = {}, []
+    available = {str(s) for s in provider.get_all_streams()}
+    for label in cameras:
+        sid = SLAM_STREAMS.get(label)
+        if sid is None or sid not in available:
+            raise InputError(path, f"no image stream for {label} (streams: {', '.join(sorted(available))})")
+        streams[label] = StreamId(sid)
+        times.append(np.asarray(provider.get_timestamps_ns(streams[label], TimeDomain.DEVICE_TIME), np.int64))
+    n = min(len(t) for t in times)
+    if n == 0:
+        raise InputError(path, "the SLAM streams hold no images")
+    skew = max(int(np.abs(t[:n] - times[0][:n]).max()) for t in times)
+    if skew > MAX_STREAM_SKEW_NS:
+        raise InputError(path, f"SLAM images of one frame are {skew / 1e6:.1f} ms apart; expected synchronised cameras")
+    T_device_cpf = np.asarray(provider.get_device_calibration().get_transform_device_cpf().to_matrix(), np.float64)
+    return SlamRecording(path, rig, T_device_cpf, times[0][:n], provider, streams)
+
+
+class _Log:
+    def __init__(self) -> None:
+        self.text = ""
+
+    def last_line(self) -> str:
+        lines = [ln.strip() for ln in self.text.splitlines() if ln.strip()]
+        return lines[-1] if lines else "no message"
+
+
+@contextlib.contextmanager
+def _quiet_stderr() -> Iterator[_Log]:
+    """Collect what native code writes to stderr (projectaria_tools logs every stream it
+    opens) instead of showing it; the caller reports it where opening fails."""
+    log = _Log()
+    sys.stderr.flush()
+    saved = os.dup(2)
+    with tempfile.TemporaryFile(mode="w+b") as tmp:
+        os.dup2(tmp.fileno(), 2)
+        try:
+            yield log
+        finally:
+            os.dup2(saved, 2)
+            os.close(saved)
+            tmp.seek(0)
+            log.text = tmp.read().decode("utf-8", "replace")
