@@ -157,7 +157,9 @@ def upright_turns(T_headset_camera: np.ndarray) -> int:
 
 def upright_rig(rig: Rig) -> tuple[Rig, dict[str, int]]:
     """``rig`` with every camera's image turned upright (exact models, see
-    :mod:`simxr_data.cameras.rotate`), and the clockwise quarter turns per camera label."""
+    :mod:`simxr_data.cameras.rotate`; render sizes turned with them), and the clockwise
+    quarter turns per camera label. Raises ValueError for a rig whose cameras would end up
+    in both landscape and portrait (a rig has one image size)."""
     cameras, turns = [], {}
     for c in rig.cameras:
         k = upright_turns(c.T_headset_camera)
@@ -166,7 +168,12 @@ def upright_rig(rig: Rig) -> tuple[Rig, dict[str, int]]:
         T[:3, :3] = T[:3, :3] @ R.T
         cameras.append(RigCamera(c.label, camera, T))
         turns[c.label] = k
-    return replace(rig, cameras=tuple(cameras)), turns
+    if len({k % 2 for k in turns.values()}) > 1:
+        raise ValueError(f"rig {rig.name!r}: upright images would mix landscape and portrait ({turns})")
+    render = rig.render
+    if next(iter(turns.values())) % 2:
+        render = replace(render, size=render.size[::-1], output_size=render.output_size[::-1])
+    return replace(rig, cameras=tuple(cameras), render=render), turns
 
 
 # ------------------------------------------------------------------ body check

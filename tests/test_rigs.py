@@ -382,3 +382,16 @@ def turn_pixels_cw(uv, size):
     from simxr_data.cameras.rotate import turn_pixels
 
     return turn_pixels(uv, size, 1)
+
+
+def test_rig_upright_command_writes_a_portrait_aria_rig(tmp_path):
+    from click.testing import CliRunner
+
+    from simxr_data.cli import main as cli
+
+    out = tmp_path / "aria_upright.yaml"
+    result = CliRunner().invoke(cli, ["rig", "upright", "aria", "--out", str(out)])
+    assert result.exit_code == 0, result.output
+    rig = load_rig(out)
+    assert rig.name == "aria-upright" and rig.render.size == (480, 640) and rig.render.output_size == (120, 160)
+    assert all(c.camera.size == (480, 640) for c in rig.cameras)

@@ -82,3 +82,27 @@ def import_aria_command(
     )
     save_rig(rig, out)
     click.echo(f"wrote {out}: {rig.name}, {len(rig.cameras)} cameras ({', '.join(rig.labels)})")
+
+
+@rig_group.command("upright", short_help="Write a rig whose camera images are turned upright.")
+@click.argument("rig")
+@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="Rig file to write.")
+def upright_command(rig: str, out: Path) -> None:
+    """Write RIG with every camera turned by quarter turns so that its image rows run down
+    the headset (Aria's SLAM cameras are mounted sideways; SimXR and `adt-shards` use them
+    upright). The camera models stay exact; render and output sizes turn with them, so
+    `simxr-data render --rig OUT` renders synthetic images in the layout of ADT's shards."""
+    from dataclasses import replace
+
+    from ..rig import load_rig, save_rig, upright_rig
+
+    loaded = load_rig(rig)
+    try:
+        turned, turns = upright_rig(loaded)
+    except ValueError as err:
+        raise click.ClickException(str(err)) from None
+    note = ", ".join(f"{label} {90 * k} deg" for label, k in turns.items())
+    turned = replace(turned, name=f"{loaded.name}-upright", source=f"{loaded.source} Turned upright "
+                     f"(clockwise: {note}) by simxr-data rig upright.")  # fmt: skip
+    save_rig(turned, out)
+    click.echo(f"wrote {out}: {turned.name} ({note})")
