@@ -84,6 +84,33 @@ def test_projection_truth_spheres_land_on_the_model_projection(rig_name):
         assert (alpha[~plan.valid] == 0).all()
 
 
+def _tile_of_spheres(resolve: int, size=(256, 192)) -> np.ndarray:
+    """One tile of colourful spheres (rows bottom-up) drawn by a backend resolving by ``resolve``."""
+    unit = trimesh.creation.icosphere(subdivisions=3)
+    centres = [(-0.1, -0.05, 0.5), (0.08, 0.02, 0.4), (0.0, 0.1, 0.7)]
+    verts = np.concatenate([unit.vertices * 0.06 + c for c in centres]).astype(np.float32)
+    faces = np.concatenate([unit.faces + i * len(unit.vertices) for i in range(len(centres))])
+    colours = np.random.default_rng(0).uniform(size=verts.shape).astype(np.float32)
+    backend = PyrenderBackend(faces, len(verts), size, resolve=resolve)
+    try:
+        backend.set_body(verts, colours)
+        rgba = np.zeros((*backend.colour_size[::-1], 4), np.uint8)
+        backend.render_into(np.eye(4), (200.0, 200.0, size[0] / 2 - 0.5, size[1] / 2 - 0.5), rgba)
+    finally:
+        backend.close()
+    return rgba
+
+
+def test_resolve_in_opengl_is_the_area_average():
+    """Tiles box-filtered inside OpenGL (chained 2x2 averages) equal OpenCV's area average
+    of the full tile within 8-bit rounding."""
+    full, resolved = _tile_of_spheres(1), _tile_of_spheres(4)
+    assert resolved.shape == (48, 64, 4) and (full[..., 3] > 0).mean() > 0.1
+    expected = cv2.resize(full, (64, 48), interpolation=cv2.INTER_AREA).astype(int)
+    diff = np.abs(resolved.astype(int) - expected)
+    assert diff.max() <= 2 and diff.mean() < 0.5
+
+
 @pytest.mark.parametrize("rig_name", SHIPPED_RIGS)
 def test_tiles_cover_every_valid_pixel_at_full_density(rig_name):
     rig = load_rig(rig_name)

@@ -4,7 +4,9 @@ The bind-pose data is folded once into ``Q_j = sum_k w_vk C_j (x_v - b_j)``
 (per joint, per vertex) so that posing T frames is one matrix product:
 ``v[t] = sum_j G_j[t] Q_j + W p[t]`` (see :mod:`simxr_data.body.model`).
 All in float32 torch on the CPU, on one thread (so every process computes the
-same bits); positions in metres, world frame.
+same bits); positions in metres, world frame. Vertex normals (area-weighted
+face normals) are one sparse product too: the vertex-face incidence matrix
+times the face normals of all frames at once (scipy, single-threaded).
 """
 
 from __future__ import annotations
@@ -12,6 +14,7 @@ from __future__ import annotations
 import contextlib
 
 import numpy as np
+import scipy.sparse
 import torch
 
 from ..skeleton import NUM_JOINTS
@@ -42,8 +45,13 @@ class Skinner:
         # [(j, b), V]: row j*3+b holds Q_j[:, b]
         self._q = torch.from_numpy(q.transpose(0, 2, 1).reshape(NUM_JOINTS * 3, V).astype(np.float32))
         self._w = torch.from_numpy(body.dense_weights().astype(np.float32))  # [V, 24]
-        self.faces = torch.from_numpy(body.faces.astype(np.int64))
+        self.faces = np.ascontiguousarray(body.faces, dtype=np.int64)
         self.num_vertices = V
+        F = len(self.faces)
+        # [V, F]: 1 where vertex v is a corner of face f
+        self._incidence = scipy.sparse.csr_matrix(
+            (np.ones(3 * F, np.float32), (self.faces.T.ravel(), np.tile(np.arange(F), 3))), shape=(V, F))
+        self._incidence.sum_duplicates()
 
     def skin(self, rotations: np.ndarray, positions: np.ndarray) -> np.ndarray:
         """Posed vertices [T, V, 3] (float32) from global joint rotations [T, 24, 3, 3]
@@ -59,13 +67,15 @@ class Skinner:
 
     def normals(self, vertices: np.ndarray) -> np.ndarray:
         """Unit vertex normals [T, V, 3] (area-weighted face normals) of posed vertices [T, V, 3]."""
-        v = torch.from_numpy(np.ascontiguousarray(vertices, dtype=np.float32))
+        T, V, _ = vertices.shape
+        w = np.ascontiguousarray(np.asarray(vertices, dtype=np.float32).transpose(1, 0, 2))  # [V, T, 3]
         f = self.faces
-        with torch.no_grad(), _one_thread():
-            a, b, c = v[:, f[:, 0]], v[:, f[:, 1]], v[:, f[:, 2]]
-            fn = torch.linalg.cross(b - a, c - a)  # [T, F, 3], |fn| = 2 area
-            n = torch.zeros_like(v)
-            for i in range(3):
-                n.index_add_(1, f[:, i], fn)
-            n = n / n.norm(dim=-1, keepdim=True).clamp_min(1e-12)
-        return n.numpy()
+        a = w[f[:, 0]]
+        e1, e2 = w[f[:, 1]] - a, w[f[:, 2]] - a  # [F, T, 3]
+        fn = np.empty_like(e1)  # e1 x e2, |fn| = 2 area (np.cross is several times slower)
+        fn[..., 0] = e1[..., 1] * e2[..., 2] - e1[..., 2] * e2[..., 1]
+        fn[..., 1] = e1[..., 2] * e2[..., 0] - e1[..., 0] * e2[..., 2]
+        fn[..., 2] = e1[..., 0] * e2[..., 1] - e1[..., 1] * e2[..., 0]
+        n = (self._incidence @ fn.reshape(len(f), T * 3)).reshape(V, T, 3)
+        n /= np.maximum(np.sqrt(np.einsum("vti,vti->vt", n, n)), np.float32(1e-12))[..., None]
+        return np.ascontiguousarray(n.transpose(1, 0, 2))

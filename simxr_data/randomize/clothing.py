@@ -10,6 +10,7 @@ scalp above a sloping hairline; eyes and the mouth's inside get fixed albedos.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -142,30 +143,53 @@ def pattern_mix(g: Garment, p: np.ndarray) -> np.ndarray:
         return np.clip((_value_noise(p, g.scale, rng) - 0.5) * 2.5 + 0.5, 0.0, 1.0)
     if g.pattern == "prints":
         centres = p[rng.integers(len(p), size=min(60, len(p)))]
-        d2 = ((p[:, None, :] - centres[None]) ** 2).sum(-1).min(axis=1)
+        # squared distance to the nearest centre, |p|^2 - 2 p.c + |c|^2 as one matrix product
+        d2 = ((centres * centres).sum(1)[None] - 2.0 * (p @ centres.T)).min(axis=1) + (p * p).sum(1)
         return np.clip((g.scale**2 - d2) / (0.3 * g.scale**2), 0.0, 1.0)
     raise ValueError(f"unknown pattern {g.pattern!r}")
 
 
 # ------------------------------------------------------------------ regions
-def garment_masks(body: RiggedBody, o: Outfit) -> dict[str, np.ndarray]:
-    """Boolean vertex masks of the regions: top, bottom, shoes, hair, eye, inner (skin: the rest)."""
+@dataclass(frozen=True, eq=False)
+class _BodyRegions:
+    """What the garment regions of one body are cut from (outfit-independent, per vertex)."""
+
+    trunk: np.ndarray
+    arm: np.ndarray
+    leg: np.ndarray
+    feet: np.ndarray
+    head: np.ndarray
+    eye: np.ndarray
+    inner: np.ndarray
+    waist_z: float  # rest-pose height of the Torso joint (m, pelvis at the origin)
+    head_offset: np.ndarray  # [V, 3] rest position minus the Head joint (m)
+
+
+@functools.lru_cache(maxsize=8)
+def _regions(body: RiggedBody) -> _BodyRegions:
     s = body.surface
     rest = body.skeleton.rest_positions()
-    waist_z = rest[JOINT_INDEX["Torso"], 2] + o.waist
-    trunk = np.isin(s.group, _TRUNK)
-    arm, leg = s.limb == LIMB_ARM, s.limb == LIMB_LEG
+    return _BodyRegions(
+        trunk=np.isin(s.group, _TRUNK), arm=s.limb == LIMB_ARM, leg=s.limb == LIMB_LEG,
+        feet=np.isin(s.group, _FEET), head=s.group == JOINT_INDEX["Head"],
+        eye=s.surface == SURFACE_EYE, inner=s.surface == SURFACE_INNER,
+        waist_z=float(rest[JOINT_INDEX["Torso"], 2]), head_offset=s.rest_position - rest[JOINT_INDEX["Head"]],
+    )  # fmt: skip
+
+
+def garment_masks(body: RiggedBody, o: Outfit) -> dict[str, np.ndarray]:
+    """Boolean vertex masks of the regions: top, bottom, shoes, hair, eye, inner (skin: the rest)."""
+    s, r = body.surface, _regions(body)
+    waist_z = r.waist_z + o.waist
     z = s.rest_position[:, 2]
-    shoes = leg & ((s.along >= o.shoe_top) | np.isin(s.group, _FEET))
-    bottom = ((trunk & (z < waist_z)) | (leg & (s.along <= o.trousers))) & ~shoes
-    top = ((trunk & (z >= waist_z)) | (arm & (s.along <= o.sleeve))) & ~bottom
-    head = rest[JOINT_INDEX["Head"]]
-    q = s.rest_position - head
-    hair = (s.group == JOINT_INDEX["Head"]) & (q[:, 2] > o.hairline + o.hair_slope * q[:, 0]) & (not o.bald)
-    eye, inner = s.surface == SURFACE_EYE, s.surface == SURFACE_INNER
-    special = eye | inner
-    return {"top": top & ~special, "bottom": bottom & ~special, "shoes": shoes & ~special,
-            "hair": hair & ~special, "eye": eye, "inner": inner}  # fmt: skip
+    shoes = r.leg & ((s.along >= o.shoe_top) | r.feet)
+    bottom = ((r.trunk & (z < waist_z)) | (r.leg & (s.along <= o.trousers))) & ~shoes
+    top = ((r.trunk & (z >= waist_z)) | (r.arm & (s.along <= o.sleeve))) & ~bottom
+    q = r.head_offset
+    hair = r.head & (q[:, 2] > o.hairline + o.hair_slope * q[:, 0]) & (not o.bald)
+    plain = ~(r.eye | r.inner)
+    return {"top": top & plain, "bottom": bottom & plain, "shoes": shoes & plain,
+            "hair": hair & plain, "eye": r.eye, "inner": r.inner}  # fmt: skip
 
 
 def body_surface(body: RiggedBody, o: Outfit) -> Surface:

@@ -6,7 +6,11 @@ Applied to the monochrome image at the stored size, in this order::
     e  = Poisson-like(s * full_well / gain)              # photo-electrons (shot noise)
     DN = 255 * e * gain / full_well + N(0, read_noise * gain)
 
-then rounded to uint8 and set to 0 outside the camera's valid region. ``L`` is
+then rounded to uint8 and set to 0 outside the camera's valid region. Shot
+noise is Gaussian with the Poisson variance (``e + sqrt(e) N(0, 1)``); shot
+and read noise, independent Gaussians, are drawn as their sum: one normal
+draw per pixel, ``DN = 255 s + N(0, 1) sqrt(255 s (255 gain / full_well) +
+(read_noise gain)^2)`` (the same distribution as drawing them apart). ``L`` is
 the rendered luminance (1 = white surface under unit light), ``r`` the angle of
 each pixel's ray from the optical axis over the camera's maximum ray angle (so
 ``vignetting`` is the light lost at the edge of the field of view).
@@ -47,17 +51,15 @@ def sample_sensor(rng: np.random.Generator) -> SensorParams:
 
 def apply_sensor(image: np.ndarray, params: SensorParams, radius2: np.ndarray, valid: np.ndarray,
                  rng: np.random.Generator) -> np.ndarray:  # fmt: skip
-    """The sensor's 8-bit image [h, w] of a luminance image [h, w] (float, 1 = white);
+    """The sensor's 8-bit image [h, w] of a luminance image [h, w] (float32, 1 = white);
     ``radius2`` [h, w] is (ray angle / max ray angle)^2 of each pixel."""
     s = image * (1.0 - np.float32(params.vignetting) * np.clip(radius2, 0.0, 1.0))
     if params.blur_sigma > 0:
         s = cv2.GaussianBlur(s, (0, 0), params.blur_sigma)
-    s = np.clip(s * np.float32(params.exposure), 0.0, 4.0)
-    electrons_per_unit = params.full_well / params.gain
-    e = s * np.float32(electrons_per_unit)
-    e = e + np.sqrt(e) * rng.standard_normal(e.shape, dtype=np.float32)
-    dn = e * np.float32(255.0 / electrons_per_unit)
-    dn += rng.standard_normal(dn.shape, dtype=np.float32) * np.float32(params.read_noise * params.gain)
+    s = np.clip(s * np.float32(255.0 * params.exposure), 0.0, np.float32(4.0 * 255.0))  # signal in DN
+    dn_per_electron = 255.0 * params.gain / params.full_well
+    std = np.sqrt(s * np.float32(dn_per_electron) + np.float32((params.read_noise * params.gain) ** 2))
+    dn = s + rng.standard_normal(s.shape, dtype=np.float32) * std
     out = np.clip(np.rint(dn), 0, 255).astype(np.uint8)
     out[~valid] = 0
     return out

@@ -20,6 +20,14 @@ on a software rasteriser saves most of the cost of tiles that see little or
 no body: geometry costs about the same whether triangles land on screen or
 not, and every extra draw call costs llvmpipe about 1-2 ms.
 
+Supersampled tiles (rendered denser than the stored image) can be box-filtered
+inside OpenGL before they are read back (``resolve`` = 2, 4, ...: chained exact
+2x2 averages, ``glBlitFramebuffer`` with linear filtering at exactly half size,
+as a supersampling resolve; OSMesa only): the read-back colour is then
+``resolve`` times smaller each way, the same area average ``cv2.INTER_AREA``
+would give (within 1 of 255 per step), and on a GPU the filtering costs nothing.
+Depth stays at full size in the default framebuffer.
+
 Frames: tile poses are OpenCV camera frames (x right, y down, z forward) in
 the world; pyrender's cameras look down -z with y up, so the pose handed to
 pyrender is ``T_world_tile @ diag(1, -1, -1, 1)``.
@@ -52,10 +60,13 @@ class PyrenderBackend:
         size: (width, height) of every tile (px).
         parts: [V] part id of each vertex (None: one part).
         znear, zfar: clip distances (m) along the tile axis.
+        resolve: box-filter factor of the colour read back (a power of two dividing both
+            sides of ``size``); honoured on OSMesa, else :attr:`resolve` is 1.
     """
 
     def __init__(self, faces: np.ndarray, num_vertices: int, size: tuple[int, int],
-                 parts: np.ndarray | None = None, znear: float = 0.005, zfar: float = 50.0):  # fmt: skip
+                 parts: np.ndarray | None = None, znear: float = 0.005, zfar: float = 50.0,
+                 resolve: int = 1):  # fmt: skip
         self.platform = configure_platform()
         import pyrender
 
@@ -93,6 +104,37 @@ class PyrenderBackend:
         self._camera = pyrender.IntrinsicsCamera(1.0, 1.0, 0.0, 0.0, znear=self.znear, zfar=self.zfar)
         self._camera_node = self._scene.add(self._camera)
         self._dirty = False
+        self.resolve = 1
+        self._resolve_chain: list[tuple[int, int, int, int]] = []  # (framebuffer, renderbuffer, w, h)
+        if self._offscreen is None and resolve > 1:
+            self._make_resolve_chain(int(resolve))
+
+    def _make_resolve_chain(self, factor: int) -> None:
+        """Framebuffers of half, quarter, ... size down to ``size / factor``."""
+        W, H = self.size
+        if factor & (factor - 1) or W % factor or H % factor:
+            raise ValueError(f"resolve factor {factor} must be a power of two dividing the tile size {self.size}")
+        from OpenGL import GL
+
+        f = 2
+        while f <= factor:
+            fb, rb = int(GL.glGenFramebuffers(1)), int(GL.glGenRenderbuffers(1))
+            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rb)
+            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, W // f, H // f)
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
+            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, rb)
+            if GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) != GL.GL_FRAMEBUFFER_COMPLETE:
+                raise RuntimeError("OpenGL: incomplete resolve framebuffer")
+            self._resolve_chain.append((fb, rb, W // f, H // f))
+            f *= 2
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, 0)
+        self.resolve = factor
+
+    @property
+    def colour_size(self) -> tuple[int, int]:
+        """(width, height) of the colour :meth:`render_into` writes (``size / resolve``)."""
+        return self.size[0] // self.resolve, self.size[1] // self.resolve
 
     # ------------------------------------------------------------ body
     def set_body(self, vertices: np.ndarray, colours: np.ndarray) -> None:
@@ -153,9 +195,10 @@ class PyrenderBackend:
     # ------------------------------------------------------------ drawing
     def render_into(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float],
                     rgba: np.ndarray, depth: np.ndarray | None = None) -> None:  # fmt: skip
-        """Draw one tile into ``rgba`` [H, W, 4] uint8 (and ``depth`` [H, W] float32 window
-        depth if given), both C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in
-        px with pixel centres at integers (top-left origin)."""
+        """Draw one tile into ``rgba`` [h, w, 4] uint8 (:attr:`colour_size`; box-filtered by
+        :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full size) if given, both
+        C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px with pixel centres
+        at integers (top-left origin)."""
         self._context.make_current()
         if self._dirty:
             self._upload()
@@ -174,9 +217,17 @@ class PyrenderBackend:
             self._renderer.render(self._scene, flags)
             W, H = self.size
             GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
-            GL.glReadPixels(0, 0, W, H, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
             if depth is not None:
                 GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
+            src, w, h = 0, W, H
+            for fb, _, w2, h2 in self._resolve_chain:  # exact 2x2 averages
+                GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
+                GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
+                GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w2, h2, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
+                src, w, h = fb, w2, h2
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
+            GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
+            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)  # read_depth reads the tile's depth
             return
         colour, z = self._offscreen.render(self._scene, flags | self._pyrender.RenderFlags.RGBA)
         rgba[:] = colour[::-1]
@@ -218,6 +269,13 @@ class PyrenderBackend:
         if self._offscreen is not None:
             self._offscreen.delete()
         elif self._context is not None:
+            if self._resolve_chain:
+                from OpenGL import GL
+
+                self._context.make_current()
+                GL.glDeleteFramebuffers(len(self._resolve_chain), [c[0] for c in self._resolve_chain])
+                GL.glDeleteRenderbuffers(len(self._resolve_chain), [c[1] for c in self._resolve_chain])
+                self._resolve_chain = []
             self._renderer.delete()
             self._context.delete_context()
         self._context = self._offscreen = None

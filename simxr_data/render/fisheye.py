@@ -7,8 +7,10 @@ Stages (all per camera):
    body coverage in alpha (anti-aliased at the silhouette); :func:`camera_range`
    gives the range along each pixel's ray (m) where depth images are wanted.
 2. :func:`shrink` - area-average colour and coverage to the output size.
-3. :func:`sample_background` - the skybox seen along every output pixel's ray.
-4. :func:`composite` - body over background, then monochrome (ITU-R BT.601 luma).
+3. :func:`sample_background` - the skybox's luma seen along every output pixel's ray
+   (:func:`background_luma` converts the skybox once per frame).
+4. :func:`composite` - body over background in monochrome (ITU-R BT.601 luma; luma
+   is linear in the colour, so blending and resampling commute with it).
 """
 
 from __future__ import annotations
@@ -20,9 +22,6 @@ import numpy as np
 
 from .scene import Background
 from .tiles import TilePlan
-
-LUMA = np.array([0.299, 0.587, 0.114], dtype=np.float32)
-
 
 @dataclass(frozen=True, eq=False)
 class CameraRender:
@@ -51,25 +50,38 @@ def camera_range(plan: TilePlan, near: np.ndarray, z_atlas: np.ndarray) -> np.nd
 
 
 def shrink(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """Area-average ``image`` to ``size`` (width, height) as float32 in [0, 1]."""
+    """Area-average ``image`` to ``size`` (width, height) (the image itself if it has that size)."""
     if (image.shape[1], image.shape[0]) != tuple(size):
         image = cv2.resize(image, tuple(size), interpolation=cv2.INTER_AREA)
-    return image.astype(np.float32) * np.float32(1.0 / 255.0)
+    return image
 
 
-def sample_background(background: Background, rays_world: np.ndarray) -> np.ndarray:
-    """Background colour [h, w, 3] float32 in [0, 1] along world rays [h, w, 3] (unit)."""
-    img = background.image
-    H, W = img.shape[:2]
-    lon = np.arctan2(rays_world[..., 1], rays_world[..., 0]) - background.yaw
-    lat = np.arcsin(np.clip(rays_world[..., 2], -1.0, 1.0))
-    mx = (np.mod(lon + np.pi, 2 * np.pi) / (2 * np.pi) * W - 0.5).astype(np.float32)
-    my = ((np.pi / 2 - lat) / np.pi * H - 0.5).astype(np.float32)
-    out = cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
-    return out.astype(np.float32) * np.float32(background.gain / 255.0)
+def background_luma(background: Background) -> np.ndarray:
+    """The skybox as luma [H, W] float32 (gain applied; 1 = white)."""
+    rgb = background.image.astype(np.float32)
+    return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) * np.float32(background.gain / 255.0)
+
+
+def sample_background(luma: np.ndarray, yaw: float, rays_world: np.ndarray) -> np.ndarray:
+    """Skybox luma [h, w] float32 along world rays [3, h, w] (unit; planes x, y, z) from the
+    skybox's luma image ``luma`` [H, W] (see :func:`background_luma`) turned by ``yaw`` (rad)."""
+    H, W = luma.shape
+    x, y, z = rays_world
+    lon = cv2.phase(x, y)  # [0, 2 pi), east of the x axis (about 1e-4 rad from arctan2)
+    mx = lon - np.float32(yaw) + np.float32(np.pi)
+    mx = (np.mod(mx, np.float32(2 * np.pi)) * np.float32(W / (2 * np.pi)) - np.float32(0.5))
+    my = (np.float32(np.pi / 2) - np.arcsin(np.clip(z, -1.0, 1.0))) * np.float32(H / np.pi) - np.float32(0.5)
+    return cv2.remap(luma, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
 
 
 def composite(body: np.ndarray, coverage: np.ndarray, background: np.ndarray) -> np.ndarray:
-    """Monochrome [h, w] float32: body colour (premultiplied by coverage) over the background."""
-    rgb = body + (1.0 - coverage)[..., None] * background
-    return rgb @ LUMA
+    """Monochrome [h, w] float32: body luma (premultiplied by coverage) over the background luma."""
+    return body + (1.0 - coverage) * background
+
+
+def body_luma(rgba: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Premultiplied body luma and coverage [h, w] float32 in [0, 1] of an RGBA image [h, w, 4]
+    (uint8 or float32 in [0, 1])."""
+    scale = np.float32(1.0 / 255.0) if rgba.dtype == np.uint8 else np.float32(1.0)
+    f = rgba.astype(np.float32) * scale
+    return cv2.cvtColor(f, cv2.COLOR_RGBA2GRAY), np.ascontiguousarray(f[..., 3])

@@ -35,17 +35,22 @@ class CameraLabels:
 @dataclass(frozen=True, eq=False)
 class JointProjection:
     """Joints seen from one camera: ``points`` [24, 3] in the camera frame, ``uv`` [24, 2]
-    at the output size, ``uv_render`` [24, 2] at the render size, ``in_frame`` [24]."""
+    at the output size, ``uv_render`` [24, 2] at the render size, ``in_frame`` [24]
+    (each with a leading frame axis [T, ...] for a whole sequence)."""
 
     points: np.ndarray
     uv: np.ndarray
     uv_render: np.ndarray
     in_frame: np.ndarray
 
+    def frame(self, t: int) -> JointProjection:
+        """Frame ``t`` of a projection of many frames (fields with a leading frame axis)."""
+        return JointProjection(self.points[t], self.uv[t], self.uv_render[t], self.in_frame[t])
+
 
 def _pixel_valid(camera: CameraModel, uv: np.ndarray) -> np.ndarray:
-    """numpy twin of :meth:`CameraModel.pixel_valid` (image bounds and valid radius)."""
-    u, v = uv[:, 0], uv[:, 1]
+    """numpy twin of :meth:`CameraModel.pixel_valid` (image bounds and valid radius), uv [..., 2]."""
+    u, v = uv[..., 0], uv[..., 1]
     ok = (u >= -0.5) & (u <= camera.width - 0.5) & (v >= -0.5) & (v <= camera.height - 0.5)
     if camera.valid_radius is not None:
         cx, cy = camera.principal_point
@@ -55,19 +60,21 @@ def _pixel_valid(camera: CameraModel, uv: np.ndarray) -> np.ndarray:
 
 def project_joints(joints_world: np.ndarray, T_world_camera: np.ndarray, camera_out: CameraModel,
                    camera_render: CameraModel) -> JointProjection:  # fmt: skip
-    """Joints [24, 3] (world) in one camera's frame and images.
+    """Joints [..., 24, 3] (world) in one camera's frame and images, for camera poses
+    [..., 4, 4] (the same leading shape, or none: e.g. all frames of a sequence at once,
+    one call to the camera model; :meth:`JointProjection.frame` picks one frame).
 
     One projection at the render size; the output pixels follow from the
     uniform rescale (u' = s (u + 0.5) - 0.5), exactly as the rescaled model
     would give them; in frame = within the max ray angle and a valid output pixel.
     """
-    R, t = T_world_camera[:3, :3], T_world_camera[:3, 3]
+    R, t = T_world_camera[..., :3, :3], T_world_camera[..., None, :3, 3]
     p = (joints_world - t) @ R
     uv_r = np.asarray(camera_render.project(p))
     s = camera_out.width / camera_render.width
     uv = s * (uv_r + 0.5) - 0.5
-    angle = np.arctan2(np.linalg.norm(p[:, :2], axis=1), p[:, 2])
-    in_frame = (angle <= camera_out.max_ray_angle) & _pixel_valid(camera_out, uv) & np.isfinite(uv).all(1)
+    angle = np.arctan2(np.linalg.norm(p[..., :2], axis=-1), p[..., 2])
+    in_frame = (angle <= camera_out.max_ray_angle) & _pixel_valid(camera_out, uv) & np.isfinite(uv).all(-1)
     return JointProjection(p, uv, uv_r, in_frame)
 
 

@@ -29,7 +29,8 @@ from ..render.scene import Surface
 from ..rig import EYES_IN_HEAD_M, Rig
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
 from .backend import PyrenderBackend
-from .fisheye import assemble, camera_range, composite, nearest_map, sample_background, shrink
+from .fisheye import (assemble, background_luma, body_luma, camera_range, composite, nearest_map,
+                      sample_background, shrink)
 from .labels import CameraLabels, JointProjection, joint_labels, project_joints
 from .scene import FrameScene
 from .shading import shade_vertices
@@ -121,12 +122,13 @@ class FrameRenderer:
         self.timer = timer or StageTimer()
         self.plans: list[TilePlan] = plans or rig_tile_plans(rig, render_size, output_size)
         self.out_plans = [shrunk_plan(p, c.camera) for p, c in zip(self.plans, self.rig_out.cameras)]
-        self.backend = PyrenderBackend(body.faces, body.num_vertices, self.plans[0].size, mesh_parts(body))
         W, H = self.plans[0].size
-        rows = max(len(p.tiles) for p in self.plans) * H
-        self._atlas = np.zeros((rows, W, 4), dtype=np.uint8)
-        self._z_atlas = np.ones((rows, W), dtype=np.float32)
         ws, hs = self.out_plans[0].size
+        self.backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body),
+                                       resolve=_resolve_factor((W, H), (ws, hs)))  # fmt: skip
+        rows = max(len(p.tiles) for p in self.plans) * H
+        self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 4), dtype=np.uint8)
+        self._z_atlas = np.ones((rows, W), dtype=np.float32)
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 4), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
         self._out_rays, self._out_valid, self._radius2 = [], [], []
@@ -135,7 +137,7 @@ class FrameRenderer:
             u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
             rays, valid = valid_pixels_and_rays(c.camera, np.stack([u, v], -1))
             rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
-            self._out_rays.append(rays.astype(np.float32))
+            self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
             self._out_valid.append(valid)
             angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
             self._radius2.append(((angle / c.camera.max_ray_angle) ** 2).astype(np.float32))
@@ -148,7 +150,16 @@ class FrameRenderer:
         self.backend.close()
 
     def camera_poses(self, T_world_headset: np.ndarray) -> dict[str, np.ndarray]:
+        """Camera label -> ``T_world_camera`` [..., 4, 4] for headset poses [..., 4, 4]."""
         return {c.label: T_world_headset @ c.T_headset_camera for c in self.rig.cameras}
+
+    def project_sequence(self, joints: np.ndarray, T_world_headset: np.ndarray) -> dict[str, JointProjection]:
+        """Camera label -> the projection of joints [T, 24, 3] (world) of every frame of a
+        sequence with headset poses [T, 4, 4]: one camera-model call per camera and
+        sequence (pick frames with :meth:`JointProjection.frame`)."""
+        poses = self.camera_poses(T_world_headset)
+        return {rc.label: project_joints(joints, poses[rc.label], oc.camera, rc.camera)
+                for rc, oc in zip(self.rig_render.cameras, self.rig_out.cameras)}  # fmt: skip
 
     def _joint_pixels(self, i: int, proj: JointProjection):
         """Tile, column and bottom-up row each joint's render pixel is fetched from."""
@@ -165,49 +176,54 @@ class FrameRenderer:
         return ok, k, np.rint(mx).astype(int), np.rint(my - k * tile_h).astype(int), plan.range_factor[r, c]
 
     def render(self, scene: FrameScene, joints: np.ndarray, body: RiggedBody, draw: Randomization,
-               randomizer: DomainRandomizer, sequence_id: str, frame: int,
-               with_range: bool = False) -> dict[str, CameraFrame]:  # fmt: skip
+               randomizer: DomainRandomizer, sequence_id: str, frame: int, with_range: bool = False,
+               projections: dict[str, JointProjection] | None = None) -> dict[str, CameraFrame]:  # fmt: skip
         """All cameras of one frame: sensor images, masks, joint labels (and output-size
-        range images if ``with_range``; else ``range`` is None)."""
+        range images if ``with_range``; else ``range`` is None). ``projections``: this
+        frame's joint projections per camera if already made (see :meth:`project_sequence`)."""
         tm = self.timer
         with tm.stage("shading"):
             colours = shade_vertices(scene.vertices, scene.normals, scene.surface, scene.lights,
                                      scene.ambient, scene.eye)  # fmt: skip
             self.backend.set_body(scene.vertices, colours)
         out: dict[str, CameraFrame] = {}
+        with tm.stage("remapping"):
+            bg_luma = background_luma(scene.background)
         read_all = with_range or not self.backend.reads_pixels
         for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
             T_wc = scene.T_world_cameras[rc.label]
             plan = self.plans[i]
             H = plan.size[1]
             with tm.stage("labels"):
-                proj = project_joints(joints, T_wc, oc.camera, rc.camera)
+                proj = (projections[rc.label] if projections is not None
+                        else project_joints(joints, T_wc, oc.camera, rc.camera))  # fmt: skip
                 ok, kk, cols, rows, factor = self._joint_pixels(i, proj)
             window = np.ones(len(joints), dtype=np.float32)
+            hc = self.backend.colour_size[1]
             with tm.stage("rasterising"):
                 for k, t in enumerate(plan.tiles):
                     z_view = self._z_atlas[k * H : (k + 1) * H] if read_all else None
                     self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
-                                             self._atlas[k * H : (k + 1) * H], z_view)  # fmt: skip
+                                             self._atlas[k * hc : (k + 1) * hc], z_view)  # fmt: skip
                     sel = ok & (kk == k)
                     if sel.any():
                         window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not read_all
                                        else z_view[rows[sel], cols[sel]])  # fmt: skip
             with tm.stage("remapping"):
-                atlas = self._atlas[: len(plan.tiles) * H]
+                atlas = self._atlas[: len(plan.tiles) * hc]
                 size = oc.camera.size
                 out_plan = self.out_plans[i]
                 ws, hs = out_plan.size
-                if (ws, hs) != plan.size:
+                if (ws, hs) != self.backend.colour_size:  # tiles not yet at the output scale
                     for k in range(len(plan.tiles)):
-                        cv2.resize(atlas[k * H : (k + 1) * H], (ws, hs), dst=self._small[k * hs : (k + 1) * hs],
+                        cv2.resize(atlas[k * hc : (k + 1) * hc], (ws, hs), dst=self._small[k * hs : (k + 1) * hs],
                                    interpolation=cv2.INTER_AREA)  # fmt: skip
                     atlas = self._small[: len(plan.tiles) * hs]
-                body_rgba = shrink(assemble(out_plan, atlas).rgba, size)
-                coverage = body_rgba[..., 3]
-                rays_world = self._out_rays[i] @ T_wc[:3, :3].T.astype(np.float32)
-                bg = sample_background(scene.background, rays_world)
-                lum = composite(body_rgba[..., :3], coverage, bg)
+                lum_body, coverage = body_luma(shrink(assemble(out_plan, atlas).rgba, size))
+                rays = self._out_rays[i]
+                rays_world = (T_wc[:3, :3].astype(np.float32) @ rays.reshape(3, -1)).reshape(rays.shape)
+                bg = sample_background(bg_luma, scene.background.yaw, rays_world)
+                lum = composite(lum_body, coverage, bg)
                 mask = (coverage >= 0.5) & self._out_valid[i]
                 rng_out = None
                 if with_range:
@@ -223,6 +239,14 @@ class FrameRenderer:
                 labels = joint_labels(proj, surface, mask, body.joint_depth)
             out[rc.label] = CameraFrame(image, mask.astype(np.uint8) * 255, rng_out, T_wc, labels)
         return out
+
+
+def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:
+    """The factor tiles of size ``tile`` are box-filtered by in OpenGL to reach ``shrunk``:
+    their common integer ratio if it is a power of two, else 1 (shrunk on the CPU)."""
+    (W, H), (ws, hs) = tile, shrunk
+    f = W // ws
+    return f if f > 1 and not f & (f - 1) and (ws * f, hs * f) == (W, H) else 1
 
 
 def _tile_pose(T_world_camera: np.ndarray, R_camera_tile: np.ndarray) -> np.ndarray:

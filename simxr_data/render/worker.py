@@ -97,6 +97,8 @@ class Worker:
         with tm.stage("posing"):
             posed = pose_body(body, sequence_clip(seq), self._skinner(body))
             T_heads = head_poses(posed) @ headset_mount(self.plan.rig, body)
+        with tm.stage("labels"):
+            projections = self.renderer.project_sequence(posed.joints, T_heads)
         first = writer.messages
         t0 = frame_time_ns(seq.index, 0, seq.fps)
         writer.write_json("/sequence", self._sequence_info(seq, body, posed.clip), t0)
@@ -110,7 +112,8 @@ class Worker:
                     surface_of = (draw.outfit, body_surface(body, draw.outfit))
                 cams = self.renderer.camera_poses(T_heads[t])
                 scene = build_scene(posed, t, surface_of[1], draw, rz, T_heads[t], cams)
-            frames = self.renderer.render(scene, posed.joints[t], body, draw, rz, seq.sequence_id, t, cfg.depth)
+            frames = self.renderer.render(scene, posed.joints[t], body, draw, rz, seq.sequence_id, t, cfg.depth,
+                                          {k: p.frame(t) for k, p in projections.items()})  # fmt: skip
             write_frame(writer, t_ns, t, frames, T_heads[t], T_headset_cams, posed, draw, self.calibrations,
                         cfg.masks, cfg.depth, tm)  # fmt: skip
             progress(1)
