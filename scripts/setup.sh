@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # Set up simxr on a fresh Debian/Ubuntu machine (Python >= 3.10, run as root).
-#   bash scripts/setup.sh          # the toolkit
+#   bash scripts/setup.sh          # the toolkit (with projectaria-tools, for ADT and Aria calibrations)
 #   bash scripts/setup.sh --dev    # plus the test dependencies
 # Order matters: torch first (the pinned CPU build, so no CUDA build is pulled
 # in), then the project, then PyOpenGL >= 3.1.5 over pyrender's pin (its
@@ -8,7 +8,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 PY=${PYTHON:-python3}
-EXTRAS=""
+EXTRAS="[aria]"
 [[ "${1:-}" == "--dev" ]] && EXTRAS="[dev]"
 
 if command -v apt-get >/dev/null 2>&1; then

@@ -70,9 +70,12 @@ def open_slam_recording(folder: str | Path, cameras: tuple[str, ...] = DEFAULT_C
     path = Path(folder) / VRS_NAME
     if not path.is_file():
         raise InputError(Path(folder), f"no {VRS_NAME} (the SLAM images and the calibration come from it)")
-    from projectaria_tools.core import data_provider
-    from projectaria_tools.core.sensor_data import TimeDomain
-    from projectaria_tools.core.stream_id import StreamId
+    try:
+        from projectaria_tools.core import data_provider
+        from projectaria_tools.core.sensor_data import TimeDomain
+        from projectaria_tools.core.stream_id import StreamId
+    except ImportError:
+        raise InputError(path, "reading VRS files needs projectaria-tools: pip install 'simxr[aria]'") from None
 
     with _quiet_stderr() as log:
         provider = data_provider.create_vrs_data_provider(str(path))
