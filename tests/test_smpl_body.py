@@ -39,7 +39,9 @@ def _regressor(vertices: np.ndarray, joint: np.ndarray) -> np.ndarray:
     raise AssertionError("joint outside the mesh")
 
 
-def write_smpl_like_model(path: Path) -> Path:
+def write_smpl_like_model(path: Path, shapedirs=None) -> Path:
+    """An SMPL-format model file of Anny's rest mesh; ``shapedirs(v_smpl, j_smpl)`` -> [V, 3, 10]
+    gives it a shape space (default: none)."""
     anny = load_body("anny", None, None)
     ours_v, ours_j = anny.rest_vertices(), anny.skeleton.rest_positions()
     dense = anny.dense_weights()
@@ -52,7 +54,8 @@ def write_smpl_like_model(path: Path) -> Path:
         "v_template": v_smpl, "f": anny.faces.astype(np.int64),
         "weights": dense[:, order], "J_regressor": np.stack([_regressor(v_smpl, j) for j in j_smpl]),
         "kintree_table": np.array([parents, list(range(24))], dtype=np.int64),
-        "shapedirs": np.zeros((V, 3, 10)), "posedirs": np.zeros((V, 3, 207)),
+        "shapedirs": np.zeros((V, 3, 10)) if shapedirs is None else shapedirs(v_smpl, j_smpl),
+        "posedirs": np.zeros((V, 3, 207)),
     }  # fmt: skip
     with open(path, "wb") as f:
         pickle.dump(model, f)

@@ -54,6 +54,7 @@ class FitConfig:
     smooth_weight: float = 0.02  # per (m/frame^2)^2 of joint acceleration, relative to m^2 of error
     hinge_weight: float = 0.05
     twist_weight: float = 0.002
+    smpl_model: str | None = None  # SMPL model file: fit its betas too (adt.betas); None: bone lengths only
 
 
 @dataclass(frozen=True)
@@ -62,6 +63,7 @@ class FitResult:
     root_translation: np.ndarray  # [T, 3]
     local_quats: np.ndarray  # [T, 24, 4] (x, y, z, w)
     residual: np.ndarray  # [T, 51] distance (m) of each ADT joint to its model point, NaN if unobserved
+    betas: np.ndarray | None = None  # [B] SMPL shape when fitted (FitConfig.smpl_model), else None
 
     def core_error(self) -> float:
         """Mean distance (m) over the corresponding (weight >= 0.5) joints."""
@@ -174,9 +176,20 @@ class _Problem:
 
 
 def fit_sequence(targets: np.ndarray, cfg: FitConfig | None = None, base: Skeleton | None = None) -> FitResult:
-    """Fit SMPL-24 to ADT joints ``targets`` [T, 51, 3] (world, m, 30 fps; NaN = lost)."""
+    """Fit SMPL-24 to ADT joints ``targets`` [T, 51, 3] (world, m, 30 fps; NaN = lost).
+
+    The skeleton is ``base`` (default: the mean shape) with bone lengths measured
+    from the targets or, with ``cfg.smpl_model``, SMPL's at the fitted betas."""
     cfg = cfg or FitConfig()
-    skeleton = fit_bone_lengths(targets, base or Skeleton())
+    betas = None
+    if cfg.smpl_model:
+        from .betas import fit_betas, load_shape_space, measured_distances
+
+        space = load_shape_space(cfg.smpl_model)
+        betas = fit_betas(measured_distances(targets), space)
+        skeleton = space.skeleton(betas)
+    else:
+        skeleton = fit_bone_lengths(targets, base or Skeleton())
     filled = _fill_gaps(targets)
     glob0 = initial_rotations(filled, skeleton)
     local0 = skeleton.global_to_local(glob0)
@@ -194,7 +207,7 @@ def fit_sequence(targets: np.ndarray, cfg: FitConfig | None = None, base: Skelet
     pos, glob = skeleton.forward_kinematics_rotmat(root_out, local_out)
     model = pos[:, SMPL_JOINT] + np.einsum("tkij,kj->tki", glob[:, SMPL_JOINT], OFFSET * _Problem._offset_scale(skeleton))
     residual = np.linalg.norm(model - targets, axis=-1)
-    return FitResult(skeleton, root_out, rotmat_to_quat(local_out), residual)
+    return FitResult(skeleton, root_out, rotmat_to_quat(local_out), residual, betas)
 
 
 def _fit_window(skeleton, targets, root0, local0, cfg):

@@ -12,6 +12,7 @@ fitted in parallel processes.
 
 from __future__ import annotations
 
+import json
 import multiprocessing
 import time
 from concurrent.futures import ProcessPoolExecutor
@@ -105,6 +106,8 @@ def fit_one(folder: Path, fps: float, min_frames: int, cfg: FitConfig) -> tuple[
             "source_file": folder.name, "subject": seq.skeleton_name, "activity": "", "licence": ADT_LICENCE,
             "device_serial": seq.serial, "start_ns": int(t_ns[a]), "fit_error_mm": round(fit.core_error() * 1000, 2),
         }  # fmt: skip
+        if fit.betas is not None:
+            meta.update(body_model="smpl", betas=[round(float(b), 5) for b in fit.betas])
         clip = MotionClip(fps, fit.root_translation, fit.local_quats, fit.skeleton, meta)
         out.append(_FittedRun(clip, fit.residual, t_ns[a:b]))
     return seq.name, out
@@ -168,7 +171,7 @@ def fit_adt(
                 report.summary.append({
                     "id": clip_id, "sequence": name, "frames": piece.num_frames,
                     "mean_error_mm": float(np.nanmean(err) * 1000), "median_error_mm": float(np.nanmedian(err) * 1000),
-                    "max_error_mm": float(np.nanmax(err) * 1000),
+                    "max_error_mm": float(np.nanmax(err) * 1000), "betas": json.dumps(piece.metadata.get("betas")),
                 })  # fmt: skip
                 report.fitted_frames += piece.num_frames
     library = MotionLibrary.open_or_create(out)

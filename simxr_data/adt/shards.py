@@ -195,7 +195,10 @@ def shard_sequence(folder: Path, shard_path: Path, folder_index: int, split: str
         for r, (a, b) in enumerate(runs):
             fit = fit_sequence(joints[a:b], cfg.fit)
             fps = _fps(rec.t_ns[frames[a:b]])
-            clip = MotionClip(fps, fit.root_translation, fit.local_quats, fit.skeleton, {"source_file": folder.name})
+            body = {"model": "smpl24-fit", "shape": {}} if fit.betas is None else {
+                "model": "smpl", "shape": {f"beta{i}": round(float(b), 5) for i, b in enumerate(fit.betas)}}
+            clip = MotionClip(fps, fit.root_translation, fit.local_quats, fit.skeleton,
+                              {"source_file": folder.name, "body": body})  # fmt: skip
             for k, piece in enumerate(clip.split_sequences(cfg.max_frames, cfg.min_frames)):
                 offset = a + piece.metadata["frame_offset"]
                 rows.append(_write_piece(writer, piece, fit.residual[offset - a : offset - a + piece.num_frames],
@@ -221,7 +224,7 @@ def _write_piece(writer, clip: MotionClip, residual, sequence_id, index, vrs_fra
         "sequence": sequence_id, "index": index, "motion_id": seq.name, "activity": "adt", "split": split,
         "seed": cfg.seed, "frame_start": int(vrs_frames[0]), "frames": clip.num_frames, "fps": clip.fps,
         "skeleton_offsets": clip.skeleton.offsets, "joint_names": list(clip.skeleton.names),
-        "body": {"model": "smpl24-fit", "shape": {}}, "root_scale": 1.0,
+        "body": clip.metadata["body"], "root_scale": 1.0,
         "T_head_headset": mount_rig.T_head_headset, "T_head_headset_measured": mount,
         "mount_spread": {"m": spread_m, "deg": spread_deg},
         "render_size": list(rec.rig.cameras[0].camera.size), "output_size": list(rig_out.cameras[0].camera.size),
@@ -243,7 +246,7 @@ def _write_piece(writer, clip: MotionClip, residual, sequence_id, index, vrs_fra
         "sequence": sequence_id, "frame_start": int(vrs_frames[0]), "frames": clip.num_frames, "split": split,
         "motion_id": seq.name, "activity": "adt", "seed": cfg.seed, "rig": mount_rig.name, "start_time_ns": t0,
         "end_time_ns": frame_time_ns(index, clip.num_frames - 1, clip.fps), "messages": writer.messages - first,
-        "body_shape": "{}",
+        "body_shape": json.dumps(clip.metadata["body"]["shape"], sort_keys=True),
     }  # fmt: skip
 
 

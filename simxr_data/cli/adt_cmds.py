@@ -24,13 +24,16 @@ from .base import size_option
               help="Shortest run of tracked frames kept (runs are cut where tracking was lost).")
 @click.option("--iterations", default=FitConfig.adam_iters, show_default=True, type=click.IntRange(1),
               help="Adam iterations per window (L-BFGS follows).")
-def fit_smpl_command(path, out, workers, fps, min_frames, iterations):
+@click.option("--body-model", default=None, type=click.Path(exists=True, path_type=Path),
+              help="Your SMPL model file (SMPL_NEUTRAL.pkl; needs pip install smplx): fit its betas too and use "
+                   "SMPL's skeleton at them. Default: the mean-shape skeleton with measured bone lengths.")  # fmt: skip
+def fit_smpl_command(path, out, workers, fps, min_frames, iterations, body_model):
     """Fit the SMPL-24 skeleton to ADT 3D joints (one ADT sequence folder or a folder of them).
 
     Writes MotionClips into the library OUT (with fits/<id>.npy residuals and
     fit_summary.parquet) and prints the fit error per sequence.
     """
-    cfg = FitConfig(adam_iters=iterations)
+    cfg = FitConfig(adam_iters=iterations, smpl_model=str(body_model) if body_model else None)
     report = fit_adt(path, out, fps=fps, workers=workers, min_frames=min_frames, cfg=cfg, progress=lambda name: click.echo(f"fitted {name}", err=True))
     click.echo(f"{'sequence id':40s} {'frames':>6s} {'mean mm':>8s} {'max mm':>8s}")
     for row in report.summary:
@@ -60,7 +63,11 @@ def fit_smpl_command(path, out, workers, fps, min_frames, iterations):
               help="Longer runs are split into sequences of at most this many frames.")
 @click.option("--iterations", default=FitConfig.adam_iters, show_default=True, type=click.IntRange(1),
               help="Adam iterations per fitting window (L-BFGS follows).")
-def adt_shards_command(path, rig, out, output_size, seed, test_fraction, workers, min_frames, max_frames, iterations):
+@click.option("--body-model", default=None, type=click.Path(exists=True, path_type=Path),
+              help="Your SMPL model file (SMPL_NEUTRAL.pkl; needs pip install smplx): fit its betas too and use "
+                   "SMPL's skeleton at them. Default: the mean-shape skeleton with measured bone lengths.")  # fmt: skip
+def adt_shards_command(path, rig, out, output_size, seed, test_fraction, workers, min_frames, max_frames, iterations,
+                       body_model):
     """Turn Aria Digital Twin sequences into the shard format of `simxr-data render`.
 
     PATH is one ADT sequence folder or a folder of them. Per frame: both SLAM
@@ -74,7 +81,8 @@ def adt_shards_command(path, rig, out, output_size, seed, test_fraction, workers
     from ..adt.shards import AdtShardConfig, write_adt_shards
 
     cfg = AdtShardConfig(path=path, out=out, rig=rig, output_size=output_size, seed=seed, test_fraction=test_fraction,
-                         min_frames=min_frames, max_frames=max_frames, fit=FitConfig(adam_iters=iterations),
+                         min_frames=min_frames, max_frames=max_frames,
+                         fit=FitConfig(adam_iters=iterations, smpl_model=str(body_model) if body_model else None),
                          workers=workers, command=tuple(sys.argv))  # fmt: skip
     bar: list[tqdm] = []
 
