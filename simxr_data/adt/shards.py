@@ -33,6 +33,7 @@ and dataset.json are written last.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import json
 import multiprocessing
@@ -165,13 +166,44 @@ def _mean_mount(T_world_head: np.ndarray, T_world_headset: np.ndarray) -> tuple[
     return T, spread_m, spread_deg
 
 
-def _camera_frame(rec: SlamRecording, label: str, vrs_frame: int, turns: int, cam_out, T_wc: np.ndarray,
-                  joints: np.ndarray) -> CameraFrame:  # fmt: skip
-    image = turn_image(rec.image(label, vrs_frame), turns)
-    image = cv2.resize(image, cam_out.size, interpolation=cv2.INTER_AREA)
-    proj = project_joints(joints, T_wc, cam_out, cam_out)
-    labels = CameraLabels(proj.uv, proj.in_frame, proj.in_frame.copy(), np.linalg.norm(proj.points, axis=1))
-    return CameraFrame(image, np.zeros_like(image), None, T_wc, labels)
+@dataclass(frozen=True, eq=False)
+class _Source:
+    """One ADT sequence being written: its data, recording and output cameras."""
+
+    seq: AdtSequence
+    rec: SlamRecording
+    split: str
+    cfg: AdtShardConfig
+    mount_rig: Rig  # the --rig: its mount and name
+    rig_out: Rig  # the recording's cameras, upright, at the output size
+    turns: dict[str, int]
+    timer: StageTimer = field(default_factory=StageTimer)
+
+    @functools.cached_property
+    def calibrations(self) -> dict[str, dict]:
+        return {c.label: calibration_fields(c.camera) for c in self.rig_out.cameras}
+
+    def camera_frame(self, label: str, vrs_frame: int, T_world_headset: np.ndarray, joints: np.ndarray) -> CameraFrame:
+        """One camera's stored image (upright, resized) and joint labels."""
+        cam = self.rig_out.camera(label)
+        image = turn_image(self.rec.image(label, vrs_frame), self.turns[label])
+        image = cv2.resize(image, cam.camera.size, interpolation=cv2.INTER_AREA)
+        T_wc = T_world_headset @ cam.T_headset_camera
+        proj = project_joints(joints, T_wc, cam.camera, cam.camera)
+        labels = CameraLabels(proj.uv, proj.in_frame, proj.in_frame.copy(), np.linalg.norm(proj.points, axis=1))
+        return CameraFrame(image, np.zeros_like(image), None, T_wc, labels)
+
+
+@dataclass(frozen=True, eq=False)
+class _Piece:
+    """One sequence of the shard: a fitted clip and the recording frames it covers."""
+
+    sequence_id: str
+    index: int  # the sequence's number in the dataset (log times)
+    clip: MotionClip
+    residual: np.ndarray  # [T, 51] fit residual (m)
+    vrs_frames: np.ndarray  # [T]
+    T_world_headset: np.ndarray  # [T, 4, 4]
 
 
 def shard_sequence(folder: Path, shard_path: Path, folder_index: int, split: str, cfg: AdtShardConfig,
@@ -185,67 +217,65 @@ def shard_sequence(folder: Path, shard_path: Path, folder_index: int, split: str
     if not runs:
         raise InputError(folder, f"no run of {cfg.min_frames}+ SLAM frames inside the skeleton's time with all "
                                  f"joints tracked ({len(frames)} of {len(rec.t_ns)} frames overlap it)")  # fmt: skip
+    source = _Source(seq, rec, split, cfg, mount_rig, rig_out, turns)
     T_world_headset = T_world_device @ rec.T_device_cpf
-    calibrations = {c.label: calibration_fields(c.camera) for c in rig_out.cameras}
-    T_headset_cams = {c.label: c.T_headset_camera for c in rig_out.cameras}
-    timer = StageTimer()
     rows = []
     with ShardWriter(shard_path) as writer:
-        piece_index = 0
         for r, (a, b) in enumerate(runs):
             fit = fit_sequence(joints[a:b], cfg.fit)
-            fps = _fps(rec.t_ns[frames[a:b]])
             body = {"model": "smpl24-fit", "shape": {}} if fit.betas is None else {
-                "model": "smpl", "shape": {f"beta{i}": round(float(b), 5) for i, b in enumerate(fit.betas)}}
-            clip = MotionClip(fps, fit.root_translation, fit.local_quats, fit.skeleton,
+                "model": "smpl", "shape": {f"beta{i}": round(float(v), 5) for i, v in enumerate(fit.betas)}}
+            clip = MotionClip(_fps(rec.t_ns[frames[a:b]]), fit.root_translation, fit.local_quats, fit.skeleton,
                               {"source_file": folder.name, "body": body})  # fmt: skip
-            for k, piece in enumerate(clip.split_sequences(cfg.max_frames, cfg.min_frames)):
-                offset = a + piece.metadata["frame_offset"]
-                rows.append(_write_piece(writer, piece, fit.residual[offset - a : offset - a + piece.num_frames],
-                                         f"adt_{seq.name}_{r:02d}_{k:03d}", folder_index * PIECES_PER_SEQUENCE + piece_index,
-                                         frames[offset : offset + piece.num_frames], T_world_headset[offset:],
-                                         rec, seq, split, cfg, mount_rig, rig_out, turns, calibrations,
-                                         T_headset_cams, timer))  # fmt: skip
-                piece_index += 1
+            for k, part in enumerate(clip.split_sequences(cfg.max_frames, cfg.min_frames)):
+                lo = part.metadata["frame_offset"]
+                hi = lo + part.num_frames
+                piece = _Piece(f"adt_{seq.name}_{r:02d}_{k:03d}", folder_index * PIECES_PER_SEQUENCE + len(rows),
+                               part, fit.residual[lo:hi], frames[a + lo : a + hi], T_world_headset[a + lo : a + hi])  # fmt: skip
+                rows.append(_write_piece(writer, source, piece))
         return writer.commit(rows)
 
 
-def _write_piece(writer, clip: MotionClip, residual, sequence_id, index, vrs_frames, T_world_headset, rec, seq,
-                 split, cfg, mount_rig, rig_out, turns, calibrations, T_headset_cams, timer) -> dict:  # fmt: skip
+def _write_piece(writer: ShardWriter, src: _Source, piece: _Piece) -> dict:
+    """The /sequence message and every frame of ``piece``; returns its index row."""
+    clip, seq = piece.clip, src.seq
     positions, rotations = clip.global_transforms()
     T_world_head = np.tile(np.eye(4), (clip.num_frames, 1, 1))
     T_world_head[:, :3, :3], T_world_head[:, :3, 3] = rotations[:, HEAD], positions[:, HEAD]
-    mount, spread_m, spread_deg = _mean_mount(T_world_head, T_world_headset[: clip.num_frames])
+    mount, spread_m, spread_deg = _mean_mount(T_world_head, piece.T_world_headset)
     first = writer.messages
-    t0 = frame_time_ns(index, 0, clip.fps)
-    device_t = rec.t_ns[vrs_frames]
-    core = residual[:, CORE]
+    t0 = frame_time_ns(piece.index, 0, clip.fps)
+    device_t = src.rec.t_ns[piece.vrs_frames]
+    core = piece.residual[:, CORE]
     writer.write_json("/sequence", {
-        "sequence": sequence_id, "index": index, "motion_id": seq.name, "activity": "adt", "split": split,
-        "seed": cfg.seed, "frame_start": int(vrs_frames[0]), "frames": clip.num_frames, "fps": clip.fps,
+        "sequence": piece.sequence_id, "index": piece.index, "motion_id": seq.name, "activity": "adt",
+        "split": src.split, "seed": src.cfg.seed, "frame_start": int(piece.vrs_frames[0]),
+        "frames": clip.num_frames, "fps": clip.fps,
         "skeleton_offsets": clip.skeleton.offsets, "joint_names": list(clip.skeleton.names),
         "body": clip.metadata["body"], "root_scale": 1.0,
-        "T_head_headset": mount_rig.T_head_headset, "T_head_headset_measured": mount,
+        "T_head_headset": src.mount_rig.T_head_headset, "T_head_headset_measured": mount,
         "mount_spread": {"m": spread_m, "deg": spread_deg},
-        "render_size": list(rec.rig.cameras[0].camera.size), "output_size": list(rig_out.cameras[0].camera.size),
-        "cameras": sequence_cameras(rig_out), "image_quarter_turns": turns,
+        "render_size": list(src.rec.rig.cameras[0].camera.size),
+        "output_size": list(src.rig_out.cameras[0].camera.size),
+        "cameras": sequence_cameras(src.rig_out), "image_quarter_turns": src.turns,
         "source": "adt", "adt_sequence": seq.name, "device_serial": seq.serial, "skeleton": seq.skeleton_name,
-        "vrs_frames": vrs_frames, "device_time_ns": device_t, "visibility": "in_frame",
+        "vrs_frames": piece.vrs_frames, "device_time_ns": device_t, "visibility": "in_frame",
         "fit_error_mm": {"mean": float(np.nanmean(core) * 1000), "max": float(np.nanmax(core) * 1000)},
     }, t0)  # fmt: skip
+    T_headset_cams = {c.label: c.T_headset_camera for c in src.rig_out.cameras}
     for t in range(clip.num_frames):
-        t_ns = frame_time_ns(index, t, clip.fps)
-        T_wh = T_world_headset[t]
-        cams = {c.label: _camera_frame(rec, c.label, int(vrs_frames[t]), turns[c.label], c.camera,
-                                       T_wh @ c.T_headset_camera, positions[t]) for c in rig_out.cameras}  # fmt: skip
+        T_wh, vrs_frame = piece.T_world_headset[t], int(piece.vrs_frames[t])
+        cams = {label: src.camera_frame(label, vrs_frame, T_wh, positions[t]) for label in src.rig_out.labels}
         body = BodyFrame(positions[t], rotations[t], clip.root_translation[t], clip.local_quats[t])
-        source = {"source": "adt", "device_time_ns": int(device_t[t]), "vrs_frame": int(vrs_frames[t])}
-        write_frame_messages(writer, t_ns, t, cams, T_wh, T_headset_cams, body, source, calibrations,
-                             False, False, timer)  # fmt: skip
+        origin = {"source": "adt", "device_time_ns": int(device_t[t]), "vrs_frame": vrs_frame}
+        write_frame_messages(writer, frame_time_ns(piece.index, t, clip.fps), t, cams, T_wh, T_headset_cams, body,
+                             origin, src.calibrations, False, False, src.timer)  # fmt: skip
     return {
-        "sequence": sequence_id, "frame_start": int(vrs_frames[0]), "frames": clip.num_frames, "split": split,
-        "motion_id": seq.name, "activity": "adt", "seed": cfg.seed, "rig": mount_rig.name, "start_time_ns": t0,
-        "end_time_ns": frame_time_ns(index, clip.num_frames - 1, clip.fps), "messages": writer.messages - first,
+        "sequence": piece.sequence_id, "frame_start": int(piece.vrs_frames[0]), "frames": clip.num_frames,
+        "split": src.split, "motion_id": seq.name, "activity": "adt", "seed": src.cfg.seed,
+        "rig": src.mount_rig.name, "start_time_ns": t0,
+        "end_time_ns": frame_time_ns(piece.index, clip.num_frames - 1, clip.fps),
+        "messages": writer.messages - first,
         "body_shape": json.dumps(clip.metadata["body"]["shape"], sort_keys=True),
     }  # fmt: skip
 
