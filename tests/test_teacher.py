@@ -11,6 +11,7 @@ from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
 from simxr_bench.eval.rollout import rollout
 from simxr_bench.sim.env import HumanoidEnv
 from simxr_bench.teachers.base import Imitator
+from simxr_bench.teachers.contact_wrench import contact_forces
 from simxr_bench.teachers.pd_inverse import pd_targets, step_maps
 from simxr_bench.teachers.tracking import TrackingController
 from simxr_data.builtin.generator import generate_clip
@@ -49,6 +50,26 @@ def test_pd_targets_land_a_single_hinge():
     assert q[0] == pytest.approx(0.35, abs=1e-9)
     An, SB = step_maps(I, kp, kv, dt, 15)
     assert An.shape == (1, 2, 2) and SB.shape == (1, 2)
+
+
+def test_contact_forces_match_nonnegative_least_squares():
+    """The dual Newton solution of the contact forces is the primal NNLS one, cold or warm-started."""
+    from scipy.optimize import nnls
+
+    rng = np.random.default_rng(3)
+    for r in (4, 16, 64):
+        A = rng.normal(size=(6, r))
+        B = rng.normal(size=(6, 6))
+        G = B @ B.T + 6 * np.eye(6)
+        wrench = rng.normal(size=6) * 300
+        reg = 0.03
+        L = np.linalg.cholesky(np.linalg.inv(G))
+        expected = nnls(np.vstack([L.T @ A, reg * np.eye(r)]), np.concatenate([L.T @ wrench, np.zeros(r)]))[0]
+        f, u = contact_forces(A, wrench, G, reg)
+        assert np.all(f >= 0) and np.allclose(f, expected, atol=1e-8 * (1 + expected.max()))
+        f_warm, _ = contact_forces(A, wrench * 1.1, G, reg, u)
+        f_cold, _ = contact_forces(A, wrench * 1.1, G, reg)
+        assert np.allclose(f_warm, f_cold, atol=1e-8 * (1 + f_cold.max()))
 
 
 def test_stands_for_ten_seconds(env, teacher):

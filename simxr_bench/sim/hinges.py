@@ -55,9 +55,13 @@ def hinges_to_rotmats(hinges: np.ndarray, spec: HumanoidSpec) -> np.ndarray:
     return out
 
 
+_BRANCH_SIGN = np.array([1.0, -1.0, 1.0])  # d(other branch) / d(hinges), per hinge of a joint
+
+
 def other_branch(hinges: np.ndarray) -> np.ndarray:
-    """The second angle triple of the same rotations, [..., 3] -> [..., 3]."""
-    return np.stack([hinges[..., 0] + np.pi, np.pi - hinges[..., 1], hinges[..., 2] + np.pi], axis=-1)
+    """The second angle triple of the same rotations, [..., 3] -> [..., 3]:
+    (q0 + pi, pi - q1, q2 + pi)."""
+    return hinges * _BRANCH_SIGN + np.pi
 
 
 def wrap(angle: np.ndarray) -> np.ndarray:
@@ -73,7 +77,8 @@ def nearest_equivalent(hinges: np.ndarray, near: np.ndarray) -> tuple[np.ndarray
     a = near + wrap(hinges - near)
     alt = other_branch(hinges)
     b = near + wrap(alt - near)
-    flip = np.sum((b - near) ** 2, axis=-1) < np.sum((a - near) ** 2, axis=-1)
+    da, db = a - near, b - near
+    flip = (db * db).sum(axis=-1) < (da * da).sum(axis=-1)
     return np.where(flip[..., None], b, a), flip
 
 
@@ -89,5 +94,5 @@ def continuous_hinges(local_rotmats: np.ndarray, spec: HumanoidSpec) -> np.ndarr
 
 def flip_rates(rates: np.ndarray, flip: np.ndarray) -> np.ndarray:
     """Hinge rates [..., 23, 3] of the other branch where ``flip`` [..., 23] is set."""
-    sign = np.where(flip[..., None], np.array([1.0, -1.0, 1.0]), 1.0)
+    sign = np.where(flip[..., None], _BRANCH_SIGN, 1.0)
     return rates * sign

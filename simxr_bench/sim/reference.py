@@ -102,13 +102,14 @@ class ReferenceMotion:
     def from_arrays(
         cls, root_translation: np.ndarray, local_quats: np.ndarray, fps: float = CONTROL_HZ,
         skeleton: Skeleton | None = None, name: str = "reference", T_head_headset: np.ndarray | None = None,
-        humanoid: Humanoid | None = None, clear_floor: bool = True, smooth_sigma: float = DEFAULT_SMOOTH_SIGMA,
+        humanoid: Humanoid | None = None, clear_floor: bool = True, smooth_sigma: float | None = None,
         ground_plan: bool = True,
     ) -> ReferenceMotion:  # fmt: skip
         """From root positions [T, 3] (m) and local quaternions [T, 24, 4] (x, y, z, w).
 
         ``clear_floor`` lifts frames whose collision geoms would be inside the floor
-        just out of it; ``smooth_sigma`` (frames) and ``ground_plan`` shape the plan
+        just out of it; ``smooth_sigma`` (frames, default ``DEFAULT_SMOOTH_SIGMA``)
+        and ``ground_plan`` shape the plan
         (:func:`~simxr_bench.sim.plan.plan_trajectory`)."""
         trans = np.asarray(root_translation, dtype=np.float64)
         quats = np.asarray(local_quats, dtype=np.float64)
@@ -125,7 +126,8 @@ class ReferenceMotion:
         qpos = np.concatenate([trans, root_quat, hinges], axis=-1)
         if clear_floor:
             qpos[:, 2] += floor_clearance_lift(lowest_geom_heights(humanoid.model, qpos))
-        plan_qpos, qvel, qacc = plan_trajectory(humanoid, qpos, fps, smooth_sigma, ground_plan)
+        sigma = DEFAULT_SMOOTH_SIGMA if smooth_sigma is None else smooth_sigma
+        plan_qpos, qvel, qacc = plan_trajectory(humanoid, qpos, fps, sigma, ground_plan)
         pos, rot = skeleton.forward_kinematics_rotmat(qpos[:, :3], local)
         linvel, angvel = _body_velocities(humanoid, qpos, qvel)
         headset = None

@@ -84,6 +84,7 @@ class HumanoidSpec:
     hinge_order: dict[str, str] = field(default_factory=_default_hinge_order)  # missing: "xyz"
     friction: float = 1.0  # ground-body sliding friction coefficient
     timestep: float = 1.0 / (CONTROL_HZ * SUBSTEPS)  # s
+    solver: str = "Newton"  # MuJoCo constraint solver: "Newton", "CG" or "PGS"
     solver_iterations: int = 20
     solver_tolerance: float = 1e-6
     self_collision: bool = True

@@ -61,5 +61,9 @@ def read_state(model: mujoco.MjModel, data: mujoco.MjData) -> SimState:
     cvel = data.cvel[1:]
     omega = cvel[:, :3].copy()
     centre = data.subtree_com[model.body_rootid[1]]
-    linvel = cvel[:, 3:] + np.cross(omega, pos - centre)
+    r = pos - centre
+    linvel = cvel[:, 3:].copy()  # + omega x r
+    linvel[:, 0] += omega[:, 1] * r[:, 2] - omega[:, 2] * r[:, 1]
+    linvel[:, 1] += omega[:, 2] * r[:, 0] - omega[:, 0] * r[:, 2]
+    linvel[:, 2] += omega[:, 0] * r[:, 1] - omega[:, 1] * r[:, 0]
     return SimState(data.qpos.copy(), data.qvel.copy(), pos, rot, linvel, omega)

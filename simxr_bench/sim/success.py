@@ -14,6 +14,8 @@ than 0.25 m from its reference (:data:`TRAINING_TERMINATION`).
 
 from __future__ import annotations
 
+import math
+
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,6 +29,8 @@ TERMINATION_BODIES: tuple[int, ...] = tuple(
     i for i, n in enumerate(JOINT_NAMES) if not n.endswith(("_Toe", "_Ankle"))
 )
 HEAD = JOINT_INDEX["Head"]
+_PHC_INDEX = np.array(PHC_SUCCESS_BODIES)
+_TERMINATION_INDEX = np.array(TERMINATION_BODIES)
 
 
 @dataclass(frozen=True)
@@ -82,10 +86,12 @@ class SuccessTracker:
     def check(self, sim_pos: np.ndarray, ref_pos: np.ndarray, sim_headset: np.ndarray,
               ref_headset: np.ndarray) -> StepCheck:  # fmt: skip
         """Distances for body positions [24, 3] and headset positions [3] (world, m)."""
-        dist = np.linalg.norm(sim_pos - ref_pos, axis=-1)
-        head = float(np.linalg.norm(sim_headset - ref_headset))
-        mean_body = float(dist[list(PHC_SUCCESS_BODIES)].mean())
-        return StepCheck(head, mean_body, float(dist[list(TERMINATION_BODIES)].max()),
+        diff = sim_pos - ref_pos
+        dist = np.sqrt((diff * diff).sum(axis=-1))
+        dh = sim_headset - ref_headset
+        head = math.sqrt(float(dh @ dh))
+        mean_body = float(dist[_PHC_INDEX].mean())
+        return StepCheck(head, mean_body, float(dist[_TERMINATION_INDEX].max()),
                          head <= self.head_threshold, mean_body <= self.body_threshold)  # fmt: skip
 
     def update(self, frame: int, check: StepCheck) -> None:

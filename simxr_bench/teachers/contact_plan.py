@@ -28,6 +28,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from .contact_wrench import spd_solve
+
 PYRAMIDAL = int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL)
 
 
@@ -41,22 +43,30 @@ class GroundContacts:
     dist: np.ndarray  # [k] signed distance (m, < 0 in penetration)
 
 
+# n, t1, t2 of a contact from its four cone-edge rows r: n = (r0 + r1) / 2, and mu t1 = (r0 - r1) / 2,
+# mu t2 = (r2 - r3) / 2 (divided by mu per contact below)
+_EDGE_TO_NORMAL = np.array([[0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
+_EDGE_TO_TANGENT = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, -0.5, 0.0, 0.0], [0.0, 0.0, 0.5, -0.5]])
+
+
 def ground_contacts(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int = 0) -> GroundContacts:
     """Ground contacts of ``data`` after ``mj_fwdPosition`` (dense ``efc_J``)."""
-    nv, nefc = model.nv, data.nefc
+    nv, nefc, ncon = model.nv, data.nefc, data.ncon
     rows = np.zeros(0, dtype=np.int64)
-    if nefc and data.ncon:
+    if nefc and ncon:
         rows = np.flatnonzero(data.efc_type[:nefc] == PYRAMIDAL)
         if rows.size:
-            rows = rows[np.any(data.contact.geom[data.efc_id[rows]] == floor_geom, axis=1)]
+            contact = data.contact
+            geom = contact.geom
+            cid = data.efc_id[rows]
+            rows = rows[(geom[cid, 0] == floor_geom) | (geom[cid, 1] == floor_geom)]
     if rows.size == 0:
         return GroundContacts(rows, np.zeros((0, nv)), np.zeros((0, 3, nv)), np.zeros(0))
     edges = data.efc_J[: nefc * nv].reshape(nefc, nv)[rows]
-    J = edges.reshape(-1, 4, nv)
     cid = data.efc_id[rows[::4]]
-    mu = data.contact.friction[cid, 0][:, None]
-    jac = np.stack([(J[:, 0] + J[:, 1]) / 2, (J[:, 0] - J[:, 1]) / (2 * mu), (J[:, 2] - J[:, 3]) / (2 * mu)], axis=1)
-    return GroundContacts(rows, edges, jac, data.contact.dist[cid].copy())
+    mu = contact.friction[cid, 0]
+    jac = (_EDGE_TO_NORMAL + _EDGE_TO_TANGENT / mu[:, None, None]) @ edges.reshape(-1, 4, nv)
+    return GroundContacts(rows, edges, jac, contact.dist[cid])
 
 
 def stance_mask(contacts: GroundContacts, qvel: np.ndarray, a_des: np.ndarray, h: float,
@@ -75,5 +85,6 @@ def keep_feet_planted(a_des: np.ndarray, qvel: np.ndarray, jac: np.ndarray, weig
     J = jac.reshape(-1, jac.shape[-1])
     target = -(J @ qvel) / h
     Winv_Jt = J.T / weights[:, None]
-    G = J @ Winv_Jt + damping * np.eye(J.shape[0])
-    return a_des - Winv_Jt @ np.linalg.solve(G, J @ a_des - target)
+    G = J @ Winv_Jt
+    G.flat[:: G.shape[0] + 1] += damping
+    return a_des - Winv_Jt @ spd_solve(G, J @ a_des - target)

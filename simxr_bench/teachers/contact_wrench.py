@@ -22,6 +22,19 @@ cone edge whose force is non-negative, and row ``i`` of the constraint
 Jacobian ``efc_J`` maps that edge force to generalized forces, so ``A`` is the
 first six columns of the ground contact rows, transposed.
 
+The contact forces are found in the problem's six-dimensional dual
+(:func:`contact_forces`): with u = G^-1 (W0 - A f) the optimality conditions
+are f = max(0, A^T u) / reg^2 and G u + A max(0, A^T u) / reg^2 = W0, the
+gradient of the convex, piecewise quadratic
+
+    phi(u) = u^T G u / 2 - u^T W0 + |max(0, A^T u)|^2 / (2 reg^2),
+
+which semi-smooth Newton steps minimise exactly (the active set stops
+changing) in a few 6 x 6 solves; warm-started from the previous control
+step's u, usually one or two. The solution is the same as a non-negative
+least squares over the 4 k edge forces gives (the problem is strictly convex),
+at a fraction of the cost.
+
 Note: the parameters were chosen on the CMU clips (docs/simulation.md); the
 metric G^-1 (rather than treating force and torque rows alike) gave the
 higher success rate there.
@@ -29,10 +42,14 @@ higher success rate there.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import mujoco
 import numpy as np
 from scipy.optimize import nnls
+
+NEWTON_ITERATIONS = 30
 
 
 @dataclass(frozen=True)
@@ -44,21 +61,59 @@ class WrenchSplit:
     residual: np.ndarray  # [6] applied residual (bounded)
     wanted: np.ndarray  # [6] residual that would have removed the need to change the motion
     dacc: np.ndarray  # [nv] change of the planned acceleration
+    dual: np.ndarray | None = None  # [6] dual solution of the contact forces (warm start of the next step)
+
+
+def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """x with A x = b for a small symmetric positive definite A (MuJoCo's Cholesky:
+    a fraction of ``np.linalg.solve``'s call overhead)."""
+    L = np.array(A, dtype=np.float64, order="C")
+    mujoco.mju_cholFactor(L, 0.0)
+    x = np.empty(b.shape[0])
+    mujoco.mju_cholSolve(x, L, np.ascontiguousarray(b, dtype=np.float64))
+    return x
 
 
 def clip_residual(residual: np.ndarray, max_force: float, max_torque: float) -> np.ndarray:
     """Scale the force [0:3] and torque [3:6] parts of a residual to their bounds."""
     out = residual.copy()
     for part, bound in ((slice(0, 3), max_force), (slice(3, 6), max_torque)):
-        norm = float(np.linalg.norm(out[part]))
+        v = out[part]
+        norm = math.sqrt(float(v @ v))
         if norm > bound:
             out[part] *= bound / norm
     return out
 
 
+def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float, u0: np.ndarray | None = None
+                   ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
+    """Edge forces f [r] >= 0 minimising (W0 - A f)^T G^-1 (W0 - A f) + reg^2 |f|^2
+    (module doc), and the dual solution u [6]: ``A`` [6, r] maps edge forces to the
+    root wrench, ``G`` [6, 6] is symmetric positive definite, ``reg`` > 0; ``u0``
+    warm-starts the dual (e.g. the previous control step's u).
+
+    Full semi-smooth Newton steps; should they not settle (not seen on the CMU
+    clips), the primal problem's non-negative least squares answers instead."""
+    c = 1.0 / (reg * reg)
+    u = spd_solve(G, wrench) if u0 is None else u0
+    tol = 1e-10 * (1.0 + float(np.abs(wrench).max()))
+    for _ in range(NEWTON_ITERATIONS):
+        s = A.T @ u
+        active = s > 0.0
+        grad = G @ u - wrench + c * (A @ np.maximum(s, 0.0))
+        if float(np.abs(grad).max()) <= tol:
+            return c * np.maximum(s, 0.0), u
+        Aa = A[:, active]
+        u = u - spd_solve(G + c * (Aa @ Aa.T), grad)
+    L = np.linalg.cholesky(np.linalg.inv(G))  # G^-1 = L L^T
+    lhs = np.vstack([L.T @ A, reg * np.eye(A.shape[1])])
+    f = nnls(lhs, np.concatenate([L.T @ wrench, np.zeros(A.shape[1])]), maxiter=20 * A.shape[1])[0]
+    return f, spd_solve(G, wrench - A @ f)
+
+
 def split_root_wrench(
     edges: np.ndarray, wrench: np.ndarray, mass_matrix: np.ndarray, weights: np.ndarray,
-    max_force: float, max_torque: float, reg: float = 0.03,
+    max_force: float, max_torque: float, reg: float = 0.03, dual: np.ndarray | None = None,
 ) -> WrenchSplit:  # fmt: skip
     """The split of the module doc.
 
@@ -66,24 +121,18 @@ def split_root_wrench(
     (:class:`~simxr_bench.teachers.contact_plan.GroundContacts`); ``wrench`` [6]
     is W0; ``mass_matrix`` [nv, nv] the plan's joint-space inertia; ``weights``
     [nv] the metric of the motion change; ``max_force`` (N) and ``max_torque``
-    (N m) bound the residual.
+    (N m) bound the residual; ``dual`` warm-starts :func:`contact_forces`.
     """
     nv = mass_matrix.shape[0]
     Mr = mass_matrix[:6]
     winv = 1.0 / weights
     G = (Mr * winv) @ Mr.T
-    Ginv = np.linalg.inv(G)
-    r = edges.shape[0]
-    if r:
-        A = edges[:, :6].T
-        L = np.linalg.cholesky(Ginv)  # Ginv = L L^T: |L^T x|^2 = x^T Ginv x
-        lhs = np.vstack([L.T @ A, reg * np.eye(r)])
-        rhs = np.concatenate([L.T @ wrench, np.zeros(r)])
-        f, _ = nnls(lhs, rhs, maxiter=20 * r)
+    if edges.shape[0]:
+        f, dual = contact_forces(edges[:, :6].T, wrench, G, reg, dual)
         contact = edges.T @ f
     else:
-        f, contact = np.zeros(0), np.zeros(nv)
+        f, contact, dual = np.zeros(0), np.zeros(nv), None
     wanted = wrench - contact[:6]
     residual = clip_residual(wanted, max_force, max_torque)
-    dacc = -winv * (Mr.T @ (Ginv @ (wanted - residual)))
-    return WrenchSplit(f, contact, residual, wanted, dacc)
+    dacc = -winv * (Mr.T @ spd_solve(G, wanted - residual))
+    return WrenchSplit(f, contact, residual, wanted, dacc, dual)

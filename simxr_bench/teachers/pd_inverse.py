@@ -24,19 +24,34 @@ import numpy as np
 
 def step_maps(inertia: np.ndarray, kp: np.ndarray, kv: np.ndarray, dt: float, substeps: int
               ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
-    """(A^n [J, 2, 2], (sum_{i<n} A^i) B [J, 2]) of the per-hinge substep map (module doc)."""
+    """(A^n [J, 2, 2], (sum_{i<n} A^i) B [J, 2]) of the per-hinge substep map (module doc).
+
+    Both come from one power of the augmented map [[A, B], [0, 1]] (3 x 3 per
+    hinge), whose top-right column after n steps is (sum_{i<n} A^i) B."""
     c = dt / (inertia + dt * kv)
-    A = np.empty((inertia.shape[0], 2, 2))
-    A[:, 1, 0] = -c * kp
-    A[:, 1, 1] = 1.0 - c * kv
-    A[:, 0, 0] = 1.0 + dt * A[:, 1, 0]
-    A[:, 0, 1] = dt * A[:, 1, 1]
-    B = np.stack([dt * c, c], axis=-1)
-    An = np.linalg.matrix_power(A, substeps)
-    eye = np.eye(2)
-    # sum_{i<n} A^i = (I - A)^-1 (I - A^n); I - A is invertible for kp > 0
-    SB = np.linalg.solve(eye - A, ((eye - An) @ B[..., None]))[..., 0]
-    return An, SB
+    M = np.zeros((inertia.shape[0], 3, 3))
+    M[:, 1, 0] = -c * kp
+    M[:, 1, 1] = 1.0 - c * kv
+    M[:, 0, 0] = 1.0 + dt * M[:, 1, 0]
+    M[:, 0, 1] = dt * M[:, 1, 1]
+    M[:, 0, 2] = dt * c
+    M[:, 1, 2] = c
+    M[:, 2, 2] = 1.0
+    Mn = _power(M, substeps)
+    return Mn[:, :2, :2], Mn[:, :2, 2]
+
+
+def _power(M: np.ndarray, n: int) -> np.ndarray:
+    """M^n for a stack of square matrices [..., k, k], n >= 1, by repeated squaring
+    (``np.linalg.matrix_power`` without its per-call checks)."""
+    result = None
+    while True:
+        if n & 1:
+            result = M if result is None else result @ M
+        n >>= 1
+        if not n:
+            return result
+        M = M @ M
 
 
 def pd_targets(q0: np.ndarray, v0: np.ndarray, q_end: np.ndarray, v_end: np.ndarray, bias: np.ndarray,

@@ -17,38 +17,27 @@ the free joint's angular velocity lives. Quaternions here are MuJoCo's
 
 from __future__ import annotations
 
+import math
+
+import mujoco
 import numpy as np
 
 from ..sim.hinges import NUM_HINGE_JOINTS, flip_rates, nearest_equivalent
 from ..sim.humanoid import HINGE_DOF, HINGE_QPOS, NV
 
 
-def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Cross product of two 3-vectors (np.cross costs ten times more at this size)."""
-    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
-
-
-def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Hamilton product of (w, x, y, z) quaternions."""
-    aw, av, bw, bv = a[0], a[1:], b[0], b[1:]
-    return np.concatenate([[aw * bw - av @ bv], aw * bv + bw * av + _cross(av, bv)])
-
-
-def quat_rotvec(q: np.ndarray) -> np.ndarray:
-    """Rotation vector (rad) of a unit (w, x, y, z) quaternion, shortest way round."""
-    if q[0] < 0:
-        q = -q
-    s = float(np.linalg.norm(q[1:]))
-    if s < 1e-12:
-        return 2.0 * q[1:]
-    return (2.0 * np.arctan2(s, q[0]) / s) * q[1:]
-
-
-def quat_apply(q: np.ndarray, v: np.ndarray) -> np.ndarray:
-    """Rotate vector v by the unit (w, x, y, z) quaternion q."""
-    w, u = q[0], q[1:]
-    t = 2.0 * _cross(u, v)
-    return v + w * t + _cross(u, t)
+def root_rotation_error(q_sim: np.ndarray, q_plan: np.ndarray, w_plan: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rotation vector [3] from the simulated to the planned Pelvis orientation, and the
+    planned angular velocity [3]), both in the simulated Pelvis frame; quaternions
+    (w, x, y, z), normalised here; the rotation vector goes the shortest way round."""
+    q0 = q_sim / math.sqrt(float(q_sim @ q_sim))
+    q1 = q_plan / math.sqrt(float(q_plan @ q_plan))
+    inv, rel, rotvec, w1 = np.empty(4), np.empty(4), np.empty(3), np.empty(3)
+    mujoco.mju_negQuat(inv, q0)
+    mujoco.mju_mulQuat(rel, inv, q1)
+    mujoco.mju_quat2Vel(rotvec, rel, 1.0)
+    mujoco.mju_rotVecQuat(w1, w_plan, rel)
+    return rotvec, w1
 
 
 def blend(a_pos: np.ndarray, a_vel: np.ndarray, velocity_weight: float) -> np.ndarray:
@@ -72,8 +61,6 @@ def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray,
     if root_xy_weight is not None:
         a[:2] = blend(2.0 * (plan_qpos[:2] - qpos[:2] - qvel[:2] * h) / (h * h), (plan_qvel[:2] - qvel[:2]) / h,
                       root_xy_weight)  # fmt: skip
-    q0 = qpos[3:7] / np.linalg.norm(qpos[3:7])
-    rel = quat_mul(q0 * np.array([1.0, -1.0, -1.0, -1.0]), plan_qpos[3:7] / np.linalg.norm(plan_qpos[3:7]))
-    w1 = quat_apply(rel, plan_qvel[3:6])  # reference angular velocity in the simulated Pelvis axes
-    a[3:6] = blend(2.0 * (quat_rotvec(rel) - qvel[3:6] * h) / (h * h), (w1 - qvel[3:6]) / h, root_weight)
+    rotvec, w1 = root_rotation_error(qpos[3:7], plan_qpos[3:7], plan_qvel[3:6])
+    a[3:6] = blend(2.0 * (rotvec - qvel[3:6] * h) / (h * h), (w1 - qvel[3:6]) / h, root_weight)
     return a

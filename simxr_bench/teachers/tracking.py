@@ -27,6 +27,7 @@ the next frame of the reference's plan (:mod:`simxr_bench.sim.plan`):
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import dataclass
 
 import mujoco
@@ -69,11 +70,12 @@ class ResidualLog:
     saturated_steps: int = 0  # steps where the bound clipped the residual
 
     def add(self, wanted: np.ndarray, applied: np.ndarray) -> None:
+        f, tau, w = applied[:3], applied[3:], wanted[:3]
         self.steps += 1
-        self.force_sum += float(np.linalg.norm(applied[:3]))
-        self.torque_sum += float(np.linalg.norm(applied[3:]))
-        self.wanted_force_sum += float(np.linalg.norm(wanted[:3]))
-        self.saturated_steps += int(float(np.max(np.abs(wanted - applied))) > 1e-9)
+        self.force_sum += math.sqrt(float(f @ f))
+        self.torque_sum += math.sqrt(float(tau @ tau))
+        self.wanted_force_sum += math.sqrt(float(w @ w))
+        self.saturated_steps += int(float(np.abs(wanted - applied).max()) > 1e-9)
 
 
 class TrackingController(Imitator):
@@ -109,9 +111,11 @@ class TrackingController(Imitator):
         self.max_force = self.residual_bound * weight
         self.max_torque = self.residual_bound * weight * TORQUE_ARM
         self.log = ResidualLog()
+        self._dual: np.ndarray | None = None  # warm start of the contact forces (contact_wrench)
 
     def reset(self) -> None:
         self.log = ResidualLog()
+        self._dual = None
 
     def stats(self) -> dict[str, float]:
         """Mean residual force and torque as fractions of body weight (x 1 m for the
@@ -150,7 +154,8 @@ class TrackingController(Imitator):
         # 4. contacts, then the bounded residual, then the Pelvis's motion supply the root wrench
         diag = np.diag(self._M)
         split = split_root_wrench(contacts.edges, d.qfrc_inverse[:6], self._M, diag * self._root_only,
-                                  self.max_force, self.max_torque, g.contact_reg)  # fmt: skip
+                                  self.max_force, self.max_torque, g.contact_reg, self._dual)  # fmt: skip
+        self._dual = split.dual
         self.log.add(split.wanted, split.residual)
         a = a + split.dacc
         tau = d.qfrc_inverse + self._M @ split.dacc - split.contact
