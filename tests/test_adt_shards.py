@@ -52,7 +52,8 @@ def test_real_sample_reads_back(adt_dataset):
     assert seq["images"].std() > 20
     for key in ("headset_pose", "camera_poses", "joints", "local_quats", "root_translation"):
         assert np.isfinite(seq[key]).all(), key
-    assert (seq["visible"] == seq["in_frame"]).all()  # real data: in-frame only, documented
+    # the sample's depth renders cover 2 of its 3 frames: this sequence is labelled in-frame only
+    assert (seq["visible"] == seq["in_frame"]).all() and "masks" not in seq
     assert seq["in_frame"].any(axis=(0, 2)).all()  # each camera sees some fitted joint (the arms)
     info = ds.info(seq_id)
     assert info["source"] == "adt" and info["visibility"] == "in_frame"
@@ -165,3 +166,48 @@ def test_bad_input(tmp_path, case, message):
     line = result.output.strip().splitlines()[-1]
     assert line.startswith("error: ") and message in line, line
     assert not list(out.glob("shard-*.mcap")) and not (out / "index.parquet").exists()
+
+
+def test_depth_tested_visibility_and_masks_where_adt_rendered_depth(tmp_path):
+    """Frames 0-1 of the sample have ADT's depth renders (with and without the body): the
+    body mask and depth-tested visibility come from them."""
+    out = tmp_path / "ds"
+    write_adt_shards(AdtShardConfig(ADT_SAMPLE, out, min_frames=2, max_frames=2, workers=1, progress=False))
+    ds = Dataset(out)
+    first = ds.sequence_ids[0]
+    assert ds.info(first)["visibility"] == "depth"
+    seq = ds.sequence(first)
+    assert seq["masks"].shape == seq["images"].shape
+    body = seq["masks"] > 0
+    assert 0.02 < body.mean() < 0.3  # the arms
+    vis, inf = seq["visible"], seq["in_frame"]
+    assert (vis <= inf).all() and vis.any() and (inf & ~vis).any()
+    # a visible joint lies on the body mask
+    t, v, j = np.nonzero(vis)
+    u = np.rint(seq["uv"][t, v, j]).astype(int)
+    assert body[t, v, u[:, 1], u[:, 0]].all()
+    assert ds.info(ds.sequence_ids[1])["visibility"] == "in_frame"  # frame 2 has no depth render
+
+
+def test_depth_stream_mapping_is_consistent():
+    """345-2 / 345-3 are the left / right SLAM cameras' z-depth: the scene seen by the left camera,
+    moved into the right one, has the right camera's depth (median within 1 cm)."""
+    from simxr_data.adt.vrs import open_depth_recording
+
+    rec, depth = open_slam_recording(ADT_SAMPLE), open_depth_recording(ADT_SAMPLE)
+    left, right = rec.rig.cameras
+    z_left, _ = depth.at(left.label, int(rec.t_ns[0]))
+    z_right, _ = depth.at(right.label, int(rec.t_ns[0]))
+    u, v = np.meshgrid(np.arange(0, 640, 8), np.arange(0, 480, 8))
+    uv = np.stack([u.ravel(), v.ravel()], 1).astype(float)
+    rays = left.camera.unproject(uv)
+    z = z_left[v.ravel(), u.ravel()]
+    ok = left.camera.pixel_valid(uv) & (z > 0)
+    p_left = rays[ok] * (z[ok] / rays[ok, 2])[:, None]
+    T = np.linalg.inv(right.T_headset_camera) @ left.T_headset_camera
+    p_right = p_left @ T[:3, :3].T + T[:3, 3]
+    seen = right.camera.valid(p_right)
+    px = np.rint(right.camera.project(p_right[seen])).astype(int)
+    inside = (px[:, 0] >= 0) & (px[:, 0] < 640) & (px[:, 1] >= 0) & (px[:, 1] < 480)
+    err = np.abs(z_right[px[inside, 1], px[inside, 0]] - p_right[seen][inside, 2])
+    assert inside.sum() > 500 and np.median(err) < 0.01

@@ -51,7 +51,7 @@ from ..cameras.rotate import turn_image
 from ..errors import InputError
 from ..library import assign_split
 from ..motion import MAX_SEQUENCE_FRAMES, MotionClip
-from ..render.labels import CameraLabels, project_joints
+from ..render.labels import CameraLabels, joint_labels, project_joints
 from ..render.pipeline import CameraFrame
 from ..render.timing import StageTimer
 from ..rig import Rig, load_rig, resolve_rig_path, upright_rig
@@ -65,7 +65,13 @@ from .correspondence import CORE
 from .fit import FitConfig, fit_sequence
 from .pipeline import ADT_MIN_FRAMES, joints_at, valid_runs
 from .reader import AdtSequence, device_poses_at, find_sequences, read_sequence
-from .vrs import SLAM_STREAMS, SlamRecording, open_slam_recording
+from .vrs import (
+    SLAM_STREAMS,
+    DepthRecording,
+    SlamRecording,
+    open_depth_recording,
+    open_slam_recording,
+)
 
 HEAD = JOINT_INDEX["Head"]
 PIECES_PER_SEQUENCE = 1000  # sequence index = folder index * this + piece (log times stay unique)
@@ -177,21 +183,59 @@ class _Source:
     mount_rig: Rig  # the --rig: its mount and name
     rig_out: Rig  # the recording's cameras, upright, at the output size
     turns: dict[str, int]
+    depth: DepthRecording | None  # ADT's rendered depth, where the folder has it
     timer: StageTimer = field(default_factory=StageTimer)
+
+    @functools.cached_property
+    def joint_depth(self) -> np.ndarray:
+        """Depth of each joint under the skin [24] (m): the default body's (Anny)."""
+        from ..body import load_body
+
+        return load_body("anny", None, None).joint_depth
+
+    def has_depth(self, t_ns: np.ndarray) -> bool:
+        """Whether a depth image of every camera was rendered at each capture time."""
+        return self.depth is not None and all(self.depth.covers(c, t_ns) for c in self.rig_out.labels)
 
     @functools.cached_property
     def calibrations(self) -> dict[str, dict]:
         return {c.label: calibration_fields(c.camera) for c in self.rig_out.cameras}
 
-    def camera_frame(self, label: str, vrs_frame: int, T_world_headset: np.ndarray, joints: np.ndarray) -> CameraFrame:
-        """One camera's stored image (upright, resized) and joint labels."""
+    def _stored(self, raw: np.ndarray, label: str, size: tuple[int, int]) -> np.ndarray:
+        """A raw (sideways, full-size) image as stored: turned upright, area-resized."""
+        return cv2.resize(turn_image(raw, self.turns[label]), size, interpolation=cv2.INTER_AREA)
+
+    def camera_frame(self, label: str, vrs_frame: int, T_world_headset: np.ndarray, joints: np.ndarray,
+                     use_depth: bool) -> CameraFrame:  # fmt: skip
+        """One camera's stored image and joint labels; with ``use_depth`` the body mask and
+        depth-tested visibility from ADT's rendered depth (else visible = in frame)."""
         cam = self.rig_out.camera(label)
-        image = turn_image(self.rec.image(label, vrs_frame), self.turns[label])
-        image = cv2.resize(image, cam.camera.size, interpolation=cv2.INTER_AREA)
+        image = self._stored(self.rec.image(label, vrs_frame), label, cam.camera.size)
         T_wc = T_world_headset @ cam.T_headset_camera
         proj = project_joints(joints, T_wc, cam.camera, cam.camera)
-        labels = CameraLabels(proj.uv, proj.in_frame, proj.in_frame.copy(), np.linalg.norm(proj.points, axis=1))
-        return CameraFrame(image, np.zeros_like(image), None, T_wc, labels)
+        distance = np.linalg.norm(proj.points, axis=1)
+        if not use_depth:
+            labels = CameraLabels(proj.uv, proj.in_frame, proj.in_frame.copy(), distance)
+            return CameraFrame(image, np.zeros_like(image), None, T_wc, labels)
+        with_body, scene = self.depth.at(label, int(self.rec.t_ns[vrs_frame]))
+        body = ((with_body != scene) & (with_body > 0)).astype(np.uint8) * 255
+        mask = self._stored(body, label, cam.camera.size) >= 128
+        surface = self._surface_range(label, T_world_headset, joints, with_body) * proj.in_frame
+        labels = joint_labels(proj, surface, mask, self.joint_depth)
+        return CameraFrame(image, mask.astype(np.uint8) * 255, None, T_wc, labels)
+
+    def _surface_range(self, label: str, T_world_headset: np.ndarray, joints: np.ndarray,
+                       z_depth: np.ndarray) -> np.ndarray:  # fmt: skip
+        """Range (m) of the rendered surface along each joint's ray [24] (0 = none), read at
+        the joint's pixel of the raw depth image (z-depth, converted along the ray)."""
+        raw = self.rec.rig.camera(label)
+        T_wc = T_world_headset @ raw.T_headset_camera
+        p = (joints - T_wc[:3, 3]) @ T_wc[:3, :3]
+        uv = np.rint(np.nan_to_num(raw.camera.project(p), nan=-1.0)).astype(int)
+        h, w = z_depth.shape
+        inside = (uv[:, 0] >= 0) & (uv[:, 0] < w) & (uv[:, 1] >= 0) & (uv[:, 1] < h) & (p[:, 2] > 0)
+        z = np.where(inside, z_depth[uv[:, 1].clip(0, h - 1), uv[:, 0].clip(0, w - 1)], 0.0)
+        return z * np.linalg.norm(p, axis=1) / np.where(p[:, 2] > 0, p[:, 2], 1.0)
 
 
 @dataclass(frozen=True, eq=False)
@@ -217,7 +261,7 @@ def shard_sequence(folder: Path, shard_path: Path, folder_index: int, split: str
     if not runs:
         raise InputError(folder, f"no run of {cfg.min_frames}+ SLAM frames inside the skeleton's time with all "
                                  f"joints tracked ({len(frames)} of {len(rec.t_ns)} frames overlap it)")  # fmt: skip
-    source = _Source(seq, rec, split, cfg, mount_rig, rig_out, turns)
+    source = _Source(seq, rec, split, cfg, mount_rig, rig_out, turns, open_depth_recording(folder, mount_rig.labels))
     T_world_headset = T_world_device @ rec.T_device_cpf
     rows = []
     with ShardWriter(shard_path) as writer:
@@ -247,6 +291,7 @@ def _write_piece(writer: ShardWriter, src: _Source, piece: _Piece) -> dict:
     t0 = frame_time_ns(piece.index, 0, clip.fps)
     device_t = src.rec.t_ns[piece.vrs_frames]
     core = piece.residual[:, CORE]
+    use_depth = src.has_depth(device_t)
     writer.write_json("/sequence", {
         "sequence": piece.sequence_id, "index": piece.index, "motion_id": seq.name, "activity": "adt",
         "split": src.split, "seed": src.cfg.seed, "frame_start": int(piece.vrs_frames[0]),
@@ -259,17 +304,17 @@ def _write_piece(writer: ShardWriter, src: _Source, piece: _Piece) -> dict:
         "output_size": list(src.rig_out.cameras[0].camera.size),
         "cameras": sequence_cameras(src.rig_out), "image_quarter_turns": src.turns,
         "source": "adt", "adt_sequence": seq.name, "device_serial": seq.serial, "skeleton": seq.skeleton_name,
-        "vrs_frames": piece.vrs_frames, "device_time_ns": device_t, "visibility": "in_frame",
+        "vrs_frames": piece.vrs_frames, "device_time_ns": device_t, "visibility": "depth" if use_depth else "in_frame",
         "fit_error_mm": {"mean": float(np.nanmean(core) * 1000), "max": float(np.nanmax(core) * 1000)},
     }, t0)  # fmt: skip
     T_headset_cams = {c.label: c.T_headset_camera for c in src.rig_out.cameras}
     for t in range(clip.num_frames):
         T_wh, vrs_frame = piece.T_world_headset[t], int(piece.vrs_frames[t])
-        cams = {label: src.camera_frame(label, vrs_frame, T_wh, positions[t]) for label in src.rig_out.labels}
+        cams = {label: src.camera_frame(label, vrs_frame, T_wh, positions[t], use_depth) for label in src.rig_out.labels}
         body = BodyFrame(positions[t], rotations[t], clip.root_translation[t], clip.local_quats[t])
         origin = {"source": "adt", "device_time_ns": int(device_t[t]), "vrs_frame": vrs_frame}
         write_frame_messages(writer, frame_time_ns(piece.index, t, clip.fps), t, cams, T_wh, T_headset_cams, body,
-                             origin, src.calibrations, False, False, src.timer)  # fmt: skip
+                             origin, src.calibrations, use_depth, False, src.timer)  # fmt: skip
     return {
         "sequence": piece.sequence_id, "frame_start": int(piece.vrs_frames[0]), "frames": clip.num_frames,
         "split": src.split, "motion_id": seq.name, "activity": "adt", "seed": src.cfg.seed,

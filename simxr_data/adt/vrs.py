@@ -129,3 +129,76 @@ def _quiet_stderr() -> Iterator[_Log]:
             os.close(saved)
             tmp.seek(0)
             log.text = tmp.read().decode("utf-8", "replace")
+
+
+# ------------------------------------------------------------------ rendered depth
+DEPTH_WITH_BODY = "depth_images_with_skeleton.vrs"
+DEPTH_SCENE = "depth_images.vrs"
+#: ADT's depth VRS files carry no labels: stream 345-2 is rendered for camera-slam-left and
+#: 345-3 for camera-slam-right (345-1: camera-rgb); checked on the sample by reprojecting one
+#: camera's depth into the other and the fitted arms onto the body pixels.
+DEPTH_STREAMS: dict[str, str] = {"camera-slam-left": "345-2", "camera-slam-right": "345-3"}
+MAX_DEPTH_SKEW_NS = 1_000_000
+
+
+@dataclass(eq=False)
+class DepthRecording:
+    """ADT's rendered depth of the SLAM cameras: the digital-twin scene with and without the
+    wearer's body mesh, z-depth along the optical axis (m, 0 = nothing), raw (sideways)
+    image layout; ``t_ns`` [N] their capture times per camera label."""
+
+    t_ns: dict[str, np.ndarray]
+    _with_body: Any
+    _scene: Any
+    _streams: dict[str, Any]
+
+    def covers(self, label: str, t_ns: np.ndarray) -> bool:
+        """Whether a depth image was rendered within 1 ms of every time in ``t_ns``."""
+        times = self.t_ns[label]
+        if len(times) == 0:
+            return False
+        i = np.clip(np.searchsorted(times, t_ns), 1, len(times) - 1) if len(times) > 1 else np.zeros(len(t_ns), int)
+        near = np.minimum(np.abs(times[i] - t_ns), np.abs(times[np.maximum(i - 1, 0)] - t_ns))
+        return bool(np.all(near <= MAX_DEPTH_SKEW_NS))
+
+    def at(self, label: str, t_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
+        """(with body, scene only) [480, 640] float32 m at capture time ``t_ns``, or None if
+        no depth image was rendered within 1 ms of it."""
+        times = self.t_ns[label]
+        i = int(np.argmin(np.abs(times - t_ns)))
+        if abs(int(times[i]) - int(t_ns)) > MAX_DEPTH_SKEW_NS:
+            return None
+        sid = self._streams[label]
+        return tuple(np.asarray(p.get_image_data_by_index(sid, i)[0].to_numpy_array(), np.float32) / 1000.0
+                     for p in (self._with_body, self._scene))  # type: ignore[return-value]
+
+
+def open_depth_recording(folder: str | Path, cameras: tuple[str, ...] = DEFAULT_CAMERAS) -> DepthRecording | None:
+    """The folder's rendered depth, or None where either depth file is absent (optional in ADT)."""
+    folder = Path(folder)
+    paths = [folder / DEPTH_WITH_BODY, folder / DEPTH_SCENE]
+    if not all(p.is_file() for p in paths):
+        return None
+    from projectaria_tools.core import data_provider
+    from projectaria_tools.core.sensor_data import TimeDomain
+    from projectaria_tools.core.stream_id import StreamId
+
+    providers = []
+    for path in paths:
+        with _quiet_stderr() as log:
+            provider = data_provider.create_vrs_data_provider(str(path))
+        if provider is None:
+            raise InputError(path, f"projectaria_tools cannot open this VRS file ({log.last_line()})")
+        providers.append(provider)
+    streams, times = {}, {}
+    for label in cameras:
+        sid = DEPTH_STREAMS.get(label)
+        for path, provider in zip(paths, providers):
+            if sid is None or sid not in {str(s) for s in provider.get_all_streams()}:
+                raise InputError(path, f"no depth stream for {label}")
+        streams[label] = StreamId(sid)
+        times[label] = np.asarray(providers[0].get_timestamps_ns(streams[label], TimeDomain.DEVICE_TIME), np.int64)
+        other = np.asarray(providers[1].get_timestamps_ns(streams[label], TimeDomain.DEVICE_TIME), np.int64)
+        if len(other) != len(times[label]) or np.any(other != times[label]):
+            raise InputError(paths[1], f"{label}: its depth images are not at the times of {DEPTH_WITH_BODY}'s")
+    return DepthRecording(times, providers[0], providers[1], streams)
