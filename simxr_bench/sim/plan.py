@@ -34,7 +34,6 @@ from .humanoid import HINGE_DOF, NV, Humanoid, quat_wxyz_to_xyzw, quat_xyzw_to_w
 NEAR, FAR = 0.01, 0.03  # m: feet lower than NEAR are put on the floor, higher than FAR left alone
 SLOW, FAST = 0.3, 0.8  # m/s: ankle speeds
 IK_STEPS = 3
-REFLECT_ENDS = False
 
 
 def _ramp(x: np.ndarray | float, lo: float, hi: float) -> np.ndarray:
@@ -142,10 +141,11 @@ def angular_velocity(rotmats: np.ndarray, fps: float) -> np.ndarray:
 
 def smooth(x: np.ndarray, sigma: float) -> np.ndarray:
     """Gaussian low-pass along axis 0 (``sigma`` frames) with the ends extended by point
-    reflection (x[0] - (x[k] - x[0])), so a motion keeps its speed up to the last frame."""
-    pad = min(int(np.ceil(4 * sigma)), x.shape[0] - 1) if REFLECT_ENDS else 0
-    if pad < 1 and not REFLECT_ENDS:
-        return gaussian_filter1d(x, sigma, axis=0, mode="nearest")
+    reflection (x[0] - (x[k] - x[0])), so a motion keeps its speed up to the first and
+    last frames. (Repeating the end frames instead would slow the plan down there: a
+    clip that starts mid-run would start the simulated body too slowly, and the plan
+    would then ask for several g to catch up.)"""
+    pad = min(int(np.ceil(4 * sigma)), x.shape[0] - 1)
     if pad < 1:
         return x.copy()
     head = 2 * x[:1] - x[pad:0:-1]
