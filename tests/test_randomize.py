@@ -19,7 +19,7 @@ from simxr_data.randomize import (
 )
 from simxr_data.randomize.background import procedural_background
 from simxr_data.randomize.colour import kelvin_to_rgb
-from simxr_data.randomize.sensor import SensorParams
+from simxr_data.randomize.sensor import SensorParams, gaussian_noise
 from simxr_data.skeleton import JOINT_INDEX
 
 
@@ -52,8 +52,10 @@ def test_sequence_mode_keeps_values_and_sequences_differ():
     assert all(_aspects(d) == _aspects(draws[0]) for d in draws)
     assert _aspects(rz.draw("seq-b", 0)) != _aspects(draws[0])
     # the sensor noise itself is new every frame
-    a, b = rz.noise_rng("seq-a", 0, "cam0").normal(size=4), rz.noise_rng("seq-a", 1, "cam0").normal(size=4)
-    assert not np.allclose(a, b)
+    seeds = [rz.noise_seed("seq-a", t, c) for t in range(3) for c in ("cam0", "cam1")]
+    assert len(set(seeds)) == len(seeds) and rz.noise_seed("seq-a", 2, "cam1") == seeds[-1]
+    a, b = gaussian_noise((4,), seeds[0]), gaussian_noise((4,), seeds[2])
+    assert not np.allclose(a, b) and (gaussian_noise((4,), seeds[0]) == a).all()
 
 
 def test_draws_are_reproducible_and_seeded():
@@ -123,14 +125,16 @@ def test_sensor_model():
     valid = np.ones(img.shape, bool)
     valid[:, :10] = False
     base = {"exposure": 1.0, "full_well": 6000.0, "read_noise": 1.0, "blur_sigma": 0.0, "vignetting": 0.0}
-    low = apply_sensor(img, SensorParams(gain=1.0, **base), r2, valid, np.random.default_rng(0))
-    high = apply_sensor(img, SensorParams(gain=4.0, **base), r2, valid, np.random.default_rng(0))
+    low = apply_sensor(img, SensorParams(gain=1.0, **base), r2, valid, 1)
+    high = apply_sensor(img, SensorParams(gain=4.0, **base), r2, valid, 1)
     assert low.dtype == np.uint8 and (low[:, :10] == 0).all()
     assert abs(low[valid].mean() - 0.4 * 255) < 2
+    # shot (Poisson variance: 102 DN x 255 / 6000 DN per e-) + read (1 DN) + rounding (1/12)
+    assert abs(low[valid].std() - np.sqrt(0.4 * 255 * 255 / 6000 + 1.0 + 1 / 12)) < 0.15
     assert high[valid].std() > 1.5 * low[valid].std()  # more gain, more noise
     bright = apply_sensor(img, SensorParams(gain=1.0, **{**base, "exposure": 1.5}), r2, valid,
-                          np.random.default_rng(0))  # fmt: skip
+                          1)  # fmt: skip
     assert bright[valid].mean() > low[valid].mean() * 1.4
     vign = apply_sensor(img, SensorParams(gain=1.0, **{**base, "vignetting": 0.6}), np.full_like(img, 1.0),
-                        valid, np.random.default_rng(0))  # fmt: skip
+                        valid, 1)  # fmt: skip
     assert abs(vign[valid].mean() - 0.4 * low[valid].mean()) < 2  # 60 % lost at the edge

@@ -13,6 +13,7 @@ from simxr_data.cameras.fov import outline_rays, valid_pixels_and_rays
 from simxr_data.randomize import DomainRandomizer, body_surface
 from simxr_data.render.backend import PyrenderBackend
 from simxr_data.render.fisheye import assemble, camera_range, nearest_map
+from simxr_data.render.scene import Light
 from simxr_data.render.pipeline import FrameRenderer, build_scene, head_poses, headset_mount
 from simxr_data.render.tiles import plan_cameras
 from simxr_data.rig import EYES_IN_HEAD_M, SHIPPED_RIGS, invert, load_rig
@@ -43,7 +44,7 @@ def _render_spheres(camera, centres, radius):
     plan = plan_cameras([camera])[0]
     backend = PyrenderBackend(faces, len(verts), plan.size, parts)
     try:
-        backend.set_body(verts, np.ones((len(verts), 3), np.float32))
+        backend.set_body(verts, verts * 0 + 1, np.ones((len(verts), 3), np.float32))
         W, H = plan.size
         atlas = np.zeros((len(plan.tiles) * H, W, 4), np.uint8)
         z = np.ones((len(plan.tiles) * H, W), np.float32)
@@ -93,7 +94,8 @@ def _tile_of_spheres(resolve: int, size=(256, 192)) -> np.ndarray:
     colours = np.random.default_rng(0).uniform(size=verts.shape).astype(np.float32)
     backend = PyrenderBackend(faces, len(verts), size, resolve=resolve)
     try:
-        backend.set_body(verts, colours)
+        backend.set_body(verts, verts * 0 + 1, colours)
+        backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))  # colour = albedo
         rgba = np.zeros((*backend.colour_size[::-1], 4), np.uint8)
         backend.render_into(np.eye(4), (200.0, 200.0, size[0] / 2 - 0.5, size[1] / 2 - 0.5), rgba)
     finally:
@@ -109,6 +111,28 @@ def test_resolve_in_opengl_is_the_area_average():
     expected = cv2.resize(full, (64, 48), interpolation=cv2.INTER_AREA).astype(int)
     diff = np.abs(resolved.astype(int) - expected)
     assert diff.max() <= 2 and diff.mean() < 0.5
+
+
+def test_vertex_shader_lights_as_documented():
+    """A square facing the camera, lit by a directional and a point light plus ambient: the
+    drawn colour is albedo * (ambient + sum E max(n.l, 0) / d^2) (render/shading.py)."""
+    verts = np.array([[-0.2, -0.2, 0.5], [0.2, -0.2, 0.5], [0.2, 0.2, 0.5], [-0.2, 0.2, 0.5]], np.float32)
+    faces = np.array([[0, 2, 1], [0, 3, 2]])
+    normals = np.tile(np.float32([0.0, 0.0, -1.0]), (4, 1))
+    lights = (Light("directional", (1.0, 0.5, 0.25), 1.0, direction=(0.6, 0.0, 0.8)),
+              Light("point", (1.0, 1.0, 1.0), 0.05, position=(0.0, 0.0, 0.0)))  # fmt: skip
+    backend = PyrenderBackend(faces, 4, (64, 64))
+    try:
+        backend.set_body(verts, normals, np.full((4, 3), 0.5, np.float32), np.zeros(4, np.float32))
+        backend.set_lighting(lights, (0.1, 0.1, 0.1), np.zeros(3))
+        rgba = np.zeros((64, 64, 4), np.uint8)
+        backend.render_into(np.eye(4), (100.0, 100.0, 31.5, 31.5), rgba)
+    finally:
+        backend.close()
+    d2 = 0.2**2 + 0.2**2 + 0.5**2  # lit per vertex (every corner alike), interpolated between
+    expected = 0.5 * (0.1 + 0.8 * np.array([1.0, 0.5, 0.25]) + 0.05 * (0.5 / np.sqrt(d2)) / d2) * 255
+    assert np.abs(rgba[31:33, 31:33, :3].reshape(-1, 3) - expected).max() < 1.5
+    assert (rgba[31:33, 31:33, 3] == 255).all()
 
 
 @pytest.mark.parametrize("rig_name", SHIPPED_RIGS)

@@ -50,8 +50,8 @@ def procedural_background(seed: int, size: tuple[int, int] = SIZE) -> np.ndarray
     # floor: a checker on the plane below the eye, seen in perspective, fading with distance
     depth = 1.0 / np.tan(np.clip(horizon - lat[row_h:], 0.02, None))  # per row, eye height = 1
     tile = float(rng.uniform(0.3, 1.5))
-    fx, fy = depth[:, None] * cos_lon[None], depth[:, None] * sin_lon[None]
-    checker = (np.floor(fx / tile) + np.floor(fy / tile)) % 2
+    d = (depth / np.float32(tile))[:, None]
+    checker = (np.floor(d * cos_lon).astype(np.int32) + np.floor(d * sin_lon).astype(np.int32)) & 1
     fade = (0.6 * np.exp(-depth / 8.0))[:, None] * checker
     img[row_h:] = ground + fade[..., None] * (floor2 - ground)
     # blocks standing on the horizon: lon/lat rectangles (walls, furniture, buildings)
@@ -67,8 +67,17 @@ def procedural_background(seed: int, size: tuple[int, int] = SIZE) -> np.ndarray
             img[rows[0] : rows[-1] + 1, cols] = colour * shade
     # smooth noise
     grid = rng.uniform(-1, 1, size=(int(rng.integers(3, 9)), int(rng.integers(6, 17)), 3)).astype(np.float32)
-    img += float(rng.uniform(0.0, 0.25)) * cv2.resize(grid, (W, H), interpolation=cv2.INTER_CUBIC)
+    img += float(rng.uniform(0.0, 0.25)) * _smooth(grid, (W, H))
     return (np.clip(img, 0.0, 1.0) * 255).astype(np.uint8)
+
+
+def _smooth(grid: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+    """A few random cells [h, w, 3] interpolated smoothly over ``size`` (width, height):
+    bicubic to a quarter of the size, then bilinear (the cells are at least 16 px wide;
+    the same look as bicubic all the way, at a tenth of the cost)."""
+    quarter = (max(size[0] // 4, grid.shape[1]), max(size[1] // 4, grid.shape[0]))
+    coarse = cv2.resize(grid, quarter, interpolation=cv2.INTER_CUBIC)
+    return cv2.resize(coarse, size, interpolation=cv2.INTER_LINEAR)
 
 
 def list_photos(folder: str | Path) -> tuple[Path, ...]:

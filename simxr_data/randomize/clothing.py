@@ -193,21 +193,21 @@ def garment_masks(body: RiggedBody, o: Outfit) -> dict[str, np.ndarray]:
 
 
 def body_surface(body: RiggedBody, o: Outfit) -> Surface:
-    """Per-vertex albedo and specular weight of ``body`` dressed in ``o``."""
+    """Per-vertex albedo and specular weight of ``body`` dressed in ``o`` (float32)."""
     V = body.num_vertices
-    albedo = np.broadcast_to(np.asarray(o.skin), (V, 3)).copy()
-    specular = np.full(V, 0.12)
-    masks = garment_masks(body, o)
+    albedo = np.empty((V, 3), np.float32)
+    albedo[:] = o.skin
+    specular = np.full(V, 0.12, np.float32)
+    regions = {k: np.flatnonzero(m) for k, m in garment_masks(body, o).items()}  # indices: faster writes
     p = body.surface.rest_position
     for name in ("top", "bottom", "shoes"):
         g: Garment = getattr(o, name)
-        m = masks[name]
-        t = pattern_mix(g, p[m])[:, None]
-        albedo[m] = (1 - t) * np.asarray(g.colour) + t * np.asarray(g.colour2)
-        specular[m] = g.specular
-    albedo[masks["hair"]] = o.hair
-    specular[masks["hair"]] = 0.2
-    albedo[masks["eye"]] = EYE_ALBEDO
-    specular[masks["eye"]] = 0.6
-    albedo[masks["inner"]] = INNER_ALBEDO
-    return Surface(albedo.astype(np.float32), specular.astype(np.float32))
+        idx = regions[name]
+        t = pattern_mix(g, p[idx])[:, None]
+        albedo[idx] = (1 - t) * np.asarray(g.colour) + t * np.asarray(g.colour2)
+        specular[idx] = g.specular
+    for name, colour, spec in (("hair", o.hair, 0.2), ("eye", EYE_ALBEDO, 0.6), ("inner", INNER_ALBEDO, None)):
+        albedo[regions[name]] = colour
+        if spec is not None:
+            specular[regions[name]] = spec
+    return Surface(albedo, specular)

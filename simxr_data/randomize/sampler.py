@@ -5,7 +5,7 @@ that shapes a frame's look: outfit (garments, patterns, skin, hair), lighting,
 background and sensor. In ``"frame"`` mode (the default, as the paper) each
 frame draws its own; in ``"sequence"`` mode every frame of a sequence uses the
 draw of its frame 0. Sensor *noise* is always new per frame and camera
-(:meth:`noise_rng`); its parameters are part of the draw. ``to_dict`` is what
+(:meth:`noise_seed`); its parameters are part of the draw. ``to_dict`` is what
 the shards record for each frame.
 """
 
@@ -53,8 +53,17 @@ class Randomization:
     sensor: SensorParams
 
     def to_dict(self) -> dict[str, Any]:
-        """Plain JSON-able values (tuples become lists)."""
-        return dataclasses.asdict(self)
+        """Plain values, as ``dataclasses.asdict`` gives them (nested dataclasses become dicts;
+        their fields are scalars and tuples, kept as they are), several times faster."""
+        return _as_dict(self)
+
+
+def _as_dict(value: Any) -> Any:
+    if dataclasses.is_dataclass(value):
+        return {f.name: _as_dict(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple):
+        return tuple(_as_dict(v) for v in value)
+    return value
 
 
 class DomainRandomizer:
@@ -82,9 +91,10 @@ class DomainRandomizer:
         sensor: SensorParams = sample_sensor(rng)
         return Randomization(key, outfit, lighting, bg, sensor)
 
-    def noise_rng(self, sequence_id: str, frame: int, camera: str) -> np.random.Generator:
-        """Generator of one frame's sensor noise for one camera."""
-        return rng_for(self.seed, "sensor-noise", sequence_id, int(frame), camera)
+    def noise_seed(self, sequence_id: str, frame: int, camera: str) -> int:
+        """Seed (1 .. 2^31 - 1) of one frame's sensor noise for one camera
+        (:func:`~simxr_data.randomize.sensor.gaussian_noise`)."""
+        return int(rng_for(self.seed, "sensor-noise", sequence_id, int(frame), camera).integers(1, 2**31))
 
     def background(self, draw: BackgroundDraw) -> Background:
         """The background image of a draw (the last one is kept, for sequence mode)."""

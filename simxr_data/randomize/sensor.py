@@ -10,7 +10,9 @@ then rounded to uint8 and set to 0 outside the camera's valid region. Shot
 noise is Gaussian with the Poisson variance (``e + sqrt(e) N(0, 1)``); shot
 and read noise, independent Gaussians, are drawn as their sum: one normal
 draw per pixel, ``DN = 255 s + N(0, 1) sqrt(255 s (255 gain / full_well) +
-(read_noise gain)^2)`` (the same distribution as drawing them apart). ``L`` is
+(read_noise gain)^2)`` (the same distribution as drawing them apart), from
+OpenCV's generator (``cv2.randn``, about 4x faster than numpy's here) seeded
+per image (31-bit seeds, see :meth:`DomainRandomizer.noise_seed`). ``L`` is
 the rendered luminance (1 = white surface under unit light), ``r`` the angle of
 each pixel's ray from the optical axis over the camera's maximum ray angle (so
 ``vignetting`` is the light lost at the edge of the field of view).
@@ -49,17 +51,27 @@ def sample_sensor(rng: np.random.Generator) -> SensorParams:
     )
 
 
+def gaussian_noise(shape: tuple[int, ...], seed: int) -> np.ndarray:
+    """Standard normal samples [shape] float32, determined by ``seed`` (1 .. 2^31 - 1) alone
+    (OpenCV's generator, re-seeded for every call)."""
+    out = np.empty(shape, np.float32)
+    cv2.setRNGSeed(int(seed))
+    cv2.randn(out, 0.0, 1.0)
+    return out
+
+
 def apply_sensor(image: np.ndarray, params: SensorParams, radius2: np.ndarray, valid: np.ndarray,
-                 rng: np.random.Generator) -> np.ndarray:  # fmt: skip
+                 noise_seed: int) -> np.ndarray:  # fmt: skip
     """The sensor's 8-bit image [h, w] of a luminance image [h, w] (float32, 1 = white);
-    ``radius2`` [h, w] is (ray angle / max ray angle)^2 of each pixel."""
-    s = image * (1.0 - np.float32(params.vignetting) * np.clip(radius2, 0.0, 1.0))
+    ``radius2`` [h, w] float32 is (ray angle / max ray angle)^2 of each pixel, at most 1;
+    ``noise_seed`` seeds this image's noise (:func:`gaussian_noise`)."""
+    s = image * (np.float32(1.0) - np.float32(params.vignetting) * radius2)
     if params.blur_sigma > 0:
         s = cv2.GaussianBlur(s, (0, 0), params.blur_sigma)
     s = np.clip(s * np.float32(255.0 * params.exposure), 0.0, np.float32(4.0 * 255.0))  # signal in DN
     dn_per_electron = 255.0 * params.gain / params.full_well
     std = np.sqrt(s * np.float32(dn_per_electron) + np.float32((params.read_noise * params.gain) ** 2))
-    dn = s + rng.standard_normal(s.shape, dtype=np.float32) * std
+    dn = s + gaussian_noise(s.shape, noise_seed) * std
     out = np.clip(np.rint(dn), 0, 255).astype(np.uint8)
     out[~valid] = 0
     return out

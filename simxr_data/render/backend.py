@@ -2,10 +2,12 @@
 
 The only module that touches pyrender/OpenGL. One :class:`PyrenderBackend`
 per process (one OpenGL context; OSMesa here, EGL on GPU machines, see
-:mod:`.platform`). The body is one mesh whose vertex buffer (positions and
-per-vertex colours, shaded on the CPU) is overwritten in place every frame
-instead of rebuilding the mesh; tiles are drawn unlit (``RenderFlags.FLAT``),
-so the rasteriser only interpolates colours and depth.
+:mod:`.platform`). The body is one mesh whose vertex buffer (positions,
+normals, albedo and specular weight) is overwritten in place every frame
+instead of rebuilding the mesh; tiles are drawn with pyrender's
+``RenderFlags.FLAT`` path, whose program is replaced by the lit-vertex
+program of :mod:`.shading` (lights are uniforms, lighting runs per vertex in
+the draw), so the rasteriser only interpolates colours and depth.
 
 Output is in OpenGL order: rows bottom-up, RGBA (alpha 255 on the body, 0
 elsewhere) and *window* depth in [0, 1] (1 = nothing drawn); the lookup
@@ -84,18 +86,28 @@ class PyrenderBackend:
         else:
             self._offscreen = pyrender.OffscreenRenderer(*self.size)
             self._context = self._offscreen._platform
+        from .shading import BodyProgramCache, light_uniforms
+
+        self._light_uniforms = light_uniforms
+        self._programs = BodyProgramCache()
+        (self._renderer if self._offscreen is None else self._offscreen._renderer)._program_cache = self._programs
         self._scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
         part_of = np.zeros(num_vertices, dtype=np.int64) if parts is None else np.asarray(parts)
         faces, self._bounds = sort_faces(np.asarray(faces, dtype=np.int64), part_of)
         self._faces = np.ascontiguousarray(faces, dtype=np.uint32)
         self._part_vertices = [np.unique(self._faces[a:b]) for a, b in zip(self._bounds[:-1], self._bounds[1:])]
+        self._part_order = np.concatenate(self._part_vertices)
+        counts = np.array([len(p) for p in self._part_vertices])
+        self._part_used = np.flatnonzero(counts)  # parts with faces (empty ones are never drawn)
+        self._part_starts = np.concatenate([[0], np.cumsum(counts)])[self._part_used]
         self._centres = np.zeros((len(self._part_vertices), 3))
-        self._radii = np.zeros(len(self._part_vertices))
-        self._interleaved = np.zeros((num_vertices, 7), dtype=np.float32)
-        self._interleaved[:, 3:] = 1.0
+        self._radii = np.full(len(self._part_vertices), -np.inf)
+        # per vertex: position (3), normal (3), albedo (3), specular weight (1)
+        self._interleaved = np.zeros((num_vertices, 10), dtype=np.float32)
+        self._interleaved[:, 3:9] = 1.0
         self._primitive = pyrender.Primitive(
-            positions=self._interleaved[:, :3].copy(), color_0=self._interleaved[:, 3:].copy(),
-            indices=self._faces,
+            positions=self._interleaved[:, :3].copy(), normals=self._interleaved[:, 3:6].copy(),
+            color_0=self._interleaved[:, 6:].copy(), indices=self._faces,
             material=pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0]),
         )  # fmt: skip
         self._mesh = pyrender.Mesh([self._primitive])
@@ -137,24 +149,33 @@ class PyrenderBackend:
         return self.size[0] // self.resolve, self.size[1] // self.resolve
 
     # ------------------------------------------------------------ body
-    def set_body(self, vertices: np.ndarray, colours: np.ndarray) -> None:
-        """Posed vertices [V, 3] (world, m) and linear RGB colours [V, 3] in [0, 1]."""
-        self._interleaved[:, :3] = vertices
-        self._interleaved[:, 3:6] = colours
-        for k, ids in enumerate(self._part_vertices):
-            v = vertices[ids]
-            lo, hi = v.min(axis=0), v.max(axis=0)
-            self._centres[k] = (lo + hi) / 2.0
-            self._radii[k] = np.linalg.norm(hi - lo) / 2.0
+    def set_body(self, vertices: np.ndarray, normals: np.ndarray, albedo: np.ndarray,
+                 specular: np.ndarray | None = None) -> None:  # fmt: skip
+        """Posed vertices [V, 3] (world, m), unit normals [V, 3], linear RGB albedo [V, 3] in
+        [0, 1] and specular weights [V] (default 0)."""
+        iv = self._interleaved
+        iv[:, :3], iv[:, 3:6], iv[:, 6:9] = vertices, normals, albedo
+        iv[:, 9] = 0.0 if specular is None else specular
+        v = iv[self._part_order, :3]  # vertices grouped by part
+        lo, hi = np.minimum.reduceat(v, self._part_starts), np.maximum.reduceat(v, self._part_starts)
+        self._centres[self._part_used] = (lo + hi) / 2.0
+        self._radii[self._part_used] = np.linalg.norm(hi - lo, axis=1) / 2.0
         self._dirty = True
+
+    def set_lighting(self, lights: tuple, ambient: tuple[float, float, float], eye: np.ndarray,
+                     shininess: float = 20.0) -> None:  # fmt: skip
+        """The lights (:class:`~.scene.Light`, world frame), ambient light (linear RGB), the
+        point highlights are seen from (world, m) and the highlights' exponent."""
+        self._programs.set_lighting(self._light_uniforms(lights, ambient, eye, shininess))
 
     def _upload(self) -> None:
         """Overwrite the vertex buffer (pyrender keeps one interleaved VBO per primitive:
-        positions then COLOR_0 for a primitive without normals or texture coordinates)."""
+        positions, normals, then COLOR_0 for a primitive without texture coordinates)."""
         prim = self._primitive
-        if not prim._in_context():  # first draw: pyrender uploads prim.positions / color_0
+        if not prim._in_context():  # first draw: pyrender uploads the primitive's arrays
             prim.positions = self._interleaved[:, :3].copy()
-            prim.color_0 = self._interleaved[:, 3:].copy()
+            prim.normals = self._interleaved[:, 3:6].copy()
+            prim.color_0 = self._interleaved[:, 6:].copy()
             return
         from OpenGL import GL
 

@@ -68,8 +68,8 @@ def sample_background(luma: np.ndarray, yaw: float, rays_world: np.ndarray) -> n
     H, W = luma.shape
     x, y, z = rays_world
     lon = cv2.phase(x, y)  # [0, 2 pi), east of the x axis (about 1e-4 rad from arctan2)
-    mx = lon - np.float32(yaw) + np.float32(np.pi)
-    mx = (np.mod(mx, np.float32(2 * np.pi)) * np.float32(W / (2 * np.pi)) - np.float32(0.5))
+    # column of the longitude (BORDER_WRAP takes it modulo W: 0 .. W is once around)
+    mx = (lon + np.float32(np.pi - yaw)) * np.float32(W / (2 * np.pi)) - np.float32(0.5)
     my = (np.float32(np.pi / 2) - np.arcsin(np.clip(z, -1.0, 1.0))) * np.float32(H / np.pi) - np.float32(0.5)
     return cv2.remap(luma, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
 

@@ -33,7 +33,6 @@ from .fisheye import (assemble, background_luma, body_luma, camera_range, compos
                       sample_background, shrink)
 from .labels import CameraLabels, JointProjection, joint_labels, project_joints
 from .scene import FrameScene
-from .shading import shade_vertices
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
 from .timing import StageTimer
 
@@ -140,7 +139,7 @@ class FrameRenderer:
             self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
             self._out_valid.append(valid)
             angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
-            self._radius2.append(((angle / c.camera.max_ray_angle) ** 2).astype(np.float32))
+            self._radius2.append(np.clip((angle / c.camera.max_ray_angle) ** 2, 0.0, 1.0).astype(np.float32))
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -182,10 +181,10 @@ class FrameRenderer:
         range images if ``with_range``; else ``range`` is None). ``projections``: this
         frame's joint projections per camera if already made (see :meth:`project_sequence`)."""
         tm = self.timer
-        with tm.stage("shading"):
-            colours = shade_vertices(scene.vertices, scene.normals, scene.surface, scene.lights,
-                                     scene.ambient, scene.eye)  # fmt: skip
-            self.backend.set_body(scene.vertices, colours)
+        with tm.stage("shading"):  # the lighting itself runs in the draws (see .shading)
+            surface = scene.surface
+            self.backend.set_body(scene.vertices, scene.normals, surface.albedo, surface.specular)
+            self.backend.set_lighting(scene.lights, scene.ambient, scene.eye, surface.shininess)
         out: dict[str, CameraFrame] = {}
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
@@ -233,7 +232,7 @@ class FrameRenderer:
                     rng_out = _shrink_range(camera_range(plan, self._near[i], z), size)
             with tm.stage("randomising"):
                 image = apply_sensor(lum, draw.sensor, self._radius2[i], self._out_valid[i],
-                                     randomizer.noise_rng(sequence_id, frame, rc.label))  # fmt: skip
+                                     randomizer.noise_seed(sequence_id, frame, rc.label))  # fmt: skip
             with tm.stage("labels"):
                 surface = self.backend.linear_depth(window) * np.where(ok, factor, 0.0)
                 labels = joint_labels(proj, surface, mask, body.joint_depth)

@@ -7,13 +7,18 @@ again; leftover temporary files of a killed run are removed. index.parquet and
 dataset.json (``"complete": true``) are written last, atomically.
 
 Workers: ``workers`` processes (spawned, one OpenGL context and one thread
-each) take shards from a queue; the parent shows a progress bar (frames/s,
+each: torch, OpenCV and llvmpipe are told so in the worker, OpenBLAS - numpy's
+matrix products, whose threads cost several times more than they save on the
+small products here when the cores are busy - through ``OPENBLAS_NUM_THREADS=1``
+in the workers' environment unless set) take shards from a queue; the parent shows a progress bar (frames/s,
 ETA). With one worker everything runs in this process.
 """
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
+import os
 import queue as queue_mod
 import time
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
@@ -147,12 +152,24 @@ def _render_in_process(plan, todo, tile_plans, bar, timer) -> dict[int, ShardInf
         torch.set_num_threads(threads)
 
 
+@contextlib.contextmanager
+def _single_threaded_blas():
+    """``OPENBLAS_NUM_THREADS=1`` (unless set) while worker processes are started."""
+    had = "OPENBLAS_NUM_THREADS" in os.environ
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    try:
+        yield
+    finally:
+        if not had:
+            del os.environ["OPENBLAS_NUM_THREADS"]
+
+
 def _render_in_pool(plan, todo, tile_plans, bar, timer, workers) -> dict[int, ShardInfo]:
     ctx = mp.get_context("spawn")
     progress = ctx.Queue()
     out = {}
-    with ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                             initargs=(plan, tile_plans, progress)) as pool:  # fmt: skip
+    with _single_threaded_blas(), ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
+                                                      initargs=(plan, tile_plans, progress)) as pool:  # fmt: skip
         pending = {pool.submit(_run_shard, s): s for s in todo}
         while pending:
             finished, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
