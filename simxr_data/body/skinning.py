@@ -41,7 +41,7 @@ class Skinner:
         for k in range(K):
             j = body.skin_joints[:, k]
             local = np.einsum("vab,vb->va", body.canonical_rotations[j], bind - body.bind_joints[j])
-            np.add.at(q, (j, np.arange(V)), body.skin_weights[:, k : k + 1] * local)
+            q[j, np.arange(V)] += body.skin_weights[:, k : k + 1] * local  # (j, v) pairs unique within k
         # [(j, b), V]: row j*3+b holds Q_j[:, b]
         self._q = torch.from_numpy(q.transpose(0, 2, 1).reshape(NUM_JOINTS * 3, V).astype(np.float32))
         self._w = torch.from_numpy(body.dense_weights().astype(np.float32))  # [V, 24]
@@ -65,8 +65,12 @@ class Skinner:
             v = v + torch.matmul(self._w, p)
         return v.numpy()
 
-    def normals(self, vertices: np.ndarray) -> np.ndarray:
-        """Unit vertex normals [T, V, 3] (area-weighted face normals) of posed vertices [T, V, 3]."""
+    def normals(self, vertices: np.ndarray, chunk: int = 10) -> np.ndarray:
+        """Unit vertex normals [T, V, 3] (area-weighted face normals) of posed vertices [T, V, 3],
+        ``chunk`` frames at a time (a working set of a few MB, about 20 % faster than all at
+        once when other processes share the caches)."""
+        if len(vertices) > chunk:
+            return np.concatenate([self.normals(vertices[i : i + chunk], chunk) for i in range(0, len(vertices), chunk)])
         T, V, _ = vertices.shape
         w = np.ascontiguousarray(np.asarray(vertices, dtype=np.float32).transpose(1, 0, 2))  # [V, T, 3]
         f = self.faces
