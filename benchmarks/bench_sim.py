@@ -4,7 +4,9 @@
 
 1. bare humanoid, one core: ``HumanoidEnv.step`` with PD targets on the
    reference (no teacher), and the physics alone (``mj_step`` x 15);
-2. with the default teacher (inverse dynamics + residual force), one core;
+2. with the default teacher (inverse dynamics + residual force), one core, and
+   the teacher's own time per step (``act`` alone, the rest being the
+   environment's step);
 3. the batched environment with the teacher inside each worker
    (``BatchedEnv.step_teacher``), 8 environments over 1 and 2 worker processes:
    aggregate control steps per second and the speed-up.
@@ -65,17 +67,23 @@ def main() -> None:
             env.step(ref.qpos[t + 1, 7:])
 
     teacher = TrackingController(env.humanoid)
+    act_seconds: list[float] = []
 
     def with_teacher() -> None:
         state = env.reset(ref, 0)
         teacher.reset()
+        spent = 0.0
         for t in range(n):
+            t0 = time.perf_counter()
             act = teacher.act(state, ref.frame(t + 1))
+            spent += time.perf_counter() - t0
             state = env.step(act.pd_targets, act.residual).state
+        act_seconds.append(spent)
 
     for label, fn in (("physics only (mj_step x 15)", physics), ("bare env (PD to reference)", bare),
                       ("env + default teacher", with_teacher)):  # fmt: skip
         print(f"{label:32s} {n / best(fn, args.repeat):8.0f} control steps/s (1 core)")
+    print(f"{'teacher act() alone':32s} {1e6 * min(act_seconds) / n:8.0f} us per control step")
 
     rates = {}
     for workers in (1, 2):
@@ -91,6 +99,7 @@ def main() -> None:
             rates[workers] = args.envs * steps / best(batched, args.repeat)
         print(f"batched env + teacher, {args.envs} envs, {workers} worker(s): {rates[workers]:8.0f} control steps/s")
     print(f"speed-up 1 -> 2 workers: {rates[2] / rates[1]:.2f}x")
+    print(f"load average {os.getloadavg()[0]:.2f} at the end")
     assert np.isfinite(list(rates.values())).all()
 
 
