@@ -152,3 +152,16 @@ def test_batched_env_matches_single_envs(walk, walk_clip):
             assert list(step.frame) == [7, 3] and not step.done.any()
             assert np.allclose(step.ref.body_pos[0], walk.body_pos[7])
             assert np.allclose(step.ref_next.body_pos[0], walk.body_pos[8])
+
+
+def test_plan_keeps_the_speed_of_a_clip_that_starts_in_motion(env, cmu_dir):
+    """The plan's low-pass extends the ends by reflection: a clip cut mid-run starts at the
+    run's speed (repeating the end frames would start the body at a fraction of it)."""
+    from simxr_bench.sim.plan import smooth
+
+    ramp = np.linspace(0.0, 1.0, 12)[:, None] * np.array([[2.0, -1.0, 0.5]])
+    assert np.allclose(smooth(ramp, 1.0), ramp)  # a constant velocity survives, ends included
+    ref = env.reference_for(import_bvh_clip(cmu_dir / "09_05.bvh"), "09_05 run")
+    speed = np.linalg.norm(ref.qvel[:, :2], axis=1)
+    assert speed[0] > 0.8 * np.median(speed)
+    assert np.abs(ref.qacc[1:4, :2]).max() < 15.0  # m/s^2: no catch-up acceleration at the start
