@@ -31,7 +31,7 @@ gradient of the convex, piecewise quadratic
 
 which semi-smooth Newton steps minimise exactly (the active set stops
 changing) in a few 6 x 6 solves; warm-started from the previous control
-step's u, usually one or two. The solution is the same as a non-negative
+step's u, two on average on the CMU clips (at most eight seen). The solution is the same as a non-negative
 least squares over the 4 k edge forces gives (the problem is strictly convex),
 at a fraction of the cost.
 
