@@ -10,11 +10,17 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   start-up - importing torch, loading Anny, an OpenGL context - excluded) and
   camera images/s (frames x cameras);
 * the breakdown of worker time by stage (summed over workers): posing,
-  shading, rasterising (pyrender/OpenGL: drawing tiles, reading pixels),
-  remapping (tiles -> exact fisheye, shrinking, background), randomising
-  (draws, materials, backgrounds, sensor model), labels, encoding (PNG),
-  writing (messages, MCAP);
-* the share of everything but rasterising.
+  shading (uploading the vertex buffer and the lights), rasterising
+  (everything inside pyrender/OpenGL: drawing tiles with the per-vertex
+  lighting of the vertex shader, the supersampling resolve of the tiles where
+  it runs in OpenGL, reading pixels), remapping (tiles -> exact fisheye,
+  shrinking on the CPU where needed, background), randomising (draws,
+  materials, backgrounds, sensor model), labels, encoding (PNG), writing
+  (messages, MCAP);
+* the share of everything but rasterising;
+* with ``--resolve-cost``, what bringing the tiles to the output scale costs per
+  default quest2 frame: drawn, box-filtered 4x in OpenGL and read back (how the
+  renderer does it), against drawn, read back at full size and shrunk by OpenCV.
 
 The load average before each run is printed: other processes on the machine
 take cores from the workers and lower the figures.
@@ -26,6 +32,7 @@ import argparse
 import os
 import shutil
 import tempfile
+import time
 from pathlib import Path
 
 from simxr_data.render import RenderConfig, render_dataset
@@ -63,13 +70,61 @@ def run(name: str, render: tuple[int, int], output: tuple[int, int], workers: in
     }  # fmt: skip
 
 
+def resolve_cost(repeats: int = 60) -> dict[str, float]:
+    """ms per default quest2 frame (8 tiles) of drawing a tile that sees the body and bringing
+    it to the output scale: in OpenGL (resolve 4), or read at full size ("full read") and
+    shrunk by OpenCV ("opencv")."""
+    import cv2
+    import numpy as np
+
+    from simxr_data.body import load_body
+    from simxr_data.render.backend import PyrenderBackend
+    from simxr_data.render.pipeline import mesh_parts, rig_tile_plans
+    from simxr_data.rig import load_rig
+
+    cv2.setNumThreads(1)
+    body = load_body("anny", None, None)
+    plans = rig_tile_plans(load_rig("quest2"), (640, 480), (160, 120))
+    tiles, t = sum(len(p.tiles) for p in plans), plans[0].tiles[0]
+    W, H = plans[0].size
+    pose = np.eye(4)
+    pose[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # looking along +y at the standing body
+    pose[:3, 3] = [0.0, -1.2, 0.3]
+    out = {}
+    for name, resolve in (("opengl", 4), ("full read", 1), ("opencv", 1)):
+        backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body), resolve=resolve)
+        try:
+            v = body.bind_vertices.astype(np.float32)
+            backend.set_body(v, np.tile(np.float32([0, 0, 1]), (len(v), 1)), np.full_like(v, 0.5))
+            backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
+            w, h = backend.colour_size
+            rgba, small = np.zeros((h, w, 4), np.uint8), np.zeros((H // 4, W // 4, 4), np.uint8)
+            for k in range(repeats + 3):
+                if k == 3:
+                    t0 = time.perf_counter()
+                backend.render_into(pose, (t.fx, t.fy, t.cx, t.cy), rgba)
+                if name == "opencv":
+                    cv2.resize(rgba, (W // 4, H // 4), dst=small, interpolation=cv2.INTER_AREA)
+            out[name] = 1000 * (time.perf_counter() - t0) / repeats * tiles
+            out["coverage"] = float((rgba[..., 3] > 0).mean())
+        finally:
+            backend.close()
+    return out
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--rig", default="quest2")
     ap.add_argument("--frames", type=int, default=240, help="frames per run (30-frame sequences)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    ap.add_argument("--resolve-cost", action="store_true", help="also time the OpenGL resolve (OSMesa)")
     args = ap.parse_args()
+    if args.resolve_cost:
+        c = resolve_cost()
+        print(f"tiles drawn and brought to the output scale, per default frame: resolved in OpenGL "
+              f"{c['opengl']:.1f} ms; read at full size {c['full read']:.1f} ms, + OpenCV shrink {c['opencv']:.1f} ms "
+              f"[body on {100 * c['coverage']:.0f} % of the tile]")
     rows = []
     for name in args.settings:
         for w in args.workers:

@@ -52,8 +52,8 @@ def test_sequence_mode_keeps_values_and_sequences_differ():
     assert all(_aspects(d) == _aspects(draws[0]) for d in draws)
     assert _aspects(rz.draw("seq-b", 0)) != _aspects(draws[0])
     # the sensor noise itself is new every frame
-    seeds = [rz.noise_seed("seq-a", t, c) for t in range(3) for c in ("cam0", "cam1")]
-    assert len(set(seeds)) == len(seeds) and rz.noise_seed("seq-a", 2, "cam1") == seeds[-1]
+    seeds = [s for t in range(3) for s in rz.noise_seeds("seq-a", t, ("cam0", "cam1")).values()]
+    assert len(set(seeds)) == len(seeds) and rz.noise_seeds("seq-a", 2, ("cam0", "cam1"))["cam1"] == seeds[-1]
     a, b = gaussian_noise((4,), seeds[0]), gaussian_noise((4,), seeds[2])
     assert not np.allclose(a, b) and (gaussian_noise((4,), seeds[0]) == a).all()
 

@@ -5,7 +5,7 @@ that shapes a frame's look: outfit (garments, patterns, skin, hair), lighting,
 background and sensor. In ``"frame"`` mode (the default, as the paper) each
 frame draws its own; in ``"sequence"`` mode every frame of a sequence uses the
 draw of its frame 0. Sensor *noise* is always new per frame and camera
-(:meth:`noise_seed`); its parameters are part of the draw. ``to_dict`` is what
+(:meth:`noise_seeds`); its parameters are part of the draw. ``to_dict`` is what
 the shards record for each frame.
 """
 
@@ -91,10 +91,12 @@ class DomainRandomizer:
         sensor: SensorParams = sample_sensor(rng)
         return Randomization(key, outfit, lighting, bg, sensor)
 
-    def noise_seed(self, sequence_id: str, frame: int, camera: str) -> int:
-        """Seed (1 .. 2^31 - 1) of one frame's sensor noise for one camera
-        (:func:`~simxr_data.randomize.sensor.gaussian_noise`)."""
-        return int(rng_for(self.seed, "sensor-noise", sequence_id, int(frame), camera).integers(1, 2**31))
+    def noise_seeds(self, sequence_id: str, frame: int, cameras: Sequence[str]) -> dict[str, int]:
+        """Camera label -> seed (1 .. 2^31 - 1) of that camera's sensor noise in one frame
+        (:func:`~simxr_data.randomize.sensor.gaussian_noise`): one generator per frame, one
+        seed per camera in the order given (the rig's order)."""
+        rng = rng_for(self.seed, "sensor-noise", sequence_id, int(frame))
+        return dict(zip(cameras, (int(v) for v in rng.integers(1, 2**31, size=len(cameras)))))
 
     def background(self, draw: BackgroundDraw) -> Background:
         """The background image of a draw (the last one is kept, for sequence mode)."""

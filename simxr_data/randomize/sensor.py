@@ -12,7 +12,7 @@ and read noise, independent Gaussians, are drawn as their sum: one normal
 draw per pixel, ``DN = 255 s + N(0, 1) sqrt(255 s (255 gain / full_well) +
 (read_noise gain)^2)`` (the same distribution as drawing them apart), from
 OpenCV's generator (``cv2.randn``, about 4x faster than numpy's here) seeded
-per image (31-bit seeds, see :meth:`DomainRandomizer.noise_seed`). ``L`` is
+per image (31-bit seeds, see :meth:`DomainRandomizer.noise_seeds`). ``L`` is
 the rendered luminance (1 = white surface under unit light), ``r`` the angle of
 each pixel's ray from the optical axis over the camera's maximum ray angle (so
 ``vignetting`` is the light lost at the edge of the field of view).

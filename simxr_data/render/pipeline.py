@@ -189,6 +189,8 @@ class FrameRenderer:
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
         read_all = with_range or not self.backend.reads_pixels
+        with tm.stage("randomising"):
+            noise_seeds = randomizer.noise_seeds(sequence_id, frame, self.labels)
         for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
             T_wc = scene.T_world_cameras[rc.label]
             plan = self.plans[i]
@@ -232,7 +234,7 @@ class FrameRenderer:
                     rng_out = _shrink_range(camera_range(plan, self._near[i], z), size)
             with tm.stage("randomising"):
                 image = apply_sensor(lum, draw.sensor, self._radius2[i], self._out_valid[i],
-                                     randomizer.noise_seed(sequence_id, frame, rc.label))  # fmt: skip
+                                     noise_seeds[rc.label])  # fmt: skip
             with tm.stage("labels"):
                 surface = self.backend.linear_depth(window) * np.where(ok, factor, 0.0)
                 labels = joint_labels(proj, surface, mask, body.joint_depth)
