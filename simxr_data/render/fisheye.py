@@ -23,6 +23,7 @@ import numpy as np
 from .scene import Background
 from .tiles import TilePlan
 
+
 @dataclass(frozen=True, eq=False)
 class CameraRender:
     """One camera at the render size: ``rgba`` [H, W, 4] uint8, the body's colour over
@@ -57,19 +58,23 @@ def shrink(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 
 
 def background_luma(background: Background) -> np.ndarray:
-    """The skybox as luma [H, W] float32 (gain applied; 1 = white)."""
-    rgb = background.image.astype(np.float32)
-    return cv2.cvtColor(rgb, cv2.COLOR_RGB2GRAY) * np.float32(background.gain / 255.0)
+    """The skybox as luma (gain applied; 1 = white), twice around: [H, 2 W] float32, so that
+    :func:`sample_background` looks up any longitude without wrapping coordinates."""
+    luma = cv2.cvtColor(background.image.astype(np.float32), cv2.COLOR_RGB2GRAY)
+    luma *= np.float32(background.gain / 255.0)
+    return np.concatenate([luma, luma], axis=1)
 
 
 def sample_background(luma: np.ndarray, yaw: float, rays_world: np.ndarray) -> np.ndarray:
     """Skybox luma [h, w] float32 along world rays [3, h, w] (unit; planes x, y, z) from the
-    skybox's luma image ``luma`` [H, W] (see :func:`background_luma`) turned by ``yaw`` (rad)."""
-    H, W = luma.shape
+    skybox's luma twice around [H, 2 W] (see :func:`background_luma`) turned by ``yaw`` (rad)."""
+    H, W = luma.shape[0], luma.shape[1] // 2
     x, y, z = rays_world
     lon = cv2.phase(x, y)  # [0, 2 pi), east of the x axis (about 1e-4 rad from arctan2)
-    # column of the longitude (BORDER_WRAP takes it modulo W: 0 .. W is once around)
-    mx = (lon + np.float32(np.pi - yaw)) * np.float32(W / (2 * np.pi)) - np.float32(0.5)
+    # column of the longitude, in [0, 2 W): inside the doubled image (OpenCV's remap is
+    # several times slower on coordinates it has to wrap)
+    offset = ((np.pi - yaw) * W / (2 * np.pi) - 0.5) % W
+    mx = lon * np.float32(W / (2 * np.pi)) + np.float32(offset)
     my = (np.float32(np.pi / 2) - np.arcsin(np.clip(z, -1.0, 1.0))) * np.float32(H / np.pi) - np.float32(0.5)
     return cv2.remap(luma, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
 

@@ -29,8 +29,16 @@ from ..render.scene import Surface
 from ..rig import EYES_IN_HEAD_M, Rig
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
 from .backend import PyrenderBackend
-from .fisheye import (assemble, background_luma, body_luma, camera_range, composite, nearest_map,
-                      sample_background, shrink)
+from .fisheye import (
+    assemble,
+    background_luma,
+    body_luma,
+    camera_range,
+    composite,
+    nearest_map,
+    sample_background,
+    shrink,
+)
 from .labels import CameraLabels, JointProjection, joint_labels, project_joints
 from .scene import FrameScene
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan

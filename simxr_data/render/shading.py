@@ -22,13 +22,15 @@ one (``RenderFlags.FLAT``), and :func:`light_uniforms` packs a scene's lights.
 
 from __future__ import annotations
 
+from typing import ClassVar
+
 import numpy as np
 
 from .platform import configure_platform
 from .scene import LIGHT_KINDS, Light
 
 configure_platform()  # before pyrender imports OpenGL
-from pyrender.shader_program import ShaderProgram, ShaderProgramCache  # noqa: E402
+from pyrender.shader_program import ShaderProgram, ShaderProgramCache
 
 MAX_LIGHTS = 8
 
@@ -119,7 +121,7 @@ def light_uniforms(lights: tuple[Light, ...], ambient: tuple[float, float, float
 class _BodyProgram(ShaderProgram):
     """pyrender's shader program, with this module's sources instead of files."""
 
-    _SOURCES = {"vertex": VERTEX_SHADER, "fragment": FRAGMENT_SHADER}
+    _SOURCES: ClassVar[dict[str, str]] = {"vertex": VERTEX_SHADER, "fragment": FRAGMENT_SHADER}
 
     def _load(self, shader_filename: str) -> str:
         text = self._SOURCES[shader_filename]
