@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -82,6 +83,34 @@ def test_step_readout_and_headset(env, walk):
     assert res.check.head_distance == pytest.approx(np.linalg.norm(T[:3, 3] - walk.headset[1, :3, 3]))
     # the state's linear velocity of the Pelvis is MuJoCo's free-joint velocity
     assert np.allclose(s.body_linvel[0], s.qvel[:3], atol=1e-9)
+
+
+def test_step_is_mj_step_x15_exactly(env, walk):
+    """env.step's split substeps (mj_step2 ... mj_step1) are the arithmetic of
+    mj_step x 15 and a readout of the new positions and velocities."""
+    from simxr_bench.sim.state import read_state
+    from simxr_bench.teachers.tracking import TrackingController
+
+    teacher = TrackingController(env.humanoid)
+    m = env.model
+    d = mujoco.MjData(m)
+    state = env.reset(walk, 0)
+    d.qpos[:], d.qvel[:], d.ctrl[:] = walk.qpos[0], walk.qvel[0], walk.qpos[0, 7:]
+    mujoco.mj_forward(m, d)
+    for t in range(40):
+        action = teacher.act(state, walk.frame(t + 1))
+        state = env.step(action.pd_targets, action.residual).state
+        d.ctrl[:] = action.pd_targets
+        d.qfrc_applied[:6] = action.residual
+        mujoco.mj_step(m, d, 15)
+        for stage in (mujoco.mj_kinematics, mujoco.mj_comPos, mujoco.mj_comVel):
+            stage(m, d)
+        expected = read_state(m, d)
+        np.testing.assert_array_equal(state.qpos, expected.qpos)
+        np.testing.assert_array_equal(state.qvel, expected.qvel)
+        np.testing.assert_array_equal(state.body_pos, expected.body_pos)
+        np.testing.assert_array_equal(state.body_rot, expected.body_rot)
+    assert env.contact_force() >= 0.0
 
 
 def test_success_rules_and_termination(env, walk):

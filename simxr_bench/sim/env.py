@@ -110,12 +110,16 @@ class HumanoidEnv:
             d.qfrc_applied[:6] = 0.0
         else:
             d.qfrc_applied[:6] = residual
-        mujoco.mj_step(self.model, d, SUBSTEPS)
+        # The data hold the position and velocity stages of the current qpos/qvel
+        # (mj_forward at reset, mj_step1 at the end of the last step), so the first
+        # substep only needs mj_step2; the closing mj_step1 computes the readout's
+        # kinematics, which the next step's first substep reuses. Same arithmetic
+        # as mj_step x 15 followed by mj_kinematics/mj_comPos/mj_comVel.
+        m = self.model
+        mujoco.mj_step2(m, d)
+        mujoco.mj_step(m, d, SUBSTEPS - 1)
+        mujoco.mj_step1(m, d)
         unstable = d.warning[_BADQACC].number > 0 or not np.all(np.isfinite(d.qpos))
-        # positions and velocities of the new qpos/qvel (mj_step leaves them one substep old)
-        mujoco.mj_kinematics(self.model, d)
-        mujoco.mj_comPos(self.model, d)
-        mujoco.mj_comVel(self.model, d)
         self.frame += 1
         self._state = read_state(self.model, d)
         check = self.check(self._state)
@@ -145,7 +149,11 @@ class HumanoidEnv:
         )
 
     def contact_force(self) -> float:
-        """Total normal force (N) of the ground on the body at the last substep."""
+        """Total normal force (N) of the contacts on the body at the current state
+        (solves the constraint forces of the held controls; changes no state)."""
+        mujoco.mj_fwdActuation(self.model, self.data)
+        mujoco.mj_fwdAcceleration(self.model, self.data)
+        mujoco.mj_fwdConstraint(self.model, self.data)
         total = 0.0
         f = np.zeros(6)
         for i in range(self.data.ncon):

@@ -87,6 +87,9 @@ class HumanoidSpec:
     solver: str = "Newton"  # MuJoCo constraint solver: "Newton", "CG" or "PGS"
     solver_iterations: int = 20
     solver_tolerance: float = 1e-6
+    #: MuJoCo's constraint island discovery (on by default in MuJoCo): one body in
+    #: contact with the world is one island, so it only costs time (4 % of the physics)
+    islands: bool = False
     self_collision: bool = True
     #: bodies closer than this many edges in the kinematic tree never collide
     #: with each other (parent-child pairs, siblings, grandparents)
