@@ -95,6 +95,8 @@ class TrackingController(Imitator):
         # contacts of the current state: full model, dense constraint Jacobian
         self._m_contact = copy.deepcopy(self.humanoid.model)
         self._m_contact.opt.jacobian = mujoco.mjtJacobian.mjJAC_DENSE
+        # only efc_J is read: Newton makes mj_fwdPosition skip the dual (PGS) projection
+        self._m_contact.opt.solver = mujoco.mjtSolver.mjSOL_NEWTON
         self._d_contact = mujoco.MjData(self._m_contact)
         # inverse dynamics of the plan: no constraints (contacts are handled apart)
         self._m_free = copy.deepcopy(self.humanoid.model)
