@@ -242,7 +242,7 @@ def humanoid_xml(skeleton: Skeleton | None = None, spec: HumanoidSpec = DEFAULT_
             f"<mujoco model={meta}>",
             '  <compiler angle="radian" autolimits="true"/>',
             (f'  <option timestep="{spec.timestep:.10g}" integrator="implicitfast" cone="pyramidal" '
-             f'solver="{spec.solver}" iterations="{spec.solver_iterations}" tolerance="{spec.solver_tolerance:g}">'),
+             f'solver="{spec.solver}" iterations="{spec.solver_iterations}" tolerance="{spec.solver_tolerance:g}" jacobian="{spec.jacobian}">'),
             f'    <flag island="{"enable" if spec.islands else "disable"}"/>',
             "  </option>",
             "  <visual><global offwidth=\"640\" offheight=\"480\"/></visual>",

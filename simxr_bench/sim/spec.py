@@ -91,6 +91,9 @@ class HumanoidSpec:
     solver: str = "PGS"
     solver_iterations: int = 10
     solver_tolerance: float = 1e-6
+    #: constraint Jacobian layout ("dense", "sparse", "auto"): with PGS and the few
+    #: contact rows here (~22) dense is 3 % faster; Newton wants "sparse" (-25 % dense)
+    jacobian: str = "dense"
     #: MuJoCo's constraint island discovery (on by default in MuJoCo): one body in
     #: contact with the world is one island, so it only costs time (4 % of the physics)
     islands: bool = False
