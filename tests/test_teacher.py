@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 from dataclasses import replace
 
 import numpy as np
@@ -70,6 +71,24 @@ def test_contact_forces_match_nonnegative_least_squares():
         f_warm, _ = contact_forces(A, wrench * 1.1, G, reg, u)
         f_cold, _ = contact_forces(A, wrench * 1.1, G, reg)
         assert np.allclose(f_warm, f_cold, atol=1e-8 * (1 + f_cold.max()))
+
+
+def test_reusing_the_environments_contacts_changes_no_action(env):
+    """A fresh state carries the environment's position stage (contacts, mass matrix);
+    the teacher's actions from it equal those it computes itself, to the bit."""
+    ref = env.reference_for(generate_clip("walk", seed=1, duration=4.0), "walk")
+    reuse, own = TrackingController(env.humanoid), TrackingController(env.humanoid)
+    state = env.reset(ref, 0)
+    for t in range(60):
+        assert state.positions() is not None
+        stripped = copy.copy(state)  # copies and pickles drop the reference
+        assert stripped.positions() is None
+        a, b = reuse.act(state, ref.frame(t + 1)), own.act(stripped, ref.frame(t + 1))
+        np.testing.assert_array_equal(a.pd_targets, b.pd_targets)
+        np.testing.assert_array_equal(a.residual, b.residual)
+        previous = state
+        state = env.step(a.pd_targets, a.residual).state
+        assert previous.positions() is None  # the environment stepped on
 
 
 def test_stands_for_ten_seconds(env, teacher):

@@ -24,7 +24,7 @@ from .hinges import NUM_HINGES
 from .humanoid import Humanoid, humanoid_for
 from .reference import ReferenceMotion
 from .spec import SUBSTEPS
-from .state import SimState, read_state
+from .state import SimState, read_state_with_positions
 from .success import NO_TERMINATION, StepCheck, SuccessTracker, Termination, should_stop
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
@@ -89,7 +89,7 @@ class HumanoidEnv:
         mujoco.mj_forward(self.model, self.data)
         self.tracker.reset()
         self.unstable = False
-        self._state = read_state(self.model, self.data)
+        self._state = read_state_with_positions(self.model, self.data)
         return self._state
 
     def step(self, pd_targets: np.ndarray, residual: np.ndarray | None = None) -> StepResult:
@@ -121,7 +121,7 @@ class HumanoidEnv:
         mujoco.mj_step1(m, d)
         unstable = d.warning[_BADQACC].number > 0 or not np.all(np.isfinite(d.qpos))
         self.frame += 1
-        self._state = read_state(self.model, d)
+        self._state = read_state_with_positions(self.model, d)
         check = self.check(self._state)
         self.tracker.update(self.frame, check)
         terminated = unstable or should_stop(self.termination, check, self.tracker)

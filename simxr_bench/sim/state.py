@@ -26,6 +26,19 @@ class SimState:
     body_linvel: np.ndarray  # [..., 24, 3] joint linear velocities (m/s)
     body_angvel: np.ndarray  # [..., 24, 3] body angular velocities (rad/s)
 
+    def positions(self) -> tuple[mujoco.MjModel, mujoco.MjData] | None:
+        """The environment's model and data whose position stage (kinematics, mass
+        matrix, contacts, constraint Jacobian) was computed at this ``qpos``, while
+        they still are (the environment has not stepped on); else None. Lets a
+        teacher reuse what the physics computed instead of recomputing it."""
+        source = self.__dict__.get("_positions")
+        if source is None or not np.array_equal(source[1].qpos, self.qpos):
+            return None
+        return source
+
+    def __getstate__(self) -> dict:  # the MjData reference stays in its process
+        return {k: v for k, v in self.__dict__.items() if k != "_positions"}
+
     def head_pose(self) -> np.ndarray:
         """T_world_head [..., 4, 4] of the simulated Head joint."""
         T = np.zeros((*self.body_pos.shape[:-2], 4, 4))
@@ -67,3 +80,11 @@ def read_state(model: mujoco.MjModel, data: mujoco.MjData) -> SimState:
     linvel[:, 1] += omega[:, 2] * r[:, 0] - omega[:, 0] * r[:, 2]
     linvel[:, 2] += omega[:, 0] * r[:, 1] - omega[:, 1] * r[:, 0]
     return SimState(data.qpos.copy(), data.qvel.copy(), pos, rot, linvel, omega)
+
+
+def read_state_with_positions(model: mujoco.MjModel, data: mujoco.MjData) -> SimState:
+    """:func:`read_state` of data whose position stage is current (after ``mj_step1`` /
+    ``mj_forward``), remembering them for :meth:`SimState.positions`."""
+    state = read_state(model, data)
+    object.__setattr__(state, "_positions", (model, data))
+    return state

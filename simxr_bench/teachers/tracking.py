@@ -78,6 +78,9 @@ class ResidualLog:
         self.saturated_steps += int(float(np.abs(wanted - applied).max()) > 1e-9)
 
 
+_DENSE = int(mujoco.mjtJacobian.mjJAC_DENSE)
+
+
 class TrackingController(Imitator):
     """Inverse dynamics + residual force control (module doc). ``residual_bound``
     is a fraction of body weight; 0 disables the residual force."""
@@ -137,10 +140,14 @@ class TrackingController(Imitator):
         a = step_acceleration(state.qpos, state.qvel, reference_next.plan_qpos, reference_next.qvel, h,
                               g.velocity_weight, g.root_velocity_weight, g.root_xy_velocity_weight)  # fmt: skip
         # 2. ground contacts of the current state; stance feet stay planted
-        dc = self._d_contact
-        dc.qpos[:] = state.qpos
-        mujoco.mj_fwdPosition(self._m_contact, dc)
-        contacts = ground_contacts(self._m_contact, dc)
+        source = state.positions()
+        if source is not None and source[0].opt.jacobian == _DENSE and source[0].nv == self._m_contact.nv:
+            mc, dc = source  # the environment's own position stage at this qpos: same arithmetic
+        else:
+            mc, dc = self._m_contact, self._d_contact
+            dc.qpos[:] = state.qpos
+            mujoco.mj_fwdPosition(mc, dc)
+        contacts = ground_contacts(mc, dc)
         if g.plant_feet and contacts.dist.size:
             stance = stance_mask(contacts, state.qvel, a, h, g.stance_gap)
             weights = dc.M[self._diag] * self._plant_scale
