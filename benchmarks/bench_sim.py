@@ -9,10 +9,15 @@
    environment's step);
 3. the batched environment with the teacher inside each worker
    (``BatchedEnv.step_teacher``), 8 environments over 1 and 2 worker processes:
-   aggregate control steps per second and the speed-up.
+   aggregate control steps per second and the speed-up;
+4. MuJoCo's own per-stage timers (us per substep) over a teacher-driven run, with
+   its mean contact count and constraint rows;
+5. load-robust rates: each control step of that run replayed from its recorded
+   state (``mj_setState``) and the least time of each kept, for the physics
+   alone, ``env.step`` and the teacher.
 
 Prints the best of ``--repeat`` runs; the machine should be otherwise idle
-(the load average is printed).
+(the load average is printed). On shared cores trust 5 over 1-3.
 """
 
 from __future__ import annotations
@@ -28,6 +33,7 @@ from simxr_bench.eval.imitation import ImitatorSpec
 from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.env import HumanoidEnv
 from simxr_bench.sim.spec import SUBSTEPS
+from simxr_bench.sim.state import read_state_with_positions
 from simxr_bench.teachers.tracking import TrackingController
 from simxr_data.builtin.generator import generate_clip
 
@@ -39,6 +45,65 @@ def best(fn, repeat: int) -> float:
         fn()
         times.append(time.perf_counter() - t0)
     return min(times)
+
+
+STAGES = ("STEP", "POSITION", "POS_KINEMATICS", "POS_INERTIA", "POS_COLLISION", "POS_MAKE", "POS_PROJECT",
+          "VELOCITY", "ACTUATION", "CONSTRAINT", "ADVANCE")  # fmt: skip
+
+
+def print_timers(env: HumanoidEnv, ref, teacher: TrackingController, n: int) -> None:
+    """MuJoCo's own per-stage timers over one teacher-driven run, us per substep, and
+    the mean contact count and constraint rows (the run's, not a best of)."""
+    d = env.data
+    state = env.reset(ref, 0)
+    teacher.reset()
+    timers = [mujoco.mjtTimer.__members__[f"mjTIMER_{s}"] for s in STAGES]
+    for t in timers:
+        d.timer[t].duration, d.timer[t].number = 0.0, 0
+    ncon = nefc = 0
+    for t in range(n):
+        act = teacher.act(state, ref.frame(t + 1))
+        state = env.step(act.pd_targets, act.residual).state
+        ncon, nefc = ncon + d.ncon, nefc + d.nefc
+    parts = ", ".join(f"{s.lower()} {1e6 * d.timer[t].duration / (n * SUBSTEPS):.1f}" for s, t in zip(STAGES, timers))
+    print(f"MuJoCo timers, us per substep (timer overhead included): {parts}")
+    print(f"contacts {ncon / n:.1f}, constraint rows {nefc / n:.1f} per step; solver {env.model.opt.solver}, "
+          f"{env.model.opt.iterations} iterations, jacobian {env.model.opt.jacobian}")
+
+
+def per_step_minimum(env: HumanoidEnv, ref, teacher: TrackingController, n: int, repeat: int) -> None:
+    """Load-robust rates: the states of one teacher-driven run are recorded, then each
+    control step is replayed from its state ``repeat`` times and the least time of each
+    step kept (physics alone, env.step, teacher act), summed over the run."""
+    m, d = env.model, env.data
+    kind = mujoco.mjtState.mjSTATE_INTEGRATION
+    states = np.empty((n, mujoco.mj_stateSize(m, kind)))
+    state = env.reset(ref, 0)
+    teacher.reset()
+    for t in range(n):
+        mujoco.mj_getState(m, d, states[t], kind)
+        act = teacher.act(state, ref.frame(t + 1))
+        state = env.step(act.pd_targets, act.residual).state
+    best = np.full((3, n), np.inf)
+    for _ in range(repeat):
+        teacher.reset()
+        for t in range(n):
+            mujoco.mj_setState(m, d, states[t], kind)
+            mujoco.mj_forward(m, d)
+            env.frame = t
+            state = read_state_with_positions(m, d)
+            t0 = time.perf_counter()
+            act = teacher.act(state, ref.frame(t + 1))
+            t1 = time.perf_counter()
+            env.step(act.pd_targets, act.residual)
+            t2 = time.perf_counter()
+            mujoco.mj_setState(m, d, states[t], kind)
+            t3 = time.perf_counter()
+            mujoco.mj_step(m, d, SUBSTEPS)
+            best[:, t] = np.minimum(best[:, t], (time.perf_counter() - t3, t2 - t1, t1 - t0))
+    us = 1e6 * best.mean(axis=1)
+    print(f"least time per step (replayed x {repeat}), us: physics {us[0]:.0f}, env.step {us[1]:.0f}, "
+          f"teacher {us[2]:.0f}; env + teacher {1e6 / (us[1] + us[2]):.0f} control steps/s (1 core)")
 
 
 def main() -> None:
@@ -84,6 +149,8 @@ def main() -> None:
                       ("env + default teacher", with_teacher)):  # fmt: skip
         print(f"{label:32s} {n / best(fn, args.repeat):8.0f} control steps/s (1 core)")
     print(f"{'teacher act() alone':32s} {1e6 * min(act_seconds) / n:8.0f} us per control step")
+    print_timers(env, ref, teacher, n)
+    per_step_minimum(env, ref, teacher, n, max(args.repeat, 5))
 
     rates = {}
     for workers in (1, 2):
