@@ -73,7 +73,8 @@ def run(name: str, render: tuple[int, int], output: tuple[int, int], workers: in
 def resolve_cost(repeats: int = 60) -> dict[str, float]:
     """ms per default quest2 frame (8 tiles) of drawing a tile that sees the body and bringing
     it to the output scale: in OpenGL (resolve 4), or read at full size ("full read") and
-    shrunk by OpenCV ("opencv")."""
+    shrunk by OpenCV ("opencv"). The three are timed in turn, repeat by repeat (one OpenGL
+    context each), so that they share whatever else runs on the machine; medians."""
     import cv2
     import numpy as np
 
@@ -90,24 +91,28 @@ def resolve_cost(repeats: int = 60) -> dict[str, float]:
     pose = np.eye(4)
     pose[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # looking along +y at the standing body
     pose[:3, 3] = [0.0, -1.2, 0.3]
-    out = {}
-    for name, resolve in (("opengl", 4), ("full read", 1), ("opencv", 1)):
-        backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body), resolve=resolve)
-        try:
-            v = body.bind_vertices.astype(np.float32)
+    v = body.bind_vertices.astype(np.float32)
+    small = np.zeros((H // 4, W // 4, 4), np.uint8)
+    runs = {}
+    try:
+        for name, resolve in (("opengl", 4), ("full read", 1), ("opencv", 1)):
+            backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body), resolve=resolve)
             backend.set_body(v, np.tile(np.float32([0, 0, 1]), (len(v), 1)), np.full_like(v, 0.5))
             backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
             w, h = backend.colour_size
-            rgba, small = np.zeros((h, w, 4), np.uint8), np.zeros((H // 4, W // 4, 4), np.uint8)
-            for k in range(repeats + 3):
-                if k == 3:
-                    t0 = time.perf_counter()
+            runs[name] = (backend, np.zeros((h, w, 4), np.uint8), [])
+        for k in range(repeats + 3):
+            for name, (backend, rgba, times) in runs.items():
+                t0 = time.perf_counter()
                 backend.render_into(pose, (t.fx, t.fy, t.cx, t.cy), rgba)
                 if name == "opencv":
                     cv2.resize(rgba, (W // 4, H // 4), dst=small, interpolation=cv2.INTER_AREA)
-            out[name] = 1000 * (time.perf_counter() - t0) / repeats * tiles
-            out["coverage"] = float((rgba[..., 3] > 0).mean())
-        finally:
+                if k >= 3:
+                    times.append(time.perf_counter() - t0)
+        out = {name: 1000 * float(np.median(times)) * tiles for name, (_, _, times) in runs.items()}
+        out["coverage"] = float((runs["full read"][1][..., 3] > 0).mean())
+    finally:
+        for backend, _, _ in runs.values():
             backend.close()
     return out
 
