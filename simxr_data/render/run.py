@@ -27,15 +27,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
-from ..errors import InputError
-from ..shards.index import (
-    DATASET_NAME,
-    INDEX_NAME,
-    dataset_json,
-    read_dataset_json,
-    write_dataset_json,
-    write_index,
-)
+from ..shards.index import INDEX_NAME, dataset_json, prepare_dataset_folder, write_dataset_json, write_index
 from ..shards.writer import ShardInfo, read_shard_info
 from .pipeline import rig_tile_plans
 from .plan import DatasetPlan, RenderConfig, ShardJob, make_plan
@@ -82,21 +74,7 @@ class _Progress:
 # ------------------------------------------------------------------ output folder
 def prepare_output(plan: DatasetPlan) -> Path:
     """Create or check the output folder; returns it. Refuses folders of other data or plans."""
-    out = Path(plan.config.out)
-    if out.exists() and not out.is_dir():
-        raise InputError(out, "output exists and is not a folder")
-    if out.is_dir() and any(out.iterdir()):
-        if not (out / DATASET_NAME).exists():
-            raise InputError(out, "output folder is not empty and holds no dataset; choose an empty or new folder")
-        existing = read_dataset_json(out)
-        if existing.get("config_hash") != plan.config_hash:
-            raise InputError(out / DATASET_NAME, "this folder holds a dataset rendered with other arguments; "
-                                                 "re-run with the same arguments to resume, or choose another --out")  # fmt: skip
-    out.mkdir(parents=True, exist_ok=True)
-    for tmp in out.glob(".*.tmp"):
-        tmp.unlink()
-    write_dataset_json(out, dataset_json(plan, complete=False))
-    return out
+    return prepare_dataset_folder(Path(plan.config.out), plan.config_hash, dataset_json(plan, complete=False))
 
 
 def finished_shards(plan: DatasetPlan, out: Path) -> dict[int, ShardInfo]:

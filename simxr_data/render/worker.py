@@ -14,7 +14,6 @@ from collections.abc import Callable
 from pathlib import Path
 
 import cv2
-import numpy as np
 import torch
 
 from ..body import RiggedBody, Skinner, load_body, pose_body, sample_phenotypes
@@ -25,7 +24,7 @@ from ..randomize.sampler import DomainRandomizer
 from ..randomness import rng_for
 from ..shards.calibration import calibration_fields
 from ..shards.frames import write_frame
-from ..shards.messages import frame_time_ns
+from ..shards.messages import frame_time_ns, sequence_cameras
 from ..shards.writer import ShardInfo, ShardWriter
 from .pipeline import FrameRenderer, build_scene, head_poses, headset_mount
 from .plan import DatasetPlan, SequenceJob, ShardJob
@@ -136,9 +135,5 @@ class Worker:
             "root_scale": clip.metadata.get("root_scale", 1.0),
             "T_head_headset": headset_mount(rig, body),
             "render_size": list(self.plan.render_size), "output_size": list(self.plan.output_size),
-            "cameras": {c.label: {"model": c.camera.name, "params": list(c.camera.params),
-                                  "image_size": list(c.camera.size), "max_ray_angle": c.camera.max_ray_angle,
-                                  "valid_radius": c.camera.valid_radius,
-                                  "T_headset_camera": np.asarray(rc.T_headset_camera)}
-                        for c, rc in zip(self.renderer.rig_out.cameras, rig.cameras)},
+            "cameras": sequence_cameras(self.renderer.rig_out),
         }  # fmt: skip
