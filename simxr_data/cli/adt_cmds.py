@@ -14,26 +14,41 @@ from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
 from .base import size_option
 
 
+def fit_options(command):
+    """The options both ADT commands share: workers, shortest run, optimiser iterations, SMPL file."""
+    options = [
+        click.option("--workers", default=min(2, os.cpu_count() or 1), show_default=True, type=click.IntRange(1),
+                     help="ADT sequences processed in parallel (one process each)."),
+        click.option("--min-frames", default=ADT_MIN_FRAMES, show_default=True, type=click.IntRange(1),
+                     help="Shortest run of tracked frames kept (runs are cut where tracking was lost)."),
+        click.option("--iterations", default=FitConfig.adam_iters, show_default=True, type=click.IntRange(1),
+                     help="Adam iterations per fitting window (L-BFGS follows)."),
+        click.option("--body-model", default=None, type=click.Path(exists=True, path_type=Path),
+                     help="Your SMPL model file (SMPL_NEUTRAL.pkl; needs pip install smplx): fit its betas too "
+                          "and use SMPL's skeleton at them. Default: the mean-shape skeleton with measured "
+                          "bone lengths."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        command = option(command)
+    return command
+
+
+def fit_config(iterations: int, body_model: Path | None) -> FitConfig:
+    return FitConfig(adam_iters=iterations, smpl_model=str(body_model) if body_model else None)
+
+
 @click.command("fit-smpl", short_help="Fit SMPL-24 to Aria Digital Twin skeletons into a motion library.")
 @click.argument("path", type=click.Path(path_type=Path))
 @click.option("--out", required=True, type=click.Path(path_type=Path), help="Motion library to add the fitted clips to.")
-@click.option("--workers", default=min(2, os.cpu_count() or 1), show_default=True, type=click.IntRange(1),
-              help="Sequences fitted in parallel (one process each).")
 @click.option("--fps", default=CANONICAL_FPS, show_default=True, type=click.FloatRange(1.0))
-@click.option("--min-frames", default=ADT_MIN_FRAMES, show_default=True, type=click.IntRange(1),
-              help="Shortest run of tracked frames kept (runs are cut where tracking was lost).")
-@click.option("--iterations", default=FitConfig.adam_iters, show_default=True, type=click.IntRange(1),
-              help="Adam iterations per window (L-BFGS follows).")
-@click.option("--body-model", default=None, type=click.Path(exists=True, path_type=Path),
-              help="Your SMPL model file (SMPL_NEUTRAL.pkl; needs pip install smplx): fit its betas too and use "
-                   "SMPL's skeleton at them. Default: the mean-shape skeleton with measured bone lengths.")  # fmt: skip
+@fit_options
 def fit_smpl_command(path, out, workers, fps, min_frames, iterations, body_model):
     """Fit the SMPL-24 skeleton to ADT 3D joints (one ADT sequence folder or a folder of them).
 
     Writes MotionClips into the library OUT (with fits/<id>.npy residuals and
     fit_summary.parquet) and prints the fit error per sequence.
     """
-    cfg = FitConfig(adam_iters=iterations, smpl_model=str(body_model) if body_model else None)
+    cfg = fit_config(iterations, body_model)
     report = fit_adt(path, out, fps=fps, workers=workers, min_frames=min_frames, cfg=cfg, progress=lambda name: click.echo(f"fitted {name}", err=True))
     click.echo(f"{'sequence id':40s} {'frames':>6s} {'mean mm':>8s} {'max mm':>8s}")
     for row in report.summary:
@@ -55,17 +70,9 @@ def fit_smpl_command(path, out, workers, fps, min_frames, iterations, body_model
               help="Stored WxH of the upright images [the rig's output size turned: 120x160].")
 @click.option("--seed", default=0, show_default=True, type=int, help="Seed of the train/test split by sequence.")
 @click.option("--test-fraction", default=0.2, show_default=True, type=click.FloatRange(0.0, 1.0))
-@click.option("--workers", default=min(2, os.cpu_count() or 1), show_default=True, type=click.IntRange(1),
-              help="ADT sequences processed in parallel (one process each).")
-@click.option("--min-frames", default=ADT_MIN_FRAMES, show_default=True, type=click.IntRange(1),
-              help="Shortest run of tracked frames kept.")
 @click.option("--max-frames", default=MAX_SEQUENCE_FRAMES, show_default=True, type=click.IntRange(2),
               help="Longer runs are split into sequences of at most this many frames.")
-@click.option("--iterations", default=FitConfig.adam_iters, show_default=True, type=click.IntRange(1),
-              help="Adam iterations per fitting window (L-BFGS follows).")
-@click.option("--body-model", default=None, type=click.Path(exists=True, path_type=Path),
-              help="Your SMPL model file (SMPL_NEUTRAL.pkl; needs pip install smplx): fit its betas too and use "
-                   "SMPL's skeleton at them. Default: the mean-shape skeleton with measured bone lengths.")  # fmt: skip
+@fit_options
 def adt_shards_command(path, rig, out, output_size, seed, test_fraction, workers, min_frames, max_frames, iterations,
                        body_model):
     """Turn Aria Digital Twin sequences into the shard format of `simxr-data render`.
@@ -82,7 +89,7 @@ def adt_shards_command(path, rig, out, output_size, seed, test_fraction, workers
 
     cfg = AdtShardConfig(path=path, out=out, rig=rig, output_size=output_size, seed=seed, test_fraction=test_fraction,
                          min_frames=min_frames, max_frames=max_frames,
-                         fit=FitConfig(adam_iters=iterations, smpl_model=str(body_model) if body_model else None),
+                         fit=fit_config(iterations, body_model),
                          workers=workers, command=tuple(sys.argv))  # fmt: skip
     bar: list[tqdm] = []
 
