@@ -125,7 +125,7 @@ def test_tracks_a_cmu_walk(env, teacher, cmu_dir):
     assert res.errors.g_mpjpe.mean() <= GMPJPE_TARGET
 
 
-@pytest.mark.xfail(strict=True, reason="measured: 4.6 mm/frame^2 on this walk; the plan's low-pass alone costs 3.3 "
+@pytest.mark.xfail(strict=True, reason="measured: 4.5 mm/frame^2 on this walk; the plan's low-pass alone costs 3.3 "
                    "against the clip (see docs/simulation.md)")  # fmt: skip
 def test_cmu_walk_acceleration_error(env, teacher, cmu_dir):
     ref = env.reference_for(import_bvh_clip(cmu_dir / "06_01.bvh"), "06_01 walk")
@@ -133,7 +133,7 @@ def test_cmu_walk_acceleration_error(env, teacher, cmu_dir):
     assert res.errors.acc.mean() <= ACC_TARGET
 
 
-@pytest.mark.xfail(strict=True, reason="measured: 90 mm G-MPJPE on this run, 41-207 mm on the others (see docs/simulation.md)")
+@pytest.mark.xfail(strict=True, reason="measured: 152 mm G-MPJPE on this run (it falls with the PGS solver; 90 mm with Newton), 41-207 mm on the others (see docs/simulation.md)")
 def test_tracks_a_cmu_run(env, teacher, cmu_dir):
     ref = env.reference_for(import_bvh_clip(cmu_dir / "09_05.bvh"), "09_05 run")
     _, res = rollout(env, teacher, ref)
