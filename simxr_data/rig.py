@@ -36,7 +36,7 @@ from scipy.spatial.transform import Rotation
 
 from .atomic import atomic_path
 from .cameras import CameraModel, CameraParameterError, make_camera
-from .cameras.rotate import turn_camera
+from .cameras.rotate import turn_camera, turn_rotation
 from .errors import InputError
 from .rotations import rotmat_to_quat
 from .skeleton import DEFAULT_SKELETON, JOINT_INDEX
@@ -52,7 +52,6 @@ QUATERNION_TOLERANCE = 1e-6  # | |q| - 1 | allowed in a file
 MAX_HEADSET_OFFSET_M = 0.3  # the headset must sit on the head
 MAX_CAMERA_OFFSET_M = 0.5  # cameras must sit on the headset
 BODY_VIEW_MARGIN_RAD = math.radians(60.0)  # see check_camera_sees_body
-_ANY_CAMERA = make_camera("pinhole", [1.0, 1.0, 0.0, 0.0], [1, 1])  # for turn_camera's rotation only
 
 
 # ------------------------------------------------------------------ transforms
@@ -151,7 +150,7 @@ def upright_turns(T_headset_camera: np.ndarray) -> int:
     image's +v axis nearest the headset's down (-y). Aria's SLAM cameras are mounted
     sideways (image +u points down), so their images need one turn."""
     down = np.array([0.0, -1.0, 0.0])
-    scores = [float(down @ (T_headset_camera[:3, :3] @ turn_camera(_ANY_CAMERA, k)[1].T)[:, 1]) for k in range(4)]
+    scores = [float(down @ (T_headset_camera[:3, :3] @ turn_rotation(k).T)[:, 1]) for k in range(4)]
     return int(np.argmax(scores))
 
 

@@ -154,23 +154,29 @@ class DepthRecording:
 
     def covers(self, label: str, t_ns: np.ndarray) -> bool:
         """Whether a depth image was rendered within 1 ms of every time in ``t_ns``."""
-        times = self.t_ns[label]
-        if len(times) == 0:
-            return False
-        i = np.clip(np.searchsorted(times, t_ns), 1, len(times) - 1) if len(times) > 1 else np.zeros(len(t_ns), int)
-        near = np.minimum(np.abs(times[i] - t_ns), np.abs(times[np.maximum(i - 1, 0)] - t_ns))
-        return bool(np.all(near <= MAX_DEPTH_SKEW_NS))
+        _, skew = _nearest(self.t_ns[label], np.asarray(t_ns, np.int64))
+        return bool(np.all(skew <= MAX_DEPTH_SKEW_NS))
 
     def at(self, label: str, t_ns: int) -> tuple[np.ndarray, np.ndarray] | None:
         """(with body, scene only) [480, 640] float32 m at capture time ``t_ns``, or None if
         no depth image was rendered within 1 ms of it."""
-        times = self.t_ns[label]
-        i = int(np.argmin(np.abs(times - t_ns)))
-        if abs(int(times[i]) - int(t_ns)) > MAX_DEPTH_SKEW_NS:
+        index, skew = _nearest(self.t_ns[label], np.array([t_ns], np.int64))
+        if skew[0] > MAX_DEPTH_SKEW_NS:
             return None
-        sid = self._streams[label]
+        i, sid = int(index[0]), self._streams[label]
         return tuple(np.asarray(p.get_image_data_by_index(sid, i)[0].to_numpy_array(), np.float32) / 1000.0
                      for p in (self._with_body, self._scene))  # type: ignore[return-value]
+
+
+def _nearest(times: np.ndarray, t_ns: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Index of the nearest of the sorted ``times`` [N] to each of ``t_ns`` [T], and the gap (ns);
+    the gap is huge where ``times`` is empty."""
+    if len(times) == 0:
+        return np.zeros(len(t_ns), int), np.full(len(t_ns), np.iinfo(np.int64).max)
+    right = np.clip(np.searchsorted(times, t_ns), 0, len(times) - 1)
+    left = np.maximum(right - 1, 0)
+    index = np.where(np.abs(times[left] - t_ns) < np.abs(times[right] - t_ns), left, right)
+    return index, np.abs(times[index] - t_ns)
 
 
 def open_depth_recording(folder: str | Path, cameras: tuple[str, ...] = DEFAULT_CAMERAS) -> DepthRecording | None:

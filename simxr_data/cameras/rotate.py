@@ -47,14 +47,17 @@ def _turn_once(camera: CameraModel) -> CameraModel:
     return replace(camera, params=tuple(p), width=camera.height, height=camera.width)
 
 
+def turn_rotation(quarter_turns: int) -> np.ndarray:
+    """``R_turned_camera`` [3, 3] of ``quarter_turns`` clockwise image turns (p_turned = R @ p)."""
+    return np.linalg.matrix_power(R_QUARTER_CLOCKWISE, quarter_turns % 4)
+
+
 def turn_camera(camera: CameraModel, quarter_turns: int) -> tuple[CameraModel, np.ndarray]:
     """The model of the image turned ``quarter_turns`` x 90 degrees clockwise (any integer;
-    negative = anticlockwise) and ``R_turned_camera`` [3, 3] (p_turned = R @ p_camera)."""
-    R = np.eye(3)
+    negative = anticlockwise) and ``R_turned_camera`` [3, 3] (see :func:`turn_rotation`)."""
     for _ in range(quarter_turns % 4):
         camera = _turn_once(camera)
-        R = R_QUARTER_CLOCKWISE @ R
-    return camera, R
+    return camera, turn_rotation(quarter_turns)
 
 
 def turn_image(image: np.ndarray, quarter_turns: int) -> np.ndarray:
