@@ -14,8 +14,8 @@ EXTRAS="[aria]"
 if command -v apt-get >/dev/null 2>&1; then
   export DEBIAN_FRONTEND=noninteractive
   apt-get update -qq
-  # OSMesa/EGL for headless rendering, ffmpeg for preview videos.
-  apt-get install -y -qq --no-install-recommends libosmesa6 libgl1 libegl1 libglu1-mesa ffmpeg >/dev/null
+  # OSMesa/EGL for headless rendering (Mesa's EGL also runs on the CPU), ffmpeg for previews.
+  apt-get install -y -qq --no-install-recommends libosmesa6 libgl1 libegl1 libegl-mesa0 libglu1-mesa ffmpeg >/dev/null
 fi
 "$PY" -m pip install -q --disable-pip-version-check "torch==2.13.0"
 "$PY" -m pip install -q --disable-pip-version-check -e ".${EXTRAS}"

@@ -2,11 +2,17 @@
 
 from __future__ import annotations
 
+import ctypes.util
+import os
+import subprocess
+import sys
+
 import cv2
 import numpy as np
 import pytest
 import trimesh
 
+from simxr_data import Dataset
 from simxr_data.body import anny_body, pose_body
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.cameras.fov import outline_rays, valid_pixels_and_rays
@@ -247,3 +253,27 @@ def test_same_frame_renders_identical_bytes(body, frames):
     for label, cf in cams.items():
         assert np.array_equal(cf.image, again[label].image)
         assert np.array_equal(cf.labels.visible, again[label].labels.visible)
+
+
+def _render_in_subprocess(platform: str, out) -> None:
+    """``simxr-data render`` of 3 default frames in a fresh process on ``platform``."""
+    env = dict(os.environ, PYOPENGL_PLATFORM=platform)
+    cmd = [sys.executable, "-c", "from simxr_data.cli import main; main()", "render",
+           "--sequences", "1", "--frames-per-sequence", "3", "--workers", "1", "--out", str(out)]  # fmt: skip
+    subprocess.run(cmd, env=env, check=True, capture_output=True, timeout=300)
+
+
+@pytest.mark.skipif(ctypes.util.find_library("EGL") is None, reason="no libEGL (Debian: libegl1 libegl-mesa0)")
+def test_egl_renders_what_osmesa_renders(tmp_path):
+    """The EGL path (a surfaceless context drawing into its own framebuffer, what GPU
+    machines use) gives the OSMesa images; here both run on Mesa's CPU rasteriser, so
+    they agree to 8-bit rounding and every label is identical."""
+    for platform in ("egl", "osmesa"):
+        _render_in_subprocess(platform, tmp_path / platform)
+    egl, osmesa = (Dataset(tmp_path / p) for p in ("egl", "osmesa"))
+    a, b = (d.sequence(d.sequence_ids[0]) for d in (egl, osmesa))
+    diff = np.abs(a["images"].astype(int) - b["images"].astype(int))
+    assert diff.max() <= 1 and (diff > 0).mean() < 1e-3
+    assert (a["images"] > 0).mean() > 0.3  # a real picture, not two black ones
+    for key in ("uv", "in_frame", "visible", "joints", "headset_pose"):
+        np.testing.assert_array_equal(a[key], b[key])

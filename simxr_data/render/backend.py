@@ -25,7 +25,7 @@ not, and every extra draw call costs llvmpipe about 1-2 ms.
 Supersampled tiles (rendered denser than the stored image) can be box-filtered
 inside OpenGL before they are read back (``resolve`` = 2, 4, ...: chained exact
 2x2 averages, ``glBlitFramebuffer`` with linear filtering at exactly half size,
-as a supersampling resolve; OSMesa only): the read-back colour is then
+as a supersampling resolve): the read-back colour is then
 ``resolve`` times smaller each way, the same area average ``cv2.INTER_AREA``
 would give (within 1 of 255 per step), and on a GPU the filtering costs nothing.
 Depth stays at full size in the default framebuffer.
@@ -36,6 +36,8 @@ pyrender is ``T_world_tile @ diag(1, -1, -1, 1)``.
 """
 
 from __future__ import annotations
+
+import os
 
 import numpy as np
 
@@ -63,7 +65,7 @@ class PyrenderBackend:
         parts: [V] part id of each vertex (None: one part).
         znear, zfar: clip distances (m) along the tile axis.
         resolve: box-filter factor of the colour read back (a power of two dividing both
-            sides of ``size``); honoured on OSMesa, else :attr:`resolve` is 1.
+            sides of ``size``).
     """
 
     def __init__(self, faces: np.ndarray, num_vertices: int, size: tuple[int, int],
@@ -75,22 +77,14 @@ class PyrenderBackend:
         self._pyrender = pyrender
         self.size = (int(size[0]), int(size[1]))
         self.znear, self.zfar = float(znear), float(zfar)
-        if self.platform == "osmesa":
-            from pyrender.platforms.osmesa import OSMesaPlatform
-
-            self._context = OSMesaPlatform(*self.size)
-            self._context.init_context()
-            self._context.make_current()
-            self._renderer = pyrender.Renderer(*self.size)
-            self._offscreen = None
-        else:
-            self._offscreen = pyrender.OffscreenRenderer(*self.size)
-            self._context = self._offscreen._platform
+        self._context = _open_context(self.platform, self.size)
+        self._target = 0 if self.platform == "osmesa" else _make_framebuffer(self.size, depth=True)
+        self._renderer = _renderer_drawing_into(self._target, self.size)
         from .shading import BodyProgramCache, light_uniforms
 
         self._light_uniforms = light_uniforms
         self._programs = BodyProgramCache()
-        (self._renderer if self._offscreen is None else self._offscreen._renderer)._program_cache = self._programs
+        self._renderer._program_cache = self._programs
         self._scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
         part_of = np.zeros(num_vertices, dtype=np.int64) if parts is None else np.asarray(parts)
         faces, self._bounds = sort_faces(np.asarray(faces, dtype=np.int64), part_of)
@@ -117,8 +111,8 @@ class PyrenderBackend:
         self._camera_node = self._scene.add(self._camera)
         self._dirty = False
         self.resolve = 1
-        self._resolve_chain: list[tuple[int, int, int, int]] = []  # (framebuffer, renderbuffer, w, h)
-        if self._offscreen is None and resolve > 1:
+        self._resolve_chain: list[tuple[_Framebuffer, int, int]] = []  # (framebuffer, w, h)
+        if resolve > 1:
             self._make_resolve_chain(int(resolve))
 
     def _make_resolve_chain(self, factor: int) -> None:
@@ -126,21 +120,10 @@ class PyrenderBackend:
         W, H = self.size
         if factor & (factor - 1) or W % factor or H % factor:
             raise ValueError(f"resolve factor {factor} must be a power of two dividing the tile size {self.size}")
-        from OpenGL import GL
-
         f = 2
         while f <= factor:
-            fb, rb = int(GL.glGenFramebuffers(1)), int(GL.glGenRenderbuffers(1))
-            GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rb)
-            GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, GL.GL_RGBA8, W // f, H // f)
-            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
-            GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_RENDERBUFFER, rb)
-            if GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) != GL.GL_FRAMEBUFFER_COMPLETE:
-                raise RuntimeError("OpenGL: incomplete resolve framebuffer")
-            self._resolve_chain.append((fb, rb, W // f, H // f))
+            self._resolve_chain.append((_make_framebuffer((W // f, H // f), depth=False), W // f, H // f))
             f *= 2
-        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, 0)
         self.resolve = factor
 
     @property
@@ -231,44 +214,31 @@ class PyrenderBackend:
         self._scene.set_pose(self._camera_node, T_world_tile @ _CV_TO_GL)
         if self._primitive._in_context():
             self._select(self._visible_parts(T_world_tile, intrinsics))
-        flags = self._pyrender.RenderFlags.FLAT
-        if self._offscreen is None:
-            from OpenGL import GL
+        from OpenGL import GL
 
-            self._renderer.render(self._scene, flags)
-            W, H = self.size
-            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, 0)
-            if depth is not None:
-                GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
-            src, w, h = 0, W, H
-            for fb, _, w2, h2 in self._resolve_chain:  # exact 2x2 averages
-                GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
-                GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
-                GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w2, h2, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
-                src, w, h = fb, w2, h2
-            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
-            GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
-            GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)  # read_depth reads the tile's depth
-            return
-        colour, z = self._offscreen.render(self._scene, flags | self._pyrender.RenderFlags.RGBA)
-        rgba[:] = colour[::-1]
+        self._renderer.render(self._scene, self._pyrender.RenderFlags.FLAT)
+        W, H = self.size
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._target)
         if depth is not None:
-            depth[:] = self.window_depth(z[::-1])
+            GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
+        src, w, h = int(self._target), W, H
+        for fb, w2, h2 in self._resolve_chain:  # exact 2x2 averages
+            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
+            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w2, h2, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
+            src, w, h = int(fb), w2, h2
+        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
+        GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
+        GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._target)  # read_depth reads the tile's depth
 
     def read_depth(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
-        """Window depth of the last drawn tile at pixels (cols, rows bottom-up) (OSMesa only;
-        on EGL pass a depth array to :meth:`render_into` instead)."""
+        """Window depth of the last drawn tile at pixels (cols, rows bottom-up)."""
         from OpenGL import GL
 
         out = np.ones(len(cols), dtype=np.float32)
         for i, (c, r) in enumerate(zip(cols, rows)):
             GL.glReadPixels(int(c), int(r), 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, out[i:].ctypes.data)
         return out
-
-    @property
-    def reads_pixels(self) -> bool:
-        """True where :meth:`read_depth` works (the last tile stays in the framebuffer)."""
-        return self._offscreen is None
 
     # ------------------------------------------------------------ depth encoding
     def linear_depth(self, window: np.ndarray) -> np.ndarray:
@@ -287,16 +257,83 @@ class PyrenderBackend:
 
     def close(self) -> None:
         """Free the OpenGL context."""
-        if self._offscreen is not None:
-            self._offscreen.delete()
-        elif self._context is not None:
-            if self._resolve_chain:
-                from OpenGL import GL
+        if self._context is None:
+            return
+        self._context.make_current()
+        for fb in [c[0] for c in self._resolve_chain] + ([self._target] if self._target else []):
+            fb.delete()
+        self._resolve_chain, self._target = [], 0
+        self._renderer.delete()
+        self._context.delete_context()
+        self._context = None
 
-                self._context.make_current()
-                GL.glDeleteFramebuffers(len(self._resolve_chain), [c[0] for c in self._resolve_chain])
-                GL.glDeleteRenderbuffers(len(self._resolve_chain), [c[1] for c in self._resolve_chain])
-                self._resolve_chain = []
-            self._renderer.delete()
-            self._context.delete_context()
-        self._context = self._offscreen = None
+
+class _Framebuffer(int):
+    """An OpenGL framebuffer name with its renderbuffers (colour RGBA8, optional 24-bit depth)."""
+
+    renderbuffers: tuple[int, ...]
+
+    def delete(self) -> None:
+        from OpenGL import GL
+
+        GL.glDeleteFramebuffers(1, [int(self)])
+        GL.glDeleteRenderbuffers(len(self.renderbuffers), list(self.renderbuffers))
+
+
+def _make_framebuffer(size: tuple[int, int], depth: bool) -> _Framebuffer:
+    """A complete framebuffer of ``size`` (width, height) in the current context."""
+    from OpenGL import GL
+
+    fb = _Framebuffer(GL.glGenFramebuffers(1))
+    formats = [(GL.GL_RGBA8, GL.GL_COLOR_ATTACHMENT0)] + (
+        [(GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)] if depth else []
+    )
+    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
+    rbs = []
+    for internal, attachment in formats:
+        rb = int(GL.glGenRenderbuffers(1))
+        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rb)
+        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, internal, *size)
+        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, attachment, GL.GL_RENDERBUFFER, rb)
+        rbs.append(rb)
+    fb.renderbuffers = tuple(rbs)
+    complete = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) == GL.GL_FRAMEBUFFER_COMPLETE
+    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
+    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, 0)
+    if not complete:
+        fb.delete()
+        raise RuntimeError(f"OpenGL: framebuffer of {size[0]}x{size[1]} is incomplete")
+    return fb
+
+
+def _open_context(platform: str, size: tuple[int, int]):
+    """A current headless OpenGL context of pyrender's ``platform`` ("osmesa" or "egl"; on
+    EGL the device is ``EGL_DEVICE_ID``, default 0, as pyrender's own renderer picks it)."""
+    if platform == "osmesa":
+        from pyrender.platforms.osmesa import OSMesaPlatform
+
+        context = OSMesaPlatform(*size)
+    elif platform == "egl":
+        from pyrender.platforms import egl
+
+        device = egl.get_device_by_index(int(os.environ.get("EGL_DEVICE_ID", "0")))
+        context = egl.EGLPlatform(*size, device=device)
+    else:
+        raise RuntimeError(f"PYOPENGL_PLATFORM={platform!r}: headless rendering needs 'osmesa' or 'egl'")
+    context.init_context()
+    context.make_current()
+    return context
+
+
+def _renderer_drawing_into(framebuffer: int, size: tuple[int, int]):
+    """A pyrender renderer whose forward pass draws into ``framebuffer`` (0: the context's
+    own buffer) instead of always into framebuffer 0."""
+    import pyrender
+    from OpenGL import GL
+
+    class _Renderer(pyrender.Renderer):
+        def _configure_forward_pass_viewport(self, flags):
+            super()._configure_forward_pass_viewport(flags)
+            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, framebuffer)
+
+    return _Renderer(*size)

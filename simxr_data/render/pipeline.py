@@ -196,7 +196,6 @@ class FrameRenderer:
         out: dict[str, CameraFrame] = {}
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
-        read_all = with_range or not self.backend.reads_pixels
         with tm.stage("randomising"):
             noise_seeds = randomizer.noise_seeds(sequence_id, frame, self.labels)
         for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
@@ -211,12 +210,12 @@ class FrameRenderer:
             hc = self.backend.colour_size[1]
             with tm.stage("rasterising"):
                 for k, t in enumerate(plan.tiles):
-                    z_view = self._z_atlas[k * H : (k + 1) * H] if read_all else None
+                    z_view = self._z_atlas[k * H : (k + 1) * H] if with_range else None
                     self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
                                              self._atlas[k * hc : (k + 1) * hc], z_view)  # fmt: skip
                     sel = ok & (kk == k)
                     if sel.any():
-                        window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not read_all
+                        window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not with_range
                                        else z_view[rows[sel], cols[sel]])  # fmt: skip
             with tm.stage("remapping"):
                 atlas = self._atlas[: len(plan.tiles) * hc]
