@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes.util
+import fnmatch
 import os
 import subprocess
 import sys
@@ -277,3 +278,20 @@ def test_egl_renders_what_osmesa_renders(tmp_path):
     assert (a["images"] > 0).mean() > 0.3  # a real picture, not two black ones
     for key in ("uv", "in_frame", "visible", "joints", "headset_pose"):
         np.testing.assert_array_equal(a[key], b[key])
+
+
+@pytest.mark.parametrize("nodes, expected", [((), "osmesa"), (("/dev/nvidia0",), "egl"),
+                                             (("/dev/dri/renderD128",), "egl")])  # fmt: skip
+def test_platform_is_egl_where_a_gpu_device_node_exists(monkeypatch, nodes, expected):
+    """The automatic choice: EGL where an NVIDIA or DRM render node exists (and libEGL
+    loads), OSMesa elsewhere; ``PYOPENGL_PLATFORM`` wins when set. The device nodes are
+    faked (this machine has no GPU), the decision is the real function's."""
+    from simxr_data.render import platform
+
+    if expected == "egl" and ctypes.util.find_library("EGL") is None:
+        pytest.skip("no libEGL")
+    monkeypatch.delenv("PYOPENGL_PLATFORM", raising=False)
+    monkeypatch.setattr(platform.glob, "glob", lambda pattern: fnmatch.filter(nodes, pattern))
+    assert platform.configure_platform() == expected
+    monkeypatch.setenv("PYOPENGL_PLATFORM", "osmesa")
+    assert platform.configure_platform() == "osmesa"
