@@ -4,9 +4,9 @@ Never shipped, never required: only ``--body smpl|smplx --body-model PATH``
 gets here. SMPL's 24 joints are SMPL-24 (in SMPL's order, mapped to ours
 below); SMPL-X's first 22 are the same body joints, its middle-finger base
 joints stand in for the hands, and every finger, jaw and eye joint is merged
-into its hand or head segment. SMPL's bind pose is already the T-pose, so
-C_j = I. Axes: SMPL is Y up facing +z with its left at +x, ours is Z up
-facing +x with the left at +y.
+into its hand or head segment (:data:`SMPLX_HANDS`, :func:`_groups_smplx`).
+SMPL's bind pose is already the T-pose, so C_j = I. Axes: SMPL is Y up
+facing +z with its left at +x, ours is Z up facing +x with the left at +y.
 """
 
 from __future__ import annotations
@@ -26,21 +26,19 @@ R_OURS_SMPL = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
 SMPL_ORDER = ("Pelvis", "L_Hip", "R_Hip", "Torso", "L_Knee", "R_Knee", "Spine", "L_Ankle", "R_Ankle",
               "Chest", "L_Toe", "R_Toe", "Neck", "L_Thorax", "R_Thorax", "Head", "L_Shoulder",
               "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist", "L_Hand", "R_Hand")  # fmt: skip
-SMPLX_HANDS = {"L_Hand": 28, "R_Hand": 43}  # left_middle1, right_middle1
+#: SMPL-X's 55 joints: 0-21 SMPL's body joints (SMPL_ORDER[:22]), 22 jaw, 23 / 24 left / right eye (eyeball
+#: centres), then 15 finger joints per hand, left (25-39) then right (40-54), each index1-3, middle1-3, pinky1-3,
+#: ring1-3, thumb1-3. The middle1 joints (middle finger bases) are our hands:
+SMPLX_HANDS = {"L_Hand": 28, "R_Hand": 43}
+SMPLX_EYES = (23, 24)
+EYEBALL_RADIUS_M = 0.012  # the pupils lie this far in front of the eye joints (estimate)
 
 
-def _groups_smplx(parents: np.ndarray) -> np.ndarray:
-    """Segment (our joint index) of each SMPL-X joint."""
-    ours = {i: JOINT_INDEX[n] for i, n in enumerate(SMPL_ORDER[:22])}
-    out = np.zeros(len(parents), dtype=int)
-    for i in range(len(parents)):
-        a = i
-        while a not in ours and a not in SMPLX_HANDS.values():
-            a = int(parents[a])
-        out[i] = ours.get(a, JOINT_INDEX["L_Hand"] if a == 28 else JOINT_INDEX["R_Hand"])
-    for i in range(25, 55):  # fingers: the hand segment of their side
-        out[i] = JOINT_INDEX["L_Hand"] if i < 40 else JOINT_INDEX["R_Hand"]
-    return out
+def _groups_smplx() -> np.ndarray:
+    """Segment (our joint index) of each of SMPL-X's 55 joints, [55]: the body joints their own, the jaw and
+    eyes the Head's, each hand's 15 finger joints its L_Hand / R_Hand."""
+    groups = [JOINT_INDEX[n] for n in SMPL_ORDER[:22]] + [JOINT_INDEX["Head"]] * 3
+    return np.array(groups + [JOINT_INDEX["L_Hand"]] * 15 + [JOINT_INDEX["R_Hand"]] * 15)
 
 
 @functools.lru_cache(maxsize=8)
@@ -54,6 +52,8 @@ def _build(kind: str, path: str, betas: tuple[float, ...]) -> RiggedBody:
         model = smplx.create(path, model_type=kind, num_betas=max(10, len(betas)), gender="neutral")
     except Exception as exc:  # smplx raises assorted errors for missing or bad files
         raise InputError(path, f"cannot load the {kind} model: {exc}") from None
+    if len(model.parents) != (24 if kind == "smpl" else 55):  # smplx.create picks the type from a file's name
+        raise InputError(path, f"not a {kind.upper()} model: it has {len(model.parents)} joints")
     b = torch.zeros(1, model.num_betas)
     b[0, : len(betas)] = torch.tensor(betas)
     with torch.no_grad():
@@ -61,13 +61,12 @@ def _build(kind: str, path: str, betas: tuple[float, ...]) -> RiggedBody:
     verts = out.vertices[0].numpy() @ R_OURS_SMPL.T
     joints_all = out.joints[0].numpy() @ R_OURS_SMPL.T
     weights = model.lbs_weights.numpy()
-    parents = model.parents.numpy()
     if kind == "smpl":
         groups = np.array([JOINT_INDEX[n] for n in SMPL_ORDER])
         bind = np.zeros((NUM_JOINTS, 3))
         bind[groups] = joints_all[:24]
     else:
-        groups = _groups_smplx(parents)
+        groups = _groups_smplx()
         bind = np.zeros((NUM_JOINTS, 3))
         for i, n in enumerate(SMPL_ORDER[:22]):
             bind[JOINT_INDEX[n]] = joints_all[i]
@@ -85,7 +84,10 @@ def _build(kind: str, path: str, betas: tuple[float, ...]) -> RiggedBody:
     ankle_z = bind[[JOINT_INDEX["L_Ankle"], JOINT_INDEX["R_Ankle"]], 2].mean()
     sole = float(ankle_z - verts[:, 2].min())
     head = bind[JOINT_INDEX["Head"]]
-    eyes = np.array([verts[:, 0].max() - 0.01, 0.0, head[2] + 0.06]) - head  # estimate: no eye labels
+    if kind == "smpl":  # estimate: SMPL has no eye labels
+        eyes = np.array([verts[:, 0].max() - 0.01, 0.0, head[2] + 0.06]) - head
+    else:
+        eyes = joints_all[list(SMPLX_EYES)].mean(0) - origin + [EYEBALL_RADIUS_M, 0.0, 0.0] - head
     return RiggedBody(
         name=kind, shape={f"beta{i}": float(v) for i, v in enumerate(betas)},
         faces=np.asarray(model.faces, dtype=np.int32), bind_vertices=verts, bind_joints=bind,
