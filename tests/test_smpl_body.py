@@ -221,8 +221,23 @@ def test_smplx_fingers_jaw_and_eyes_move_with_hands_and_head(smplx_file):
 
 
 def test_smplx_rejects_an_smpl_file(smpl_file):
-    with pytest.raises(InputError, match="24 joints"):
+    with pytest.raises(InputError, match="24 joints|cannot load the smplx model"):
         load_body("smplx", None, smpl_file)
+
+
+@pytest.mark.parametrize("layout", ["file", "folder", "smplx subfolder"])
+def test_model_is_found_in_a_file_or_folder(smplx_file, tmp_path, layout):
+    """--body-model may name the file, a folder holding it, or smplx's layout (<folder>/smplx/)."""
+    from simxr_data.body.smpl_body import model_file
+
+    where = {"file": tmp_path, "folder": tmp_path, "smplx subfolder": tmp_path / "smplx"}[layout]
+    where.mkdir(exist_ok=True)
+    (where / "SMPLX_NEUTRAL.npz").symlink_to(smplx_file)
+    given = where / "SMPLX_NEUTRAL.npz" if layout == "file" else tmp_path
+    assert model_file("smplx", given) == where / "SMPLX_NEUTRAL.npz"
+    (tmp_path / "empty").mkdir()
+    with pytest.raises(InputError, match="no SMPLX_NEUTRAL.npz or SMPLX_NEUTRAL.pkl"):
+        model_file("smplx", tmp_path / "empty")
 
 
 def test_render_with_smpl_family_body(model, tmp_path):

@@ -48,12 +48,17 @@ def _build(kind: str, path: str, betas: tuple[float, ...]) -> RiggedBody:
         import torch
     except ImportError:
         raise InputError(path, "--body smpl/smplx needs the 'smplx' package (pip install smplx)") from None
-    try:
-        model = smplx.create(path, model_type=kind, num_betas=max(10, len(betas)), gender="neutral")
-    except Exception as exc:  # smplx raises assorted errors for missing or bad files
-        raise InputError(path, f"cannot load the {kind} model: {exc}") from None
-    if len(model.parents) != (24 if kind == "smpl" else 55):  # smplx.create picks the type from a file's name
-        raise InputError(path, f"not a {kind.upper()} model: it has {len(model.parents)} joints")
+    file = model_file(kind, Path(path))
+    try:  # the class is the user's --body, not guessed from the file's name as smplx.create does
+        if kind == "smpl":
+            data = np.load(file, allow_pickle=True) if file.suffix == ".npz" else _unpickle(file)
+            model = smplx.SMPL(str(file), data_struct=smplx.utils.Struct(**data), num_betas=max(10, len(betas)))
+        else:
+            model = smplx.SMPLX(str(file), ext=file.suffix[1:], num_betas=max(10, len(betas)), gender="neutral")
+    except Exception as exc:  # smplx raises assorted errors for bad files
+        raise InputError(file, f"cannot load the {kind} model: {exc}") from None
+    if len(model.parents) != (24 if kind == "smpl" else 55):
+        raise InputError(file, f"not a {kind.upper()} model: it has {len(model.parents)} joints")
     b = torch.zeros(1, model.num_betas)
     b[0, : len(betas)] = torch.tensor(betas)
     with torch.no_grad():
@@ -96,6 +101,28 @@ def _build(kind: str, path: str, betas: tuple[float, ...]) -> RiggedBody:
         joint_depth=joint_depths(verts, bind, dense),
         surface=surface_coords(verts, bind, dense, np.zeros(len(verts), np.int8), sole),
     )  # fmt: skip
+
+
+def model_file(kind: str, path: Path) -> Path:
+    """The model file of ``kind`` at ``path``: the file itself, or in a folder
+    ``<KIND>_NEUTRAL.npz|pkl`` directly inside it or in its ``<kind>/`` subfolder
+    (smplx's own layout)."""
+    if path.is_file():
+        if path.suffix not in (".npz", ".pkl"):
+            raise InputError(path, f"a {kind.upper()} model file is a .npz or .pkl file")
+        return path
+    names = [f"{kind.upper()}_NEUTRAL{ext}" for ext in (".npz", ".pkl")]
+    for candidate in [path / n for n in names] + [path / kind / n for n in names]:
+        if candidate.is_file():
+            return candidate
+    raise InputError(path, f"no {' or '.join(names)} in this folder or in its {kind}/ subfolder")
+
+
+def _unpickle(file: Path) -> dict:
+    import pickle
+
+    with open(file, "rb") as f:
+        return pickle.load(f, encoding="latin1")  # SMPL's official files are Python 2 pickles
 
 
 def smpl_body(kind: str, model_path: str | Path | None, shape: dict[str, float] | None = None) -> RiggedBody:
