@@ -113,6 +113,27 @@ def test_step_is_mj_step_x15_exactly(env, walk):
     assert env.contact_force() >= 0.0
 
 
+def test_fast_readout_and_check_equal_the_plain_formulas_to_the_bit(env, walk):
+    """The readout's body velocities (v_com + omega x r) and the step check (headset
+    through T_world_head @ T_head_headset, mean body distance) are computed with
+    fewer array operations than the plain formulas; the numbers are the same."""
+    from simxr_bench.sim.state import read_state
+    from simxr_bench.sim.success import _PHC_INDEX
+
+    env.reset(walk, 0)
+    for t in range(5):
+        res = env.step(walk.qpos[t + 1, 7:])
+        m, d, s = env.model, env.data, res.state
+        expected = read_state(m, d)  # the same data read again
+        r = d.xpos[1:] - d.subtree_com[m.body_rootid[1]]
+        np.testing.assert_array_equal(s.body_linvel, d.cvel[1:, 3:] + np.cross(d.cvel[1:, :3], r))
+        np.testing.assert_array_equal(s.body_linvel, expected.body_linvel)
+        headset = (s.head_pose() @ env.T_head_headset)[:3, 3] - walk.headset[t + 1, :3, 3]
+        assert res.check.head_distance == float(np.sqrt(headset @ headset))
+        diff = s.body_pos - walk.body_pos[t + 1]
+        assert res.check.mean_body_distance == float(np.sqrt((diff * diff).sum(-1))[_PHC_INDEX].mean())
+
+
 def test_success_rules_and_termination(env, walk):
     env.termination = Termination("simxr")
     env.reset(walk, 0)

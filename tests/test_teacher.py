@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -11,10 +12,17 @@ import pytest
 from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
 from simxr_bench.eval.rollout import rollout
 from simxr_bench.sim.env import HumanoidEnv
+from simxr_bench.sim.hinges import nearest_equivalent
 from simxr_bench.teachers.base import Imitator
-from simxr_bench.teachers.contact_wrench import contact_forces
+from simxr_bench.teachers.contact_wrench import clip_residual_norms, contact_forces
 from simxr_bench.teachers.pd_inverse import pd_targets, step_maps
-from simxr_bench.teachers.tracking import TrackingController
+from simxr_bench.teachers.step_plan import (
+    blend,
+    nearest_hinges,
+    root_rotation_error,
+    step_acceleration,
+)
+from simxr_bench.teachers.tracking import ResidualLog, TrackingController
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.importers.bvh_retarget import import_bvh_clip
 
@@ -89,6 +97,33 @@ def test_reusing_the_environments_contacts_changes_no_action(env):
         previous = state
         state = env.step(a.pd_targets, a.residual).state
         assert previous.positions() is None  # the environment stepped on
+
+
+def test_fast_helpers_equal_the_plain_formulas_to_the_bit():
+    """The teacher's helpers that were rewritten for speed (both hinge branches in one
+    pass, the Pelvis's accelerations in floats, the residual's norms reused by the
+    log) give the same numbers as the plain array formulas."""
+    rng = np.random.default_rng(3)
+    h, w = 1 / 30, 0.5
+    for _ in range(200):
+        near = rng.uniform(-7, 7, (23, 3))
+        hinges = near + rng.normal(0, 2, (23, 3)) + 2 * np.pi * rng.integers(-2, 3, (23, 3))
+        (q_fast, flip_fast), (q, flip) = nearest_hinges(hinges, near), nearest_equivalent(hinges, near)
+        np.testing.assert_array_equal(q_fast, q)
+        np.testing.assert_array_equal(flip_fast, flip)
+        qpos, plan, qvel, plan_v = rng.normal(size=76), rng.normal(size=76), rng.normal(size=75), rng.normal(size=75)
+        a = step_acceleration(qpos, qvel, plan, plan_v, h, w, 1.0, 0.7)
+        expected = blend(2.0 * (plan[:3] - qpos[:3] - qvel[:3] * h) / (h * h), (plan_v[:3] - qvel[:3]) / h, 1.0)
+        expected[:2] = blend(2.0 * (plan[:2] - qpos[:2] - qvel[:2] * h) / (h * h), (plan_v[:2] - qvel[:2]) / h, 0.7)
+        np.testing.assert_array_equal(a[:3], expected)
+        rotvec, w1 = root_rotation_error(qpos[3:7], plan[3:7], plan_v[3:6])
+        np.testing.assert_array_equal(a[3:6], blend(2.0 * (rotvec - qvel[3:6] * h) / (h * h), (w1 - qvel[3:6]) / h, 1.0))
+        wanted = rng.normal(0, 100, 6)
+        applied, norms = clip_residual_norms(wanted, 70.0, 60.0)
+        fast, plain = ResidualLog(), ResidualLog()
+        fast.add(wanted, applied, norms)
+        plain.add(wanted, applied)
+        assert fast == plain and fast.force_sum == math.sqrt(float(applied[:3] @ applied[:3]))
 
 
 def test_stands_for_ten_seconds(env, teacher):

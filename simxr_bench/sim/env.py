@@ -24,7 +24,7 @@ from .hinges import NUM_HINGES
 from .humanoid import Humanoid, humanoid_for
 from .reference import ReferenceMotion
 from .spec import SUBSTEPS
-from .state import SimState, read_state_with_positions
+from .state import HEAD, SimState, read_state_with_positions
 from .success import NO_TERMINATION, StepCheck, SuccessTracker, Termination, should_stop
 
 _BADQACC = int(mujoco.mjtWarning.mjWARN_BADQACC)
@@ -65,6 +65,7 @@ class HumanoidEnv:
         self.frame = 0
         self.unstable = False  # the physics diverged (MuJoCo reset the state) this episode
         self._state: SimState | None = None
+        self._T_world_head = np.eye(4)  # scratch of _headset_position
 
     # ------------------------------------------------------------ episode
     def reference_for(self, clip, name: str | None = None, level: bool = True) -> ReferenceMotion:
@@ -102,14 +103,11 @@ class HumanoidEnv:
         targets = np.asarray(pd_targets, dtype=np.float64)
         if targets.shape != (NUM_HINGES,):
             raise ValueError(f"pd_targets must have shape (69,), got {targets.shape}")
-        if not np.all(np.isfinite(targets)):
+        if not np.isfinite(targets).all():
             raise ValueError("pd_targets contain NaN or infinite values")
         d = self.data
         d.ctrl[:] = targets
-        if residual is None:
-            d.qfrc_applied[:6] = 0.0
-        else:
-            d.qfrc_applied[:6] = residual
+        d.qfrc_applied[:6] = 0.0 if residual is None else residual
         # The data hold the position and velocity stages of the current qpos/qvel
         # (mj_forward at reset, mj_step1 at the end of the last step), so the first
         # substep only needs mj_step2; the closing mj_step1 computes the readout's
@@ -119,17 +117,17 @@ class HumanoidEnv:
         mujoco.mj_step2(m, d)
         mujoco.mj_step(m, d, SUBSTEPS - 1)
         mujoco.mj_step1(m, d)
-        unstable = d.warning[_BADQACC].number > 0 or not np.all(np.isfinite(d.qpos))
+        self._state = state = read_state_with_positions(m, d)
+        unstable = d.warning[_BADQACC].number > 0 or not np.isfinite(state.qpos).all()
         self.frame += 1
-        self._state = read_state_with_positions(self.model, d)
-        check = self.check(self._state)
+        check = self.check(state)
         self.tracker.update(self.frame, check)
         terminated = unstable or should_stop(self.termination, check, self.tracker)
         if unstable:  # MuJoCo reset the state: count the episode as failed from here
             self.unstable = True
             self.tracker.update(self.frame, StepCheck(np.inf, np.inf, np.inf, False, False))
         done = terminated or self.frame >= self.reference.num_frames - 1
-        return StepResult(self._state, self.frame, check, done, terminated)
+        return StepResult(state, self.frame, check, done, terminated)
 
     # ------------------------------------------------------------ readout
     @property
@@ -143,10 +141,19 @@ class HumanoidEnv:
         return (state or self.state).head_pose() @ self.T_head_headset
 
     def check(self, state: SimState) -> StepCheck:
+        """Distances of ``state`` (one, unbatched) to the reference at the current frame."""
         ref = self.reference
         return self.tracker.check(
-            state.body_pos, ref.body_pos[self.frame], self.headset_pose(state)[:3, 3], ref.headset[self.frame, :3, 3]
+            state.body_pos, ref.body_pos[self.frame], self._headset_position(state), ref.headset[self.frame, :3, 3]
         )
+
+    def _headset_position(self, state: SimState) -> np.ndarray:
+        """World position [3] (m) of the simulated headset: :meth:`headset_pose`'s
+        translation, the same product, in a preallocated T_world_head."""
+        T = self._T_world_head
+        T[:3, :3] = state.body_rot[HEAD]
+        T[:3, 3] = state.body_pos[HEAD]
+        return (T @ self.T_head_headset)[:3, 3]
 
     def contact_force(self) -> float:
         """Total normal force (N) of the contacts on the body at the current state

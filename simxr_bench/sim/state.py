@@ -32,9 +32,10 @@ class SimState:
         they still are (the environment has not stepped on); else None. Lets a
         teacher reuse what the physics computed instead of recomputing it."""
         source = self.__dict__.get("_positions")
-        if source is None or not np.array_equal(source[1].qpos, self.qpos):
+        if source is None:
             return None
-        return source
+        qpos = source[1].qpos
+        return source if qpos.shape == self.qpos.shape and bool((qpos == self.qpos).all()) else None
 
     def __getstate__(self) -> dict:  # the MjData reference stays in its process
         return {k: v for k, v in self.__dict__.items() if k != "_positions"}
@@ -57,6 +58,7 @@ class SimState:
         return SimState(*(getattr(self, f)[i] for f in _FIELDS))
 
 
+_NEXT, _AFTER_NEXT = np.array([1, 2, 0]), np.array([2, 0, 1])  # cyclic index shifts of xyz
 _FIELDS = ("qpos", "qvel", "body_pos", "body_rot", "body_linvel", "body_angvel")
 
 
@@ -73,12 +75,10 @@ def read_state(model: mujoco.MjModel, data: mujoco.MjData) -> SimState:
     rot = data.xmat[1:].reshape(-1, 3, 3).copy()
     cvel = data.cvel[1:]
     omega = cvel[:, :3].copy()
-    centre = data.subtree_com[model.body_rootid[1]]
-    r = pos - centre
-    linvel = cvel[:, 3:].copy()  # + omega x r
-    linvel[:, 0] += omega[:, 1] * r[:, 2] - omega[:, 2] * r[:, 1]
-    linvel[:, 1] += omega[:, 2] * r[:, 0] - omega[:, 0] * r[:, 2]
-    linvel[:, 2] += omega[:, 0] * r[:, 1] - omega[:, 1] * r[:, 0]
+    r = pos - data.subtree_com[model.body_rootid[1]]
+    # omega x r, component k = omega[k+1] r[k+2] - omega[k+2] r[k+1] (indices mod 3)
+    cross = omega.take(_NEXT, 1) * r.take(_AFTER_NEXT, 1) - omega.take(_AFTER_NEXT, 1) * r.take(_NEXT, 1)
+    linvel = cvel[:, 3:] + cross
     return SimState(data.qpos.copy(), data.qvel.copy(), pos, rot, linvel, omega)
 
 

@@ -90,7 +90,7 @@ class SuccessTracker:
         dist = np.sqrt((diff * diff).sum(axis=-1))
         dh = sim_headset - ref_headset
         head = math.sqrt(float(dh @ dh))
-        mean_body = float(dist[_PHC_INDEX].mean())
+        mean_body = float(dist[_PHC_INDEX].sum()) / _PHC_INDEX.size  # .mean() without its wrapper
         return StepCheck(head, mean_body, float(dist[_TERMINATION_INDEX].max()),
                          head <= self.head_threshold, mean_body <= self.body_threshold)  # fmt: skip
 

@@ -86,5 +86,5 @@ def keep_feet_planted(a_des: np.ndarray, qvel: np.ndarray, jac: np.ndarray, weig
     target = -(J @ qvel) / h
     Winv_Jt = J.T / weights[:, None]
     G = J @ Winv_Jt
-    G.flat[:: G.shape[0] + 1] += damping
-    return a_des - Winv_Jt @ spd_solve(G, J @ a_des - target)
+    G.reshape(-1)[:: G.shape[0] + 1] += damping  # the diagonal, as a strided view
+    return a_des - Winv_Jt @ spd_solve(G, J @ a_des - target, overwrite=True)

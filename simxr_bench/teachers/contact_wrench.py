@@ -62,27 +62,53 @@ class WrenchSplit:
     wanted: np.ndarray  # [6] residual that would have removed the need to change the motion
     dacc: np.ndarray  # [nv] change of the planned acceleration
     dual: np.ndarray | None = None  # [6] dual solution of the contact forces (warm start of the next step)
+    norms: ResidualNorms | None = None  # of wanted and residual, as clip_residual_norms found them
 
 
-def spd_solve(A: np.ndarray, b: np.ndarray) -> np.ndarray:
+@dataclass(frozen=True)
+class ResidualNorms:
+    """Norms of a residual's parts before and after clipping (N, N m)."""
+
+    wanted_force: float
+    force: float  # applied
+    torque: float  # applied
+    clipped: bool  # either part was scaled down
+
+
+def spd_solve(A: np.ndarray, b: np.ndarray, overwrite: bool = False) -> np.ndarray:
     """x with A x = b for a small symmetric positive definite A (MuJoCo's Cholesky:
-    a fraction of ``np.linalg.solve``'s call overhead)."""
-    L = np.array(A, dtype=np.float64, order="C")
+    a fraction of ``np.linalg.solve``'s call overhead). ``overwrite`` lets the
+    factorisation take the place of a C-contiguous float64 ``A`` the caller no
+    longer needs (saves a copy)."""
+    L = A if overwrite else np.array(A, dtype=np.float64, order="C")
     mujoco.mju_cholFactor(L, 0.0)
     x = np.empty(b.shape[0])
-    mujoco.mju_cholSolve(x, L, np.ascontiguousarray(b, dtype=np.float64))
+    mujoco.mju_cholSolve(x, L, b if b.flags.c_contiguous else np.ascontiguousarray(b, dtype=np.float64))
     return x
 
 
 def clip_residual(residual: np.ndarray, max_force: float, max_torque: float) -> np.ndarray:
     """Scale the force [0:3] and torque [3:6] parts of a residual to their bounds."""
+    return clip_residual_norms(residual, max_force, max_torque)[0]
+
+
+def _clip_part(v: np.ndarray, bound: float) -> tuple[float, float, bool]:
+    """Scale the vector ``v`` in place to norm <= ``bound``: its norms before and
+    after, and whether it was scaled."""
+    norm = math.sqrt(float(v @ v))
+    if norm <= bound:
+        return norm, norm, False
+    v *= bound / norm
+    return norm, math.sqrt(float(v @ v)), True
+
+
+def clip_residual_norms(residual: np.ndarray, max_force: float, max_torque: float
+                        ) -> tuple[np.ndarray, ResidualNorms]:  # fmt: skip
+    """:func:`clip_residual` and the norms it finds on the way (for the residual log)."""
     out = residual.copy()
-    for part, bound in ((slice(0, 3), max_force), (slice(3, 6), max_torque)):
-        v = out[part]
-        norm = math.sqrt(float(v @ v))
-        if norm > bound:
-            out[part] *= bound / norm
-    return out
+    wanted_force, force, force_clipped = _clip_part(out[:3], max_force)
+    _, torque, torque_clipped = _clip_part(out[3:], max_torque)
+    return out, ResidualNorms(wanted_force, force, torque, force_clipped or torque_clipped)
 
 
 def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float, u0: np.ndarray | None = None
@@ -97,14 +123,17 @@ def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float,
     c = 1.0 / (reg * reg)
     u = spd_solve(G, wrench) if u0 is None else u0
     tol = 1e-10 * (1.0 + float(np.abs(wrench).max()))
+    At = A.T
     for _ in range(NEWTON_ITERATIONS):
-        s = A.T @ u
-        active = s > 0.0
-        grad = G @ u - wrench + c * (A @ np.maximum(s, 0.0))
+        s = At @ u
+        f = np.maximum(s, 0.0)
+        grad = G @ u - wrench + c * (A @ f)
         if float(np.abs(grad).max()) <= tol:
-            return c * np.maximum(s, 0.0), u
-        Aa = A[:, active]
-        u = u - spd_solve(G + c * (Aa @ Aa.T), grad)
+            return c * f, u
+        Aa = A[:, s > 0.0]
+        H = c * (Aa @ Aa.T)
+        H += G  # G + c Aa Aa^T, the Hessian of phi
+        u = u - spd_solve(H, grad, overwrite=True)
     L = np.linalg.cholesky(np.linalg.inv(G))  # G^-1 = L L^T
     lhs = np.vstack([L.T @ A, reg * np.eye(A.shape[1])])
     f = nnls(lhs, np.concatenate([L.T @ wrench, np.zeros(A.shape[1])]), maxiter=20 * A.shape[1])[0]
@@ -133,6 +162,6 @@ def split_root_wrench(
     else:
         f, contact, dual = np.zeros(0), np.zeros(nv), None
     wanted = wrench - contact[:6]
-    residual = clip_residual(wanted, max_force, max_torque)
-    dacc = -winv * (Mr.T @ spd_solve(G, wanted - residual))
-    return WrenchSplit(f, contact, residual, wanted, dacc, dual)
+    residual, norms = clip_residual_norms(wanted, max_force, max_torque)
+    dacc = -winv * (Mr.T @ spd_solve(G, wanted - residual, overwrite=True))
+    return WrenchSplit(f, contact, residual, wanted, dacc, dual, norms)

@@ -9,7 +9,8 @@ is a = (a_pos / 4 + w^2 a_vel) / (1/4 + w^2), with a_pos = 2 (q1 - q0 - v0 h) / 
 (lands the position) and a_vel = (v1 - v0) / h (lands the velocity). w = 1/2
 removes a double integrator's error in two steps (deadbeat); larger w is
 softer. Hinge angles are compared in the representation nearest the
-simulated ones (:func:`~simxr_bench.sim.hinges.nearest_equivalent`); the root
+simulated ones (:func:`~simxr_bench.sim.hinges.nearest_equivalent`, computed
+here as :func:`nearest_hinges`); the root
 orientation error is a rotation vector in the simulated Pelvis frame, where
 the free joint's angular velocity lives. Quaternions here are MuJoCo's
 (w, x, y, z).
@@ -22,7 +23,7 @@ import math
 import mujoco
 import numpy as np
 
-from ..sim.hinges import NUM_HINGE_JOINTS, flip_rates, nearest_equivalent
+from ..sim.hinges import _BRANCH_SIGN, NUM_HINGE_JOINTS, flip_rates, wrap
 from ..sim.humanoid import HINGE_DOF, HINGE_QPOS, NV
 
 
@@ -32,7 +33,8 @@ def root_rotation_error(q_sim: np.ndarray, q_plan: np.ndarray, w_plan: np.ndarra
     (w, x, y, z), normalised here; the rotation vector goes the shortest way round."""
     q0 = q_sim / math.sqrt(float(q_sim @ q_sim))
     q1 = q_plan / math.sqrt(float(q_plan @ q_plan))
-    inv, rel, rotvec, w1 = np.empty(4), np.empty(4), np.empty(3), np.empty(3)
+    scratch = np.empty(14)  # one allocation for the four results
+    inv, rel, rotvec, w1 = scratch[:4], scratch[4:8], scratch[8:11], scratch[11:]
     mujoco.mju_negQuat(inv, q0)
     mujoco.mju_mulQuat(rel, inv, q1)
     mujoco.mju_quat2Vel(rotvec, rel, 1.0)
@@ -41,9 +43,44 @@ def root_rotation_error(q_sim: np.ndarray, q_plan: np.ndarray, w_plan: np.ndarra
 
 
 def blend(a_pos: np.ndarray, a_vel: np.ndarray, velocity_weight: float) -> np.ndarray:
-    """The constant acceleration of the module doc."""
+    """The constant acceleration of the module doc (arrays or floats)."""
     w2 = 4.0 * velocity_weight**2
     return (a_pos + w2 * a_vel) / (1.0 + w2)
+
+
+# Both branches of a hinge triple at once: (q0, q1, q2) and (q0 + pi, pi - q1, q2 + pi)
+# (:func:`~simxr_bench.sim.hinges.other_branch`), as branches [2, ..., 3] = hinges * sign + shift.
+_BRANCH_SIGNS = np.array([[1.0, 1.0, 1.0], _BRANCH_SIGN])[:, None, :]
+_BRANCH_SHIFTS = np.array([0.0, np.pi])[:, None, None]
+
+
+def nearest_hinges(hinges: np.ndarray, near: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`~simxr_bench.sim.hinges.nearest_equivalent` of ``hinges`` [23, 3] near
+    ``near`` [23, 3] (rad), the same numbers in fewer array operations: both branches
+    are wrapped and compared in one [2, 23, 3] pass. Returns the angles and the
+    flipped joints [23]."""
+    candidates = near + wrap(hinges * _BRANCH_SIGNS + _BRANCH_SHIFTS - near)
+    d = candidates - near
+    dist = (d * d).sum(axis=-1)
+    flip = dist[1] < dist[0]
+    return np.where(flip[:, None], candidates[1], candidates[0]), flip
+
+
+def _root_accelerations(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray, plan_qvel: np.ndarray,
+                        h: float, root_weight: float, root_xy_weight: float | None) -> list[float]:  # fmt: skip
+    """The free joint's 6 accelerations of :func:`step_acceleration` (world linear,
+    m/s^2, then Pelvis-frame angular, rad/s^2) in plain floats: :func:`blend` of
+    the same operations as on arrays, without the per-operation cost of 3-vectors."""
+    rotvec, w1 = root_rotation_error(qpos[3:7], plan_qpos[3:7], plan_qvel[3:6])
+    q, v, q1 = qpos[:3].tolist(), qvel[:6].tolist(), plan_qpos[:3].tolist()
+    errors = [q1[i] - q[i] for i in range(3)] + rotvec.tolist()  # position error of each dof
+    targets = plan_qvel[:3].tolist() + w1.tolist()  # planned velocity of each dof
+    hh = h * h
+    out = []
+    for i in range(6):
+        weight = root_xy_weight if i < 2 and root_xy_weight is not None else root_weight
+        out.append(blend(2.0 * (errors[i] - v[i] * h) / hh, (targets[i] - v[i]) / h, weight))
+    return out
 
 
 def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray, plan_qvel: np.ndarray, h: float,
@@ -52,15 +89,9 @@ def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray,
     root and (if given) the root's horizontal position apart."""
     a = np.empty(NV)
     shape = (NUM_HINGE_JOINTS, 3)
-    q1, flip = nearest_equivalent(plan_qpos[HINGE_QPOS].reshape(shape), qpos[HINGE_QPOS].reshape(shape))
+    qh, vh = qpos[HINGE_QPOS], qvel[HINGE_DOF]
+    q1, flip = nearest_hinges(plan_qpos[HINGE_QPOS].reshape(shape), qh.reshape(shape))
     v1 = flip_rates(plan_qvel[HINGE_DOF].reshape(shape), flip).reshape(-1)
-    vh = qvel[HINGE_DOF]
-    a[HINGE_DOF] = blend(2.0 * (q1.reshape(-1) - qpos[HINGE_QPOS] - vh * h) / (h * h), (v1 - vh) / h, hinge_weight)
-    a[:3] = blend(2.0 * (plan_qpos[:3] - qpos[:3] - qvel[:3] * h) / (h * h), (plan_qvel[:3] - qvel[:3]) / h,
-                  root_weight)  # fmt: skip
-    if root_xy_weight is not None:
-        a[:2] = blend(2.0 * (plan_qpos[:2] - qpos[:2] - qvel[:2] * h) / (h * h), (plan_qvel[:2] - qvel[:2]) / h,
-                      root_xy_weight)  # fmt: skip
-    rotvec, w1 = root_rotation_error(qpos[3:7], plan_qpos[3:7], plan_qvel[3:6])
-    a[3:6] = blend(2.0 * (rotvec - qvel[3:6] * h) / (h * h), (w1 - qvel[3:6]) / h, root_weight)
+    a[HINGE_DOF] = blend(2.0 * (q1.reshape(-1) - qh - vh * h) / (h * h), (v1 - vh) / h, hinge_weight)
+    a[:6] = _root_accelerations(qpos, qvel, plan_qpos, plan_qvel, h, root_weight, root_xy_weight)
     return a

@@ -39,7 +39,7 @@ from ..sim.spec import SUBSTEPS
 from ..sim.state import SimState
 from .base import Action, Imitator
 from .contact_plan import ground_contacts, keep_feet_planted, stance_mask
-from .contact_wrench import split_root_wrench
+from .contact_wrench import ResidualNorms, split_root_wrench
 from .pd_inverse import pd_targets
 from .step_plan import step_acceleration
 
@@ -69,13 +69,18 @@ class ResidualLog:
     wanted_force_sum: float = 0.0  # unbounded |F| summed
     saturated_steps: int = 0  # steps where the bound clipped the residual
 
-    def add(self, wanted: np.ndarray, applied: np.ndarray) -> None:
-        f, tau, w = applied[:3], applied[3:], wanted[:3]
+    def add(self, wanted: np.ndarray, applied: np.ndarray, norms: ResidualNorms | None = None) -> None:
+        """One step's residual; ``norms`` (of these two, from ``clip_residual_norms``)
+        saves computing them again."""
+        if norms is None:
+            f, tau, w = applied[:3], applied[3:], wanted[:3]
+            norms = ResidualNorms(math.sqrt(float(w @ w)), math.sqrt(float(f @ f)), math.sqrt(float(tau @ tau)), True)
         self.steps += 1
-        self.force_sum += math.sqrt(float(f @ f))
-        self.torque_sum += math.sqrt(float(tau @ tau))
-        self.wanted_force_sum += math.sqrt(float(w @ w))
-        self.saturated_steps += int(float(np.abs(wanted - applied).max()) > 1e-9)
+        self.force_sum += norms.force
+        self.torque_sum += norms.torque
+        self.wanted_force_sum += norms.wanted_force
+        # unclipped, applied == wanted exactly
+        self.saturated_steps += int(norms.clipped and float(np.abs(wanted - applied).max()) > 1e-9)
 
 
 _DENSE = int(mujoco.mjtJacobian.mjJAC_DENSE)
@@ -107,6 +112,7 @@ class TrackingController(Imitator):
         self._d_free = mujoco.MjData(self._m_free)
         nv = self._m_free.nv
         self._M = np.zeros((nv, nv))
+        self._M_diag = self._M.diagonal()  # a view: follows each mj_fullM into _M
         self._diag = self._m_free.M_rowadr + self._m_free.M_rownnz - 1  # diagonal of M in MjData.M
         self._plant_scale = np.ones(nv)
         self._plant_scale[:6] = gains.plant_root_weight
@@ -140,13 +146,7 @@ class TrackingController(Imitator):
         a = step_acceleration(state.qpos, state.qvel, reference_next.plan_qpos, reference_next.qvel, h,
                               g.velocity_weight, g.root_velocity_weight, g.root_xy_velocity_weight)  # fmt: skip
         # 2. ground contacts of the current state; stance feet stay planted
-        source = state.positions()
-        if source is not None and source[0].opt.jacobian == _DENSE and source[0].nv == self._m_contact.nv:
-            mc, dc = source  # the environment's own position stage at this qpos: same arithmetic
-        else:
-            mc, dc = self._m_contact, self._d_contact
-            dc.qpos[:] = state.qpos
-            mujoco.mj_fwdPosition(mc, dc)
+        mc, dc = self._position_stage(state)
         contacts = ground_contacts(mc, dc)
         if g.plant_feet and contacts.dist.size:
             stance = stance_mask(contacts, state.qvel, a, h, g.stance_gap)
@@ -161,11 +161,11 @@ class TrackingController(Imitator):
         mujoco.mj_inverse(m, d)
         mujoco.mj_fullM(m, d, self._M)
         # 4. contacts, then the bounded residual, then the Pelvis's motion supply the root wrench
-        diag = np.diag(self._M)
+        diag = self._M_diag
         split = split_root_wrench(contacts.edges, d.qfrc_inverse[:6], self._M, diag * self._root_only,
                                   self.max_force, self.max_torque, g.contact_reg, self._dual)  # fmt: skip
         self._dual = split.dual
-        self.log.add(split.wanted, split.residual)
+        self.log.add(split.wanted, split.residual, split.norms)
         a = a + split.dacc
         tau = d.qfrc_inverse + self._M @ split.dacc - split.contact
         # 5. hinge torques -> PD targets that best end the step where the plan does
@@ -175,3 +175,15 @@ class TrackingController(Imitator):
         targets = pd_targets(q0, v0, q0 + v0 * h + 0.5 * a_j * h * h, v0 + a_j * h, tau[HINGE_DOF] - inertia * a_j,
                              inertia, hum.kp, hum.kv, hum.spec.timestep, SUBSTEPS, g.velocity_weight * h)  # fmt: skip
         return Action(targets, split.residual if self.residual_bound > 0 else None)
+
+    def _position_stage(self, state: SimState) -> tuple[mujoco.MjModel, mujoco.MjData]:
+        """Model and data holding the position stage (contacts, dense constraint
+        Jacobian, mass matrix) at ``state.qpos``: the environment's own while the state
+        is fresh and its model fits (same arithmetic), else computed on a copy."""
+        source = state.positions()
+        if source is not None and source[0].opt.jacobian == _DENSE and source[0].nv == self._m_contact.nv:
+            return source
+        mc, dc = self._m_contact, self._d_contact
+        dc.qpos[:] = state.qpos
+        mujoco.mj_fwdPosition(mc, dc)
+        return mc, dc
