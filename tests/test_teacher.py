@@ -6,8 +6,10 @@ import copy
 import math
 from dataclasses import replace
 
+import mujoco
 import numpy as np
 import pytest
+from scipy.spatial.transform import Rotation
 
 from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
 from simxr_bench.eval.rollout import rollout
@@ -22,7 +24,7 @@ from simxr_bench.teachers.step_plan import (
     root_rotation_error,
     step_acceleration,
 )
-from simxr_bench.teachers.tracking import ResidualLog, TrackingController
+from simxr_bench.teachers.tracking import ResidualLog, TrackingController, inverse_dynamics
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.importers.bvh_retarget import import_bvh_clip
 
@@ -124,6 +126,24 @@ def test_fast_helpers_equal_the_plain_formulas_to_the_bit():
         fast.add(wanted, applied, norms)
         plain.add(wanted, applied)
         assert fast == plain and fast.force_sum == math.sqrt(float(applied[:3] @ applied[:3]))
+
+
+def test_staged_inverse_dynamics_is_mj_inverse(teacher):
+    """The teacher's inverse dynamics runs only the stages mj_inverse reads on its
+    contact-free model: the same forces and mass matrix, to the bit."""
+    m = teacher._m_free
+    fast, full = mujoco.MjData(m), mujoco.MjData(m)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        qpos = np.concatenate([rng.normal(0, 1, 3), Rotation.random(random_state=rng).as_quat()[[3, 0, 1, 2]],
+                               rng.normal(0, 0.5, 69)])  # fmt: skip
+        qvel, qacc = rng.normal(0, 2, 75), rng.normal(0, 20, 75)
+        for d in (fast, full):
+            d.qpos[:], d.qvel[:], d.qacc[:] = qpos, qvel, qacc
+        inverse_dynamics(m, fast)
+        mujoco.mj_inverse(m, full)
+        np.testing.assert_array_equal(fast.qfrc_inverse, full.qfrc_inverse)
+        np.testing.assert_array_equal(fast.M, full.M)
 
 
 def test_stands_for_ten_seconds(env, teacher):

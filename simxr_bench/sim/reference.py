@@ -89,13 +89,24 @@ class ReferenceMotion:
         return self.qpos.shape[0]
 
     def frame(self, t: int) -> ReferenceFrame:
-        """Frame ``t`` (0 <= t < num_frames)."""
+        """Frame ``t`` (0 <= t < num_frames): views of the arrays, made once per frame
+        and kept (a control loop asks for every frame)."""
         if not 0 <= t < self.num_frames:
             raise IndexError(f"reference {self.name!r} has {self.num_frames} frames, asked for {t}")
-        return ReferenceFrame(
-            t, self.qpos[t], self.qvel[t], self.qacc[t], self.plan_qpos[t], self.body_pos[t], self.body_rot[t],
-            self.body_linvel[t], self.body_angvel[t], None if self.headset is None else self.headset[t],
-        )  # fmt: skip
+        frames = self.__dict__.get("_frames")
+        if frames is None:
+            frames = [None] * self.num_frames
+            object.__setattr__(self, "_frames", frames)
+        frame = frames[t]
+        if frame is None:
+            frame = frames[t] = ReferenceFrame(
+                t, self.qpos[t], self.qvel[t], self.qacc[t], self.plan_qpos[t], self.body_pos[t], self.body_rot[t],
+                self.body_linvel[t], self.body_angvel[t], None if self.headset is None else self.headset[t],
+            )  # fmt: skip
+        return frame
+
+    def __getstate__(self) -> dict:  # the frame cache is rebuilt where needed
+        return {k: v for k, v in self.__dict__.items() if k != "_frames"}
 
     # ------------------------------------------------------------ construction
     @classmethod
