@@ -14,10 +14,10 @@ from scipy.spatial.transform import Rotation
 from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
 from simxr_bench.eval.rollout import rollout
 from simxr_bench.sim.env import HumanoidEnv
-from simxr_bench.sim.hinges import nearest_equivalent
+from simxr_bench.sim.hinges import flip_rates, nearest_equivalent
 from simxr_bench.teachers.base import Imitator
 from simxr_bench.teachers.contact_wrench import clip_residual_norms, contact_forces
-from simxr_bench.teachers.pd_inverse import pd_targets, step_maps
+from simxr_bench.teachers.pd_inverse import PDInverse, pd_targets, step_maps
 from simxr_bench.teachers.step_plan import (
     blend,
     nearest_hinges,
@@ -61,6 +61,26 @@ def test_pd_targets_land_a_single_hinge():
     assert q[0] == pytest.approx(0.35, abs=1e-9)
     An, SB = step_maps(I, kp, kv, dt, 15)
     assert An.shape == (1, 2, 2) and SB.shape == (1, 2)
+
+
+def test_pd_inverse_keeps_the_numbers_of_pd_targets():
+    rng = np.random.default_rng(4)
+    kp, kv, I = rng.uniform(100, 800, 69), rng.uniform(10, 80, 69), rng.uniform(0.02, 2.0, 69)
+    q0, v0, q1, v1, bias = (rng.normal(size=69) for _ in range(5))
+    dt, w2 = 1 / 450, (0.5 / 30) ** 2
+    pd = PDInverse(kp, kv, dt, 15, 0.5 / 30)
+    for _ in range(3):  # the object's buffer is reused
+        c = dt / (I + dt * kv)  # the plain formulas of the module doc
+        M = np.zeros((69, 3, 3))
+        M[:, 1, 0], M[:, 1, 1], M[:, 1, 2], M[:, 2, 2] = -c * kp, 1.0 - c * kv, c, 1.0
+        M[:, 0, 0], M[:, 0, 1], M[:, 0, 2] = 1.0 + dt * M[:, 1, 0], dt * M[:, 1, 1], dt * c
+        Mn = np.linalg.matrix_power(M, 15)
+        eq = q1 - (Mn[:, 0, 0] * q0 + Mn[:, 0, 1] * v0)
+        ev = v1 - (Mn[:, 1, 0] * q0 + Mn[:, 1, 1] * v0)
+        u = (Mn[:, 0, 2] * eq + w2 * Mn[:, 1, 2] * ev) / (Mn[:, 0, 2] ** 2 + w2 * Mn[:, 1, 2] ** 2)
+        np.testing.assert_array_equal(pd.targets(q0, v0, q1, v1, bias, I), (u + bias) / kp)
+        np.testing.assert_array_equal(pd_targets(q0, v0, q1, v1, bias, I, kp, kv, dt, 15, 0.5 / 30), (u + bias) / kp)
+        I = I * 1.1
 
 
 def test_contact_forces_match_nonnegative_least_squares():
@@ -114,7 +134,13 @@ def test_fast_helpers_equal_the_plain_formulas_to_the_bit():
         np.testing.assert_array_equal(q_fast, q)
         np.testing.assert_array_equal(flip_fast, flip)
         qpos, plan, qvel, plan_v = rng.normal(size=76), rng.normal(size=76), rng.normal(size=75), rng.normal(size=75)
-        a = step_acceleration(qpos, qvel, plan, plan_v, h, w, 1.0, 0.7)
+        q1, flip = nearest_equivalent(plan[7:].reshape(23, 3), qpos[7:].reshape(23, 3))
+        v1 = flip_rates(plan_v[6:].reshape(23, 3), flip).reshape(-1)
+        for hinge_weight in (w, 0.7):
+            a_pos = 2.0 * (q1.reshape(-1) - qpos[7:] - qvel[6:] * h) / (h * h)
+            hinges = blend(a_pos, (v1 - qvel[6:]) / h, hinge_weight)
+            a = step_acceleration(qpos, qvel, plan, plan_v, h, hinge_weight, 1.0, 0.7)
+            np.testing.assert_array_equal(a[6:], hinges)
         expected = blend(2.0 * (plan[:3] - qpos[:3] - qvel[:3] * h) / (h * h), (plan_v[:3] - qvel[:3]) / h, 1.0)
         expected[:2] = blend(2.0 * (plan[:2] - qpos[:2] - qvel[:2] * h) / (h * h), (plan_v[:2] - qvel[:2]) / h, 0.7)
         np.testing.assert_array_equal(a[:3], expected)

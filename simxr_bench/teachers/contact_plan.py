@@ -45,6 +45,7 @@ class GroundContacts:
 
 # n, t1, t2 of a contact from its four cone-edge rows r: n = (r0 + r1) / 2, and mu t1 = (r0 - r1) / 2,
 # mu t2 = (r2 - r3) / 2 (divided by mu per contact below)
+_NO_ROWS = np.zeros(0, dtype=np.int64)
 _EDGE_TO_NORMAL = np.array([[0.5, 0.5, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 0.0, 0.0]])
 _EDGE_TO_TANGENT = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, -0.5, 0.0, 0.0], [0.0, 0.0, 0.5, -0.5]])
 
@@ -52,16 +53,16 @@ _EDGE_TO_TANGENT = np.array([[0.0, 0.0, 0.0, 0.0], [0.5, -0.5, 0.0, 0.0], [0.0, 
 def ground_contacts(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int = 0) -> GroundContacts:
     """Ground contacts of ``data`` after ``mj_fwdPosition`` (dense ``efc_J``)."""
     nv, nefc, ncon = model.nv, data.nefc, data.ncon
-    rows = np.zeros(0, dtype=np.int64)
+    rows = _NO_ROWS
     if nefc and ncon:
-        rows = np.flatnonzero(data.efc_type[:nefc] == PYRAMIDAL)
+        rows = (data.efc_type[:nefc] == PYRAMIDAL).nonzero()[0]
         if rows.size:
             contact = data.contact
             geom = contact.geom
             cid = data.efc_id[rows]
             rows = rows[(geom[cid, 0] == floor_geom) | (geom[cid, 1] == floor_geom)]
     if rows.size == 0:
-        return GroundContacts(rows, np.zeros((0, nv)), np.zeros((0, 3, nv)), np.zeros(0))
+        return GroundContacts(_NO_ROWS.copy(), np.zeros((0, nv)), np.zeros((0, 3, nv)), np.zeros(0))
     edges = data.efc_J[: nefc * nv].reshape(nefc, nv)[rows]
     cid = data.efc_id[rows[::4]]
     mu = contact.friction[cid, 0]
@@ -83,8 +84,8 @@ def keep_feet_planted(a_des: np.ndarray, qvel: np.ndarray, jac: np.ndarray, weig
     if jac.shape[0] == 0:
         return a_des
     J = jac.reshape(-1, jac.shape[-1])
-    target = -(J @ qvel) / h
     Winv_Jt = J.T / weights[:, None]
     G = J @ Winv_Jt
     G.reshape(-1)[:: G.shape[0] + 1] += damping  # the diagonal, as a strided view
-    return a_des - Winv_Jt @ spd_solve(G, J @ a_des - target, overwrite=True)
+    # J a - target with target = -(J v) / h, written without the negation (same numbers)
+    return a_des - Winv_Jt @ spd_solve(G, J @ a_des + (J @ qvel) / h, overwrite=True)

@@ -163,5 +163,6 @@ def split_root_wrench(
         f, contact, dual = np.zeros(0), np.zeros(nv), None
     wanted = wrench - contact[:6]
     residual, norms = clip_residual_norms(wanted, max_force, max_torque)
-    dacc = -winv * (Mr.T @ spd_solve(G, wanted - residual, overwrite=True))
+    # -winv (Mr^T G^-1 (wanted - residual)), the sign moved into the solve (exact)
+    dacc = winv * (Mr.T @ spd_solve(G, residual - wanted, overwrite=True))
     return WrenchSplit(f, contact, residual, wanted, dacc, dual, norms)

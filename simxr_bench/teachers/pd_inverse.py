@@ -28,17 +28,7 @@ def step_maps(inertia: np.ndarray, kp: np.ndarray, kv: np.ndarray, dt: float, su
 
     Both come from one power of the augmented map [[A, B], [0, 1]] (3 x 3 per
     hinge), whose top-right column after n steps is (sum_{i<n} A^i) B."""
-    c = dt / (inertia + dt * kv)
-    M = np.zeros((inertia.shape[0], 3, 3))
-    M[:, 1, 0] = -c * kp
-    M[:, 1, 1] = 1.0 - c * kv
-    M[:, 0, 0] = 1.0 + dt * M[:, 1, 0]
-    M[:, 0, 1] = dt * M[:, 1, 1]
-    M[:, 0, 2] = dt * c
-    M[:, 1, 2] = c
-    M[:, 2, 2] = 1.0
-    Mn = _power(M, substeps)
-    return Mn[:, :2, :2], Mn[:, :2, 2]
+    return PDInverse(kp, kv, dt, substeps).maps(inertia)
 
 
 def _power(M: np.ndarray, n: int) -> np.ndarray:
@@ -54,16 +44,51 @@ def _power(M: np.ndarray, n: int) -> np.ndarray:
         M = M @ M
 
 
+class PDInverse:
+    """:func:`pd_targets` for fixed actuator gains ``kp``, ``kv`` [J], substep length
+    ``dt`` (s), substep count and velocity weight (s): what does not depend on the
+    hinge inertias is made once (the same numbers in fewer array operations)."""
+
+    def __init__(self, kp: np.ndarray, kv: np.ndarray, dt: float, substeps: int, velocity_weight: float = 0.0):
+        self.kp, self.kv, self.dt, self.substeps = kp, kv, dt, substeps
+        self.w2 = velocity_weight**2
+        self._dt_kv = dt * kv
+        self._map = np.zeros((kp.shape[0], 3, 3))  # the augmented map; its last row stays (0, 0, 1)
+        self._map[:, 2, 2] = 1.0
+
+    def maps(self, inertia: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """:func:`step_maps` for the hinge inertias ``inertia`` [J] (kg m^2)."""
+        dt, M = self.dt, self._map
+        c = dt / (inertia + self._dt_kv)
+        m10, m11 = -c * self.kp, 1.0 - c * self.kv
+        M[:, 1, 0] = m10
+        M[:, 1, 1] = m11
+        M[:, 0, 0] = 1.0 + dt * m10
+        M[:, 0, 1] = dt * m11
+        M[:, 0, 2] = dt * c
+        M[:, 1, 2] = c
+        Mn = _power(M, self.substeps)
+        if Mn is M:  # one substep: do not hand out the buffer
+            Mn = M.copy()
+        return Mn[:, :2, :2], Mn[:, :2, 2]
+
+    def targets(self, q0: np.ndarray, v0: np.ndarray, q_end: np.ndarray, v_end: np.ndarray, bias: np.ndarray,
+                inertia: np.ndarray) -> np.ndarray:  # fmt: skip
+        """:func:`pd_targets` (rad) with this object's gains, substeps and weight."""
+        An, SB = self.maps(inertia)
+        eq = q_end - (An[:, 0, 0] * q0 + An[:, 0, 1] * v0)
+        ev = v_end - (An[:, 1, 0] * q0 + An[:, 1, 1] * v0)
+        s0, s1, w2 = SB[:, 0], SB[:, 1], self.w2
+        u = (s0 * eq + w2 * s1 * ev) / (s0**2 + w2 * s1**2)
+        return (u + bias) / self.kp
+
+
 def pd_targets(q0: np.ndarray, v0: np.ndarray, q_end: np.ndarray, v_end: np.ndarray, bias: np.ndarray,
                inertia: np.ndarray, kp: np.ndarray, kv: np.ndarray, dt: float, substeps: int,
                velocity_weight: float = 0.0) -> np.ndarray:  # fmt: skip
     """PD targets q* [J] with which each hinge, started at (q0, v0), ends ``substeps``
     substeps of ``dt`` closest to (q_end, v_end): least squares of
     (q_n - q_end)^2 + velocity_weight^2 (v_n - v_end)^2 (weight in seconds) under
-    the model of the module doc; weight 0 lands the position exactly."""
-    An, SB = step_maps(inertia, kp, kv, dt, substeps)
-    eq = q_end - (An[:, 0, 0] * q0 + An[:, 0, 1] * v0)
-    ev = v_end - (An[:, 1, 0] * q0 + An[:, 1, 1] * v0)
-    w2 = velocity_weight**2
-    u = (SB[:, 0] * eq + w2 * SB[:, 1] * ev) / (SB[:, 0] ** 2 + w2 * SB[:, 1] ** 2)
-    return (u + bias) / kp
+    the model of the module doc; weight 0 lands the position exactly
+    (:class:`PDInverse` keeps the constant parts for repeated calls)."""
+    return PDInverse(kp, kv, dt, substeps, velocity_weight).targets(q0, v0, q_end, v_end, bias, inertia)

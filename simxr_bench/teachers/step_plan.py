@@ -66,6 +66,22 @@ def nearest_hinges(hinges: np.ndarray, near: np.ndarray) -> tuple[np.ndarray, np
     return np.where(flip[:, None], candidates[1], candidates[0]), flip
 
 
+def _hinge_blend(q1: np.ndarray, q0: np.ndarray, v0: np.ndarray, v1: np.ndarray, h: float, velocity_weight: float,
+                 out: np.ndarray) -> None:  # fmt: skip
+    """:func:`blend` of the hinges' a_pos and a_vel into ``out`` (rad/s^2), the same
+    numbers in fewer operations: 2 x / h^2 is x / (h^2 / 2) exactly (halving is
+    exact), and w^2 = 1/4 (deadbeat) makes the a_vel weight 1."""
+    a_pos = q1 - q0 - v0 * h
+    a_pos /= 0.5 * h * h
+    a_vel = v1 - v0
+    a_vel /= h
+    w2 = 4.0 * velocity_weight**2
+    if w2 != 1.0:
+        a_vel *= w2
+    a_pos += a_vel
+    np.divide(a_pos, 1.0 + w2, out=out)
+
+
 def _root_accelerations(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray, plan_qvel: np.ndarray,
                         h: float, root_weight: float, root_xy_weight: float | None) -> list[float]:  # fmt: skip
     """The free joint's 6 accelerations of :func:`step_acceleration` (world linear,
@@ -91,7 +107,9 @@ def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray,
     shape = (NUM_HINGE_JOINTS, 3)
     qh, vh = qpos[HINGE_QPOS], qvel[HINGE_DOF]
     q1, flip = nearest_hinges(plan_qpos[HINGE_QPOS].reshape(shape), qh.reshape(shape))
-    v1 = flip_rates(plan_qvel[HINGE_DOF].reshape(shape), flip).reshape(-1)
-    a[HINGE_DOF] = blend(2.0 * (q1.reshape(-1) - qh - vh * h) / (h * h), (v1 - vh) / h, hinge_weight)
+    v1 = plan_qvel[HINGE_DOF]
+    if flip.any():  # rarely: the other branch's rates
+        v1 = flip_rates(v1.reshape(shape), flip).reshape(-1)
+    _hinge_blend(q1.reshape(-1), qh, vh, v1, h, hinge_weight, a[HINGE_DOF])
     a[:6] = _root_accelerations(qpos, qvel, plan_qpos, plan_qvel, h, root_weight, root_xy_weight)
     return a

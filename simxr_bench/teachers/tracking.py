@@ -40,7 +40,7 @@ from ..sim.state import SimState
 from .base import Action, Imitator
 from .contact_plan import ground_contacts, keep_feet_planted, stance_mask
 from .contact_wrench import ResidualNorms, split_root_wrench
-from .pd_inverse import pd_targets
+from .pd_inverse import PDInverse
 from .step_plan import step_acceleration
 
 TORQUE_ARM = 1.0  # m: the residual torque bound is residual_bound x weight x this arm
@@ -95,14 +95,14 @@ def _plain_inverse(model: mujoco.MjModel) -> bool:
             and model.ntendon == 0 and model.nsensor == 0 and model.nflex == 0)  # fmt: skip
 
 
-def inverse_dynamics(model: mujoco.MjModel, data: mujoco.MjData) -> None:
+def inverse_dynamics(model: mujoco.MjModel, data: mujoco.MjData, staged: bool | None = None) -> None:
     """``mj_inverse`` (``qfrc_inverse`` [nv] of ``qpos``, ``qvel``, ``qacc``, and the
     mass matrix ``M``) for a model without constraints, tendons and sensors: only the
     stages it reads are run (kinematics, mass matrix, velocities, passive forces),
     not the rest of ``mj_fwdPosition`` / ``mj_fwdVelocity`` (mass-matrix factor,
     transmission, bias forces). The same numbers, ~3 us less; other models get
-    ``mj_inverse`` itself."""
-    if not _plain_inverse(model):
+    ``mj_inverse`` itself. ``staged``: whether the model allows it, if known."""
+    if not (_plain_inverse(model) if staged is None else staged):
         mujoco.mj_inverse(model, data)
         return
     mujoco.mj_kinematics(model, data)
@@ -137,6 +137,7 @@ class TrackingController(Imitator):
         self._m_free = copy.deepcopy(self.humanoid.model)
         self._m_free.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
         self._d_free = mujoco.MjData(self._m_free)
+        self._staged_inverse = _plain_inverse(self._m_free)
         nv = self._m_free.nv
         self._M = np.zeros((nv, nv))
         self._M_diag = self._M.diagonal()  # a view: follows each mj_fullM into _M
@@ -150,6 +151,8 @@ class TrackingController(Imitator):
         self.max_torque = self.residual_bound * weight * TORQUE_ARM
         self.log = ResidualLog()
         self._dual: np.ndarray | None = None  # warm start of the contact forces (contact_wrench)
+        hum = self.humanoid
+        self._pd = PDInverse(hum.kp, hum.kv, hum.spec.timestep, SUBSTEPS, gains.velocity_weight * self.h)
 
     def reset(self) -> None:
         self.log = ResidualLog()
@@ -185,7 +188,7 @@ class TrackingController(Imitator):
         mujoco.mj_integratePos(m, d.qpos, state.qvel + 0.25 * h * a, 0.5 * h)
         d.qvel[:] = state.qvel + 0.5 * h * a
         d.qacc[:] = a
-        inverse_dynamics(m, d)
+        inverse_dynamics(m, d, self._staged_inverse)
         mujoco.mj_fullM(m, d, self._M)
         # 4. contacts, then the bounded residual, then the Pelvis's motion supply the root wrench
         diag = self._M_diag
@@ -196,11 +199,10 @@ class TrackingController(Imitator):
         a = a + split.dacc
         tau = d.qfrc_inverse + self._M @ split.dacc - split.contact
         # 5. hinge torques -> PD targets that best end the step where the plan does
-        hum = self.humanoid
         inertia, a_j = diag[HINGE_DOF], a[HINGE_DOF]
         q0, v0 = state.qpos[HINGE_QPOS], state.qvel[HINGE_DOF]
-        targets = pd_targets(q0, v0, q0 + v0 * h + 0.5 * a_j * h * h, v0 + a_j * h, tau[HINGE_DOF] - inertia * a_j,
-                             inertia, hum.kp, hum.kv, hum.spec.timestep, SUBSTEPS, g.velocity_weight * h)  # fmt: skip
+        dv = a_j * h  # 0.5 dv h = 0.5 a h^2 exactly (halving is exact)
+        targets = self._pd.targets(q0, v0, q0 + v0 * h + 0.5 * dv * h, v0 + dv, tau[HINGE_DOF] - inertia * a_j, inertia)
         return Action(targets, split.residual if self.residual_bound > 0 else None)
 
     def _position_stage(self, state: SimState) -> tuple[mujoco.MjModel, mujoco.MjData]:
