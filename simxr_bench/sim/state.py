@@ -34,8 +34,7 @@ class SimState:
         source = self.__dict__.get("_positions")
         if source is None:
             return None
-        qpos = source[1].qpos
-        return source if qpos.shape == self.qpos.shape and bool((qpos == self.qpos).all()) else None
+        return source if source[1].qpos.tobytes() == self.qpos.tobytes() else None  # same bits: not stepped on
 
     def __getstate__(self) -> dict:  # the MjData reference stays in its process
         return {k: v for k, v in self.__dict__.items() if k != "_positions"}
@@ -75,7 +74,7 @@ def read_state(model: mujoco.MjModel, data: mujoco.MjData) -> SimState:
     rot = data.xmat[1:].reshape(-1, 3, 3).copy()
     cvel = data.cvel[1:]
     omega = cvel[:, :3].copy()
-    r = pos - data.subtree_com[model.body_rootid[1]]
+    r = pos - data.subtree_com[1]  # body 1, a child of the world, is the tree's root
     # omega x r, component k = omega[k+1] r[k+2] - omega[k+2] r[k+1] (indices mod 3)
     cross = omega.take(_NEXT, 1) * r.take(_AFTER_NEXT, 1) - omega.take(_AFTER_NEXT, 1) * r.take(_NEXT, 1)
     linvel = cvel[:, 3:] + cross

@@ -23,7 +23,7 @@ t2 = (r2 - r3) / (2 mu).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -33,8 +33,7 @@ from .contact_wrench import spd_solve
 PYRAMIDAL = int(mujoco.mjtConstraint.mjCNSTR_CONTACT_PYRAMIDAL)
 
 
-@dataclass(frozen=True)
-class GroundContacts:
+class GroundContacts(NamedTuple):
     """Ground contacts of one state (condim 3, pyramidal cones, dense Jacobian)."""
 
     rows: np.ndarray  # [4 k] constraint rows, contact-major
@@ -60,7 +59,7 @@ def ground_contacts(model: mujoco.MjModel, data: mujoco.MjData, floor_geom: int 
             contact = data.contact
             geom = contact.geom
             cid = data.efc_id[rows]
-            rows = rows[(geom[cid, 0] == floor_geom) | (geom[cid, 1] == floor_geom)]
+            rows = rows[(geom[cid] == floor_geom).any(axis=1)]
     if rows.size == 0:
         return GroundContacts(_NO_ROWS.copy(), np.zeros((0, nv)), np.zeros((0, 3, nv)), np.zeros(0))
     edges = data.efc_J[: nefc * nv].reshape(nefc, nv)[rows]

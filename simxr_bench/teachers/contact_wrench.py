@@ -43,7 +43,7 @@ higher success rate there.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import mujoco
 import numpy as np
@@ -52,8 +52,16 @@ from scipy.optimize import nnls
 NEWTON_ITERATIONS = 30
 
 
-@dataclass(frozen=True)
-class WrenchSplit:
+class ResidualNorms(NamedTuple):
+    """Norms of a residual's parts before and after clipping (N, N m)."""
+
+    wanted_force: float
+    force: float  # applied
+    torque: float  # applied
+    clipped: bool  # either part was scaled down
+
+
+class WrenchSplit(NamedTuple):  # a NamedTuple: a third of a frozen dataclass's construction time
     """How the plan's root wrench is supplied (generalized forces of the free joint)."""
 
     edge_forces: np.ndarray  # [r] N, >= 0, per ground contact row
@@ -63,16 +71,6 @@ class WrenchSplit:
     dacc: np.ndarray  # [nv] change of the planned acceleration
     dual: np.ndarray | None = None  # [6] dual solution of the contact forces (warm start of the next step)
     norms: ResidualNorms | None = None  # of wanted and residual, as clip_residual_norms found them
-
-
-@dataclass(frozen=True)
-class ResidualNorms:
-    """Norms of a residual's parts before and after clipping (N, N m)."""
-
-    wanted_force: float
-    force: float  # applied
-    torque: float  # applied
-    clipped: bool  # either part was scaled down
 
 
 def spd_solve(A: np.ndarray, b: np.ndarray, overwrite: bool = False) -> np.ndarray:
