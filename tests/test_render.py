@@ -111,8 +111,8 @@ def _tile_of_spheres(resolve: int, size=(256, 192)) -> np.ndarray:
 
 
 def test_resolve_in_opengl_is_the_area_average():
-    """Tiles box-filtered inside OpenGL (chained 2x2 averages) equal OpenCV's area average
-    of the full tile within 8-bit rounding."""
+    """Tiles box-filtered inside OpenGL (one draw, 4 bilinear taps per pixel) equal OpenCV's
+    area average of the full tile within 8-bit rounding."""
     full, resolved = _tile_of_spheres(1), _tile_of_spheres(4)
     assert resolved.shape == (48, 64, 4) and (full[..., 3] > 0).mean() > 0.1
     expected = cv2.resize(full, (64, 48), interpolation=cv2.INTER_AREA).astype(int)

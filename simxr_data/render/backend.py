@@ -23,12 +23,12 @@ no body: geometry costs about the same whether triangles land on screen or
 not, and every extra draw call costs llvmpipe about 1-2 ms.
 
 Supersampled tiles (rendered denser than the stored image) can be box-filtered
-inside OpenGL before they are read back (``resolve`` = 2, 4, ...: chained exact
-2x2 averages, ``glBlitFramebuffer`` with linear filtering at exactly half size,
-as a supersampling resolve): the read-back colour is then
-``resolve`` times smaller each way, the same area average ``cv2.INTER_AREA``
-would give (within 1 of 255 per step), and on a GPU the filtering costs nothing.
-Depth stays at full size in the default framebuffer.
+inside OpenGL before they are read back (``resolve`` = 2, 4, ...; one draw,
+:class:`.gl_targets.BoxResolve`): the read-back colour is then ``resolve``
+times smaller each way, the area average ``cv2.INTER_AREA`` would give (within
+the 8-bit filtering of the OpenGL implementation), and on a GPU the filtering
+costs nothing.
+Depth stays at full size in the target framebuffer.
 
 Frames: tile poses are OpenCV camera frames (x right, y down, z forward) in
 the world; pyrender's cameras look down -z with y up, so the pose handed to
@@ -41,6 +41,7 @@ import os
 
 import numpy as np
 
+from .gl_targets import BoxResolve, make_framebuffer
 from .platform import configure_platform
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -78,7 +79,7 @@ class PyrenderBackend:
         self.size = (int(size[0]), int(size[1]))
         self.znear, self.zfar = float(znear), float(zfar)
         self._context = _open_context(self.platform, self.size)
-        self._target = 0 if self.platform == "osmesa" else _make_framebuffer(self.size, depth=True)
+        self._target = make_framebuffer(self.size, depth=True, colour_texture=True)
         self._renderer = _renderer_drawing_into(self._target, self.size)
         from .shading import BodyProgramCache, light_uniforms
 
@@ -110,21 +111,8 @@ class PyrenderBackend:
         self._camera = pyrender.IntrinsicsCamera(1.0, 1.0, 0.0, 0.0, znear=self.znear, zfar=self.zfar)
         self._camera_node = self._scene.add(self._camera)
         self._dirty = False
-        self.resolve = 1
-        self._resolve_chain: list[tuple[_Framebuffer, int, int]] = []  # (framebuffer, w, h)
-        if resolve > 1:
-            self._make_resolve_chain(int(resolve))
-
-    def _make_resolve_chain(self, factor: int) -> None:
-        """Framebuffers of half, quarter, ... size down to ``size / factor``."""
-        W, H = self.size
-        if factor & (factor - 1) or W % factor or H % factor:
-            raise ValueError(f"resolve factor {factor} must be a power of two dividing the tile size {self.size}")
-        f = 2
-        while f <= factor:
-            self._resolve_chain.append((_make_framebuffer((W // f, H // f), depth=False), W // f, H // f))
-            f *= 2
-        self.resolve = factor
+        self._resolve = BoxResolve(self._target, self.size, int(resolve)) if resolve > 1 else None
+        self.resolve = int(resolve) if resolve > 1 else 1
 
     @property
     def colour_size(self) -> tuple[int, int]:
@@ -221,13 +209,9 @@ class PyrenderBackend:
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._target)
         if depth is not None:
             GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
-        src, w, h = int(self._target), W, H
-        for fb, w2, h2 in self._resolve_chain:  # exact 2x2 averages
-            GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
-            GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, fb)
-            GL.glBlitFramebuffer(0, 0, w, h, 0, 0, w2, h2, GL.GL_COLOR_BUFFER_BIT, GL.GL_LINEAR)
-            src, w, h = int(fb), w2, h2
-        GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, src)
+        if self._resolve is not None:
+            self._resolve.run()  # binds its output for reading
+        w, h = self.colour_size
         GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._target)  # read_depth reads the tile's depth
 
@@ -260,50 +244,13 @@ class PyrenderBackend:
         if self._context is None:
             return
         self._context.make_current()
-        for fb in [c[0] for c in self._resolve_chain] + ([self._target] if self._target else []):
-            fb.delete()
-        self._resolve_chain, self._target = [], 0
+        if self._resolve is not None:
+            self._resolve.delete()
+        self._target.delete()
+        self._resolve = None
         self._renderer.delete()
         self._context.delete_context()
         self._context = None
-
-
-class _Framebuffer(int):
-    """An OpenGL framebuffer name with its renderbuffers (colour RGBA8, optional 24-bit depth)."""
-
-    renderbuffers: tuple[int, ...]
-
-    def delete(self) -> None:
-        from OpenGL import GL
-
-        GL.glDeleteFramebuffers(1, [int(self)])
-        GL.glDeleteRenderbuffers(len(self.renderbuffers), list(self.renderbuffers))
-
-
-def _make_framebuffer(size: tuple[int, int], depth: bool) -> _Framebuffer:
-    """A complete framebuffer of ``size`` (width, height) in the current context."""
-    from OpenGL import GL
-
-    fb = _Framebuffer(GL.glGenFramebuffers(1))
-    formats = [(GL.GL_RGBA8, GL.GL_COLOR_ATTACHMENT0)] + (
-        [(GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)] if depth else []
-    )
-    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
-    rbs = []
-    for internal, attachment in formats:
-        rb = int(GL.glGenRenderbuffers(1))
-        GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, rb)
-        GL.glRenderbufferStorage(GL.GL_RENDERBUFFER, internal, *size)
-        GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, attachment, GL.GL_RENDERBUFFER, rb)
-        rbs.append(rb)
-    fb.renderbuffers = tuple(rbs)
-    complete = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) == GL.GL_FRAMEBUFFER_COMPLETE
-    GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
-    GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, 0)
-    if not complete:
-        fb.delete()
-        raise RuntimeError(f"OpenGL: framebuffer of {size[0]}x{size[1]} is incomplete")
-    return fb
 
 
 def _open_context(platform: str, size: tuple[int, int]):
