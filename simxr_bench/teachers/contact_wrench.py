@@ -109,6 +109,14 @@ def clip_residual_norms(residual: np.ndarray, max_force: float, max_torque: floa
     return out, ResidualNorms(wanted_force, force, torque, force_clipped or torque_clipped)
 
 
+def _all_within(v: np.ndarray, tol: float) -> bool:
+    """``float(np.abs(v).max()) <= tol`` for a short vector in plain floats (a NaN
+    in ``v`` makes the sum NaN, and the answer False, as with the array form)."""
+    values = v.tolist()
+    total = sum(values)
+    return max(map(abs, values)) <= tol and total == total
+
+
 def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float, u0: np.ndarray | None = None
                    ) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
     """Edge forces f [r] >= 0 minimising (W0 - A f)^T G^-1 (W0 - A f) + reg^2 |f|^2
@@ -120,13 +128,14 @@ def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float,
     clips), the primal problem's non-negative least squares answers instead."""
     c = 1.0 / (reg * reg)
     u = spd_solve(G, wrench) if u0 is None else u0
-    tol = 1e-10 * (1.0 + float(np.abs(wrench).max()))
+    scale = wrench.tolist()
+    tol = 1e-10 * (1.0 + max(map(abs, scale)))  # NaN: see _all_within, never met either way
     At = A.T
     for _ in range(NEWTON_ITERATIONS):
         s = At @ u
         f = np.maximum(s, 0.0)
         grad = G @ u - wrench + c * (A @ f)
-        if float(np.abs(grad).max()) <= tol:
+        if _all_within(grad, tol):
             return c * f, u
         Aa = A[:, s > 0.0]
         H = c * (Aa @ Aa.T)
