@@ -25,7 +25,10 @@ from .messages import (
 )
 from .writer import ShardWriter
 
-PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 3]
+# zlib's run-length strategy: sensor noise leaves LZ77 nothing to match, while the black
+# outside the fisheye circle and the masks are runs; on the default 160x120 images this is
+# 35 % faster than level 3's default strategy and 9 % smaller (0.33 vs 0.51 ms, 11.3 vs 12.5 kB)
+PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
 
 
 def encode_png(image: np.ndarray) -> bytes:
