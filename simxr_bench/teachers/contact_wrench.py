@@ -137,7 +137,7 @@ def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float,
         grad = G @ u - wrench + c * (A @ f)
         if _all_within(grad, tol):
             return c * f, u
-        Aa = A[:, s > 0.0]
+        Aa = At.compress(s > 0.0, axis=0).T  # A[:, s > 0], same layout, a cheaper gather
         H = c * (Aa @ Aa.T)
         H += G  # G + c Aa Aa^T, the Hessian of phi
         u = u - spd_solve(H, grad, overwrite=True)
