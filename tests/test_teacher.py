@@ -172,6 +172,104 @@ def test_staged_inverse_dynamics_is_mj_inverse(teacher):
         np.testing.assert_array_equal(fast.M, full.M)
 
 
+def _plain_act(teacher, model, data, state, frame, dual):
+    """The teacher's step written with the plain array formulas it was first written
+    in (before the speed work): a reference for its actions to the bit."""
+    from simxr_bench.teachers.contact_plan import _EDGE_TO_NORMAL, _EDGE_TO_TANGENT, PYRAMIDAL
+    from simxr_bench.teachers.contact_wrench import spd_solve
+
+    h, g, qpos, qvel = teacher.h, teacher.gains, state.qpos, state.qvel
+    # 1. plan
+    q1, flip = nearest_equivalent(frame.plan_qpos[7:].reshape(23, 3), qpos[7:].reshape(23, 3))
+    v1 = flip_rates(frame.qvel[6:].reshape(23, 3), flip).reshape(-1)
+    a = np.empty(75)
+    a[6:] = blend(2.0 * (q1.reshape(-1) - qpos[7:] - qvel[6:] * h) / (h * h), (v1 - qvel[6:]) / h, g.velocity_weight)
+    a[:3] = blend(2.0 * (frame.plan_qpos[:3] - qpos[:3] - qvel[:3] * h) / (h * h), (frame.qvel[:3] - qvel[:3]) / h,
+                  g.root_velocity_weight)  # fmt: skip
+    rotvec, w1 = root_rotation_error(qpos[3:7], frame.plan_qpos[3:7], frame.qvel[3:6])
+    a[3:6] = blend(2.0 * (rotvec - qvel[3:6] * h) / (h * h), (w1 - qvel[3:6]) / h, g.root_velocity_weight)
+    # 2. ground contacts, planted feet
+    nv, nefc = model.nv, data.nefc
+    rows = np.flatnonzero(data.efc_type[:nefc] == PYRAMIDAL)
+    geom = data.contact.geom
+    cid = data.efc_id[rows]
+    rows = rows[(geom[cid, 0] == 0) | (geom[cid, 1] == 0)]
+    edges = data.efc_J[: nefc * nv].reshape(nefc, nv)[rows]
+    cid = data.efc_id[rows[::4]]
+    jac = (_EDGE_TO_NORMAL + _EDGE_TO_TANGENT / data.contact.friction[cid, 0][:, None, None]) @ edges.reshape(-1, 4, nv)
+    jn = jac[:, 0, :]
+    stance = data.contact.dist[cid] + (jn @ qvel) * h + 0.5 * (jn @ a) * h * h < g.stance_gap
+    if stance.any():
+        J = jac[stance].reshape(-1, nv)
+        target = -(J @ qvel) / h
+        Winv_Jt = J.T / (data.M[teacher._diag] * teacher._plant_scale)[:, None]
+        G = J @ Winv_Jt
+        G.flat[:: G.shape[0] + 1] += 1e-4
+        a = a - Winv_Jt @ spd_solve(G, J @ a - target)
+    # 3. inverse dynamics at the midpoint
+    m, d = teacher._m_free, mujoco.MjData(teacher._m_free)
+    d.qpos[:] = qpos
+    mujoco.mj_integratePos(m, d.qpos, qvel + 0.25 * h * a, 0.5 * h)
+    d.qvel[:], d.qacc[:] = qvel + 0.5 * h * a, a
+    mujoco.mj_inverse(m, d)
+    M = np.zeros((nv, nv))
+    mujoco.mj_fullM(m, d, M)
+    # 4. contacts, residual, motion
+    diag, wrench = np.diag(M), d.qfrc_inverse[:6]
+    Mr, winv = M[:6], 1.0 / (np.diag(M) * teacher._root_only)
+    G = (Mr * winv) @ Mr.T
+    A, c, u, contact = edges[:, :6].T, 1.0 / (g.contact_reg * g.contact_reg), None, np.zeros(nv)
+    if edges.shape[0]:
+        u = spd_solve(G, wrench) if dual is None else dual
+        tol = 1e-10 * (1.0 + float(np.abs(wrench).max()))
+        for _ in range(30):
+            s_ = A.T @ u
+            grad = G @ u - wrench + c * (A @ np.maximum(s_, 0.0))
+            if float(np.abs(grad).max()) <= tol:
+                break
+            Aa = A[:, s_ > 0.0]
+            u = u - spd_solve(G + c * (Aa @ Aa.T), grad)
+        contact = edges.T @ (c * np.maximum(s_, 0.0))
+    wanted = wrench - contact[:6]
+    residual = wanted.copy()
+    for part, bound in ((slice(0, 3), teacher.max_force), (slice(3, 6), teacher.max_torque)):
+        norm = math.sqrt(float(residual[part] @ residual[part]))
+        if norm > bound:
+            residual[part] *= bound / norm
+    dacc = -winv * (Mr.T @ spd_solve(G, wanted - residual))
+    a = a + dacc
+    tau = d.qfrc_inverse + M @ dacc - contact
+    # 5. PD targets, M^15 by np.linalg.matrix_power
+    hum, inertia, a_j, q0, v0 = teacher.humanoid, diag[6:], a[6:], qpos[7:], qvel[6:]
+    dt, kp, kv = hum.spec.timestep, hum.kp, hum.kv
+    cc = dt / (inertia + dt * kv)
+    P = np.zeros((69, 3, 3))
+    P[:, 1, 0], P[:, 1, 1], P[:, 1, 2], P[:, 2, 2] = -cc * kp, 1.0 - cc * kv, cc, 1.0
+    P[:, 0, 0], P[:, 0, 1], P[:, 0, 2] = 1.0 + dt * P[:, 1, 0], dt * P[:, 1, 1], dt * cc
+    Pn = np.linalg.matrix_power(P, 15)
+    eq = q0 + v0 * h + 0.5 * a_j * h * h - (Pn[:, 0, 0] * q0 + Pn[:, 0, 1] * v0)
+    ev = v0 + a_j * h - (Pn[:, 1, 0] * q0 + Pn[:, 1, 1] * v0)
+    w2 = (g.velocity_weight * h) ** 2
+    uu = (Pn[:, 0, 2] * eq + w2 * Pn[:, 1, 2] * ev) / (Pn[:, 0, 2] ** 2 + w2 * Pn[:, 1, 2] ** 2)
+    return (uu + (tau[6:] - inertia * a_j)) / kp, residual, u
+
+
+def test_actions_equal_the_plain_formulas_to_the_bit(env, cmu_dir):
+    """Over a built-in walk and a CMU walk (feet on and off the floor, residual
+    clipped and not), the teacher's actions are those of the plain formulas."""
+    clips = [generate_clip("walk", seed=3, duration=3.0), import_bvh_clip(cmu_dir / "06_01.bvh")]
+    for clip in clips:
+        ref = env.reference_for(clip, "walk")
+        teacher, dual = TrackingController(env.humanoid, residual_bound=0.1), None
+        state = env.reset(ref, 0)
+        for t in range(min(60, ref.num_frames - 1)):
+            expected, residual, dual = _plain_act(teacher, env.model, env.data, state, ref.frame(t + 1), dual)
+            action = teacher.act(state, ref.frame(t + 1))
+            np.testing.assert_array_equal(action.pd_targets, expected)
+            np.testing.assert_array_equal(action.residual, residual)
+            state = env.step(action.pd_targets, action.residual).state
+
+
 def test_stands_for_ten_seconds(env, teacher):
     still = generate_clip("walk", seed=0, duration=3.0).slice(0, 1)
     clip = replace(still, root_translation=np.repeat(still.root_translation, 301, 0),
