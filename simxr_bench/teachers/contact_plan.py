@@ -83,7 +83,7 @@ def keep_feet_planted(a_des: np.ndarray, qvel: np.ndarray, jac: np.ndarray, weig
     if jac.shape[0] == 0:
         return a_des
     J = jac.reshape(-1, jac.shape[-1])
-    Winv_Jt = J.T / weights[:, None]
+    Winv_Jt = (J / weights).T  # W^-1 J^T, laid out as J.T / weights[:, None] would be
     G = J @ Winv_Jt
     G.reshape(-1)[:: G.shape[0] + 1] += damping  # the diagonal, as a strided view
     # J a - target with target = -(J v) / h, written without the negation (same numbers)

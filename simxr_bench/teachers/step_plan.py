@@ -85,18 +85,17 @@ def _hinge_blend(q1: np.ndarray, q0: np.ndarray, v0: np.ndarray, v1: np.ndarray,
 def _root_accelerations(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray, plan_qvel: np.ndarray,
                         h: float, root_weight: float, root_xy_weight: float | None) -> list[float]:  # fmt: skip
     """The free joint's 6 accelerations of :func:`step_acceleration` (world linear,
-    m/s^2, then Pelvis-frame angular, rad/s^2) in plain floats: :func:`blend` of
-    the same operations as on arrays, without the per-operation cost of 3-vectors."""
+    m/s^2, then Pelvis-frame angular, rad/s^2) in plain floats: the operations of
+    :func:`blend` on the arrays, without the per-operation cost of 3-vectors."""
     rotvec, w1 = root_rotation_error(qpos[3:7], plan_qpos[3:7], plan_qvel[3:6])
     q, v, q1 = qpos[:3].tolist(), qvel[:6].tolist(), plan_qpos[:3].tolist()
     errors = [q1[i] - q[i] for i in range(3)] + rotvec.tolist()  # position error of each dof
     targets = plan_qvel[:3].tolist() + w1.tolist()  # planned velocity of each dof
     hh = h * h
-    out = []
-    for i in range(6):
-        weight = root_xy_weight if i < 2 and root_xy_weight is not None else root_weight
-        out.append(blend(2.0 * (errors[i] - v[i] * h) / hh, (targets[i] - v[i]) / h, weight))
-    return out
+    w2 = [4.0 * root_weight**2] * 6  # blend's weights, as it computes them
+    if root_xy_weight is not None:
+        w2[:2] = [4.0 * root_xy_weight**2] * 2
+    return [(2.0 * (e - vi * h) / hh + w * ((t - vi) / h)) / (1.0 + w) for e, vi, t, w in zip(errors, v, targets, w2)]
 
 
 def step_acceleration(qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray, plan_qvel: np.ndarray, h: float,
