@@ -114,7 +114,7 @@ def _all_within(v: np.ndarray, tol: float) -> bool:
     in ``v`` makes the sum NaN, and the answer False, as with the array form)."""
     values = v.tolist()
     total = sum(values)
-    return max(map(abs, values)) <= tol and total == total
+    return max(map(abs, values)) <= tol and not math.isnan(total)
 
 
 def contact_forces(A: np.ndarray, wrench: np.ndarray, G: np.ndarray, reg: float, u0: np.ndarray | None = None
