@@ -23,7 +23,7 @@ import math
 import mujoco
 import numpy as np
 
-from ..sim.hinges import _BRANCH_SIGN, NUM_HINGE_JOINTS, flip_rates, wrap
+from ..sim.hinges import NUM_HINGE_JOINTS, flip_rates, wrap
 from ..sim.humanoid import HINGE_DOF, HINGE_QPOS, NV
 
 
@@ -50,7 +50,7 @@ def blend(a_pos: np.ndarray, a_vel: np.ndarray, velocity_weight: float) -> np.nd
 
 # Both branches of a hinge triple at once: (q0, q1, q2) and (q0 + pi, pi - q1, q2 + pi)
 # (:func:`~simxr_bench.sim.hinges.other_branch`), as branches [2, ..., 3] = hinges * sign + shift.
-_BRANCH_SIGNS = np.array([[1.0, 1.0, 1.0], _BRANCH_SIGN])[:, None, :]
+_BRANCH_SIGNS = np.array([[1.0, 1.0, 1.0], [1.0, -1.0, 1.0]])[:, None, :]
 _BRANCH_SHIFTS = np.array([0.0, np.pi])[:, None, None]
 
 
@@ -70,7 +70,7 @@ def _hinge_blend(q1: np.ndarray, q0: np.ndarray, v0: np.ndarray, v1: np.ndarray,
                  out: np.ndarray) -> None:  # fmt: skip
     """:func:`blend` of the hinges' a_pos and a_vel into ``out`` (rad/s^2), the same
     numbers in fewer operations: 2 x / h^2 is x / (h^2 / 2) exactly (halving is
-    exact), and w^2 = 1/4 (deadbeat) makes the a_vel weight 1."""
+    exact), and at the deadbeat w = 1/2 the a_vel weight 4 w^2 is 1."""
     a_pos = q1 - q0 - v0 * h
     a_pos /= 0.5 * h * h
     a_vel = v1 - v0
