@@ -90,9 +90,12 @@ _INVDISCRETE = int(mujoco.mjtEnableBit.mjENBL_INVDISCRETE)
 
 
 def _plain_inverse(model: mujoco.MjModel) -> bool:
-    """Whether :func:`inverse_dynamics` may run only the stages it lists."""
-    return (model.opt.disableflags & _CONSTRAINTS_OFF and not model.opt.enableflags & _INVDISCRETE
-            and model.ntendon == 0 and model.nsensor == 0 and model.nflex == 0)  # fmt: skip
+    """Whether :func:`inverse_dynamics` may run only the stages it lists (no
+    constraints, tendons, sensors, flexes, gravity compensation; the last would
+    read the skipped transmission)."""
+    return bool(model.opt.disableflags & _CONSTRAINTS_OFF and not model.opt.enableflags & _INVDISCRETE
+                and model.ntendon == 0 and model.nsensor == 0 and model.nflex == 0
+                and not model.body_gravcomp.any() and not model.jnt_actgravcomp.any())  # fmt: skip
 
 
 def inverse_dynamics(model: mujoco.MjModel, data: mujoco.MjData, staged: bool | None = None) -> None:
