@@ -186,6 +186,9 @@ def _plain_act(teacher, model, data, state, frame, dual):
     a[6:] = blend(2.0 * (q1.reshape(-1) - qpos[7:] - qvel[6:] * h) / (h * h), (v1 - qvel[6:]) / h, g.velocity_weight)
     a[:3] = blend(2.0 * (frame.plan_qpos[:3] - qpos[:3] - qvel[:3] * h) / (h * h), (frame.qvel[:3] - qvel[:3]) / h,
                   g.root_velocity_weight)  # fmt: skip
+    if g.root_xy_velocity_weight is not None:
+        a[:2] = blend(2.0 * (frame.plan_qpos[:2] - qpos[:2] - qvel[:2] * h) / (h * h), (frame.qvel[:2] - qvel[:2]) / h,
+                      g.root_xy_velocity_weight)  # fmt: skip
     rotvec, w1 = root_rotation_error(qpos[3:7], frame.plan_qpos[3:7], frame.qvel[3:6])
     a[3:6] = blend(2.0 * (rotvec - qvel[3:6] * h) / (h * h), (w1 - qvel[3:6]) / h, g.root_velocity_weight)
     # 2. ground contacts, planted feet
@@ -326,3 +329,17 @@ def test_imitation_table(env, tmp_path):
     assert row.sequences == 2 and row.frames == 2 * 60
     assert 0.0 <= row.succ_simxr <= 1.0 and row.g_mpjpe > 0 and 0 < row.residual_force <= 0.1
     assert "G-MPJPE" in table.to_markdown() and len(table.episodes) == 2
+
+
+def test_gain_presets():
+    """``track`` is the defaults; ``balance`` differs only in the Pelvis weights; names are checked."""
+    from simxr_bench.eval.imitation import ImitatorSpec
+    from simxr_bench.teachers.tracking import TrackingGains
+
+    assert TrackingGains.preset("track") == TrackingGains()
+    balance = TrackingGains.preset("balance")
+    assert (balance.root_velocity_weight, balance.root_xy_velocity_weight) == (0.75, 2.0)
+    assert balance.velocity_weight == TrackingGains().velocity_weight
+    with pytest.raises(ValueError, match="unknown gains preset"):
+        TrackingGains.preset("stiff")
+    assert ImitatorSpec(gains=balance).describe().endswith("gains balance")

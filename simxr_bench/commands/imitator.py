@@ -93,11 +93,14 @@ def eval_group() -> None:
 @click.option("--checkpoint", type=click.Path(dir_okay=False, path_type=Path), help="PPO checkpoint (--imitator ppo).")
 @click.option("--residual", default=0.1, show_default=True, type=click.FloatRange(0.0),
               help="Residual force bound, fraction of body weight (tracking).")
+@click.option("--gains", type=click.Choice(["track", "balance"]), default="track", show_default=True,
+              help="Tracking teacher's tuning: track holds the Pelvis to the reference's place; balance follows "
+                   "its velocity more than its place and falls less, at a larger G-MPJPE (docs/simulation.md).")
 @click.option("--rig", default="quest2", show_default=True, help="Headset whose pose SimXR's success rule uses.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the table and episodes (JSON).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def eval_imitator_command(library, split, kind, checkpoint, residual, rig, workers, out, quiet) -> None:
+def eval_imitator_command(library, split, kind, checkpoint, residual, gains, rig, workers, out, quiet) -> None:
     """Imitation table: Succ, G-MPJPE, MPJPE, PA-MPJPE, acc, vel, residual force."""
     from ..eval.imitation import ImitatorSpec, evaluate_imitator
 
@@ -105,7 +108,9 @@ def eval_imitator_command(library, split, kind, checkpoint, residual, rig, worke
         raise click.UsageError("--imitator ppo needs --checkpoint")
     if checkpoint is not None and not checkpoint.exists():
         raise InputError(checkpoint, "checkpoint not found")
-    spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None)
+    from ..teachers.tracking import TrackingGains
+
+    spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None, TrackingGains.preset(gains))
     table = evaluate_imitator(_clips(library, split), spec, workers, rig, f"{library} ({split})", not quiet)
     click.echo(table.to_markdown())
     click.echo(f"[{table.seconds:.0f} s]")

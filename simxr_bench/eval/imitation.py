@@ -26,7 +26,7 @@ from ..parallel import process_pool
 from ..sim.env import HumanoidEnv
 from ..sim.humanoid import humanoid_for
 from ..teachers.base import Imitator
-from ..teachers.tracking import TrackingController, TrackingGains
+from ..teachers.tracking import GAIN_PRESETS, TrackingController, TrackingGains
 from .rollout import EpisodeResult, rollout
 
 
@@ -57,7 +57,9 @@ class ImitatorSpec:
 
     def describe(self) -> str:
         if self.kind == "tracking":
-            return f"tracking (inverse dynamics), residual bound {self.residual_bound:g} x body weight"
+            preset = next((n for n, kw in GAIN_PRESETS.items() if TrackingGains(**kw) == self.gains), None)
+            return (f"tracking (inverse dynamics), residual bound {self.residual_bound:g} x body weight, "
+                    f"gains {preset or self.gains}")  # fmt: skip
         return f"ppo ({self.checkpoint}), no residual force"
 
 

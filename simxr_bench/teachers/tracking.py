@@ -58,6 +58,23 @@ class TrackingGains:
     stance_gap: float = 0.01  # m, step 2's stance test
     contact_reg: float = 0.03  # contact_wrench: spreads forces over equivalent contacts
 
+    @classmethod
+    def preset(cls, name: str) -> TrackingGains:
+        """``"track"`` (the defaults: the Pelvis held to the plan's place) or ``"balance"``
+        (stiffer height and orientation, a soft horizontal position that follows the plan's
+        velocity more than its place): on the CMU clips at bound 0.1, balance falls less and
+        drifts more (Succ 81.8 against 66.7 %, G-MPJPE 40.2 against 35.8 mm, acc 7.57 against
+        7.42; docs/simulation.md)."""
+        if name not in GAIN_PRESETS:
+            raise ValueError(f"unknown gains preset {name!r}; choose one of {sorted(GAIN_PRESETS)}")
+        return cls(**GAIN_PRESETS[name])
+
+
+GAIN_PRESETS: dict[str, dict] = {
+    "track": {},
+    "balance": {"root_velocity_weight": 0.75, "root_xy_velocity_weight": 2.0},
+}
+
 
 @dataclass
 class ResidualLog:
