@@ -112,7 +112,11 @@ class PyrenderBackend:
         self._camera_node = self._scene.add(self._camera)
         self._dirty = False
         self._resolve = BoxResolve(self._target, self.size, int(resolve)) if resolve > 1 else None
-        self.resolve = int(resolve) if resolve > 1 else 1
+
+    @property
+    def resolve(self) -> int:
+        """Box-filter factor of the colour :meth:`render_into` writes (1: none)."""
+        return self._resolve.factor if self._resolve is not None else 1
 
     @property
     def colour_size(self) -> tuple[int, int]:
@@ -231,13 +235,6 @@ class PyrenderBackend:
         w = np.asarray(window, dtype=np.float64)
         z = 2.0 * n * f / (f + n - (2.0 * w - 1.0) * (f - n))
         return np.where(w < 1.0, z, 0.0).astype(np.float32)
-
-    def window_depth(self, z: np.ndarray) -> np.ndarray:
-        """Inverse of :meth:`linear_depth` (z = 0 -> 1)."""
-        n, f = self.znear, self.zfar
-        zz = np.where(z > 0, z, 1.0)
-        ndc = (f + n) / (f - n) - 2.0 * f * n / ((f - n) * zz)
-        return np.where(z > 0, (ndc + 1.0) / 2.0, 1.0).astype(np.float32)
 
     def close(self) -> None:
         """Free the OpenGL context."""
