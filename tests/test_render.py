@@ -53,13 +53,13 @@ def _render_spheres(camera, centres, radius):
     try:
         backend.set_body(verts, verts * 0 + 1, np.ones((len(verts), 3), np.float32))
         W, H = plan.size
-        atlas = np.zeros((len(plan.tiles) * H, W, 4), np.uint8)
+        atlas = np.zeros((len(plan.tiles) * H, W, 2), np.uint8)
         z = np.ones((len(plan.tiles) * H, W), np.float32)
         for k, t in enumerate(plan.tiles):
             T = np.eye(4)
             T[:3, :3] = t.R_camera_tile  # the camera sits at the world origin
             backend.render_into(T, (t.fx, t.fy, t.cx, t.cy), atlas[k * H : (k + 1) * H], z[k * H : (k + 1) * H])
-        alpha = assemble(plan, atlas).rgba[..., 3]
+        alpha = assemble(plan, atlas).la[..., 1]
         rng = camera_range(plan, nearest_map(plan), backend.linear_depth(z))
     finally:
         backend.close()
@@ -93,36 +93,56 @@ def test_projection_truth_spheres_land_on_the_model_projection(rig_name):
 
 
 def _tile_of_spheres(resolve: int, size=(256, 192)) -> np.ndarray:
-    """One tile of colourful spheres (rows bottom-up) drawn by a backend resolving by ``resolve``."""
+    """One tile (luma, coverage; rows bottom-up) of colourful spheres drawn by a backend
+    resolving by ``resolve`` in OpenGL."""
     unit = trimesh.creation.icosphere(subdivisions=3)
     centres = [(-0.1, -0.05, 0.5), (0.08, 0.02, 0.4), (0.0, 0.1, 0.7)]
     verts = np.concatenate([unit.vertices * 0.06 + c for c in centres]).astype(np.float32)
     faces = np.concatenate([unit.faces + i * len(unit.vertices) for i in range(len(centres))])
     colours = np.random.default_rng(0).uniform(size=verts.shape).astype(np.float32)
-    backend = PyrenderBackend(faces, len(verts), size, resolve=resolve)
+    backend = PyrenderBackend(faces, len(verts), size, resolve=resolve, resolve_in_gl=True)
     try:
+        assert backend.colour_size == (size[0] // resolve, size[1] // resolve)
         backend.set_body(verts, verts * 0 + 1, colours)
         backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))  # colour = albedo
-        rgba = np.zeros((*backend.colour_size[::-1], 4), np.uint8)
-        backend.render_into(np.eye(4), (200.0, 200.0, size[0] / 2 - 0.5, size[1] / 2 - 0.5), rgba)
+        la = np.zeros((*backend.colour_size[::-1], 2), np.uint8)
+        backend.render_into(np.eye(4), (200.0, 200.0, size[0] / 2 - 0.5, size[1] / 2 - 0.5), la)
     finally:
         backend.close()
-    return rgba
+    return la
 
 
 def test_resolve_in_opengl_is_the_area_average():
     """Tiles box-filtered inside OpenGL (one draw, 4 bilinear taps per pixel) equal OpenCV's
     area average of the full tile within 8-bit rounding."""
     full, resolved = _tile_of_spheres(1), _tile_of_spheres(4)
-    assert resolved.shape == (48, 64, 4) and (full[..., 3] > 0).mean() > 0.1
+    assert resolved.shape == (48, 64, 2) and (full[..., 1] > 0).mean() > 0.1
     expected = cv2.resize(full, (64, 48), interpolation=cv2.INTER_AREA).astype(int)
     diff = np.abs(resolved.astype(int) - expected)
     assert diff.max() <= 2 and diff.mean() < 0.5
 
 
+def test_resolve_runs_in_opengl_only_on_hardware_renderers():
+    """On Mesa's CPU rasteriser (this machine) the backend reads full tiles and leaves the
+    shrink to OpenCV (cheaper there); asked to, it resolves in OpenGL."""
+    from simxr_data.render.backend import is_software_renderer
+
+    assert is_software_renderer("llvmpipe (LLVM 15.0.6, 256 bits)") and is_software_renderer("softpipe")
+    assert not is_software_renderer("NVIDIA H100 80GB HBM3/PCIe/SSE2")
+    faces = np.array([[0, 1, 2]])
+    for forced, factor in ((None, 1), (True, 4), (False, 1)):
+        backend = PyrenderBackend(faces, 3, (64, 48), resolve=4, resolve_in_gl=forced)
+        try:
+            assert is_software_renderer(backend.renderer_name)
+            assert backend.resolve == factor and backend.colour_size == (64 // factor, 48 // factor)
+        finally:
+            backend.close()
+
+
 def test_vertex_shader_lights_as_documented():
     """A square facing the camera, lit by a directional and a point light plus ambient: the
-    drawn colour is albedo * (ambient + sum E max(n.l, 0) / d^2) (render/shading.py)."""
+    drawn luma is that of albedo * (ambient + sum E max(n.l, 0) / d^2) (render/shading.py),
+    the coverage 255."""
     verts = np.array([[-0.2, -0.2, 0.5], [0.2, -0.2, 0.5], [0.2, 0.2, 0.5], [-0.2, 0.2, 0.5]], np.float32)
     faces = np.array([[0, 2, 1], [0, 3, 2]])
     normals = np.tile(np.float32([0.0, 0.0, -1.0]), (4, 1))
@@ -132,14 +152,14 @@ def test_vertex_shader_lights_as_documented():
     try:
         backend.set_body(verts, normals, np.full((4, 3), 0.5, np.float32), np.zeros(4, np.float32))
         backend.set_lighting(lights, (0.1, 0.1, 0.1), np.zeros(3))
-        rgba = np.zeros((64, 64, 4), np.uint8)
-        backend.render_into(np.eye(4), (100.0, 100.0, 31.5, 31.5), rgba)
+        la = np.zeros((64, 64, 2), np.uint8)
+        backend.render_into(np.eye(4), (100.0, 100.0, 31.5, 31.5), la)
     finally:
         backend.close()
     d2 = 0.2**2 + 0.2**2 + 0.5**2  # lit per vertex (every corner alike), interpolated between
     expected = 0.5 * (0.1 + 0.8 * np.array([1.0, 0.5, 0.25]) + 0.05 * (0.5 / np.sqrt(d2)) / d2) * 255
-    assert np.abs(rgba[31:33, 31:33, :3].reshape(-1, 3) - expected).max() < 1.5
-    assert (rgba[31:33, 31:33, 3] == 255).all()
+    assert np.abs(la[31:33, 31:33, 0] - expected @ np.array([0.299, 0.587, 0.114])).max() < 1.5
+    assert (la[31:33, 31:33, 1] == 255).all()
 
 
 @pytest.mark.parametrize("rig_name", SHIPPED_RIGS)

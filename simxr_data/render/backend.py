@@ -9,11 +9,11 @@ instead of rebuilding the mesh; tiles are drawn with pyrender's
 program of :mod:`.shading` (lights are uniforms, lighting runs per vertex in
 the draw), so the rasteriser only interpolates colours and depth.
 
-Output is in OpenGL order: rows bottom-up, RGBA (alpha 255 on the body, 0
-elsewhere) and *window* depth in [0, 1] (1 = nothing drawn); the lookup
-tables of :mod:`.tiles` undo the row order, :meth:`linear_depth` the depth
-encoding. On OSMesa the pixels are read straight into the caller's arrays;
-on EGL pyrender's offscreen framebuffer is read and converted.
+Output is in OpenGL order: rows bottom-up, two channels per pixel - the lit
+colour's luma and the body's coverage (255 on the body, 0 elsewhere) - and
+*window* depth in [0, 1] (1 = nothing drawn); the lookup tables of
+:mod:`.tiles` undo the row order, :meth:`linear_depth` the depth encoding.
+Pixels are read straight into the caller's arrays.
 
 The mesh's faces are grouped into parts (body segments); for each tile only
 the parts whose bounding sphere meets the tile's frustum are drawn (their
@@ -26,8 +26,11 @@ Supersampled tiles (rendered denser than the stored image) can be box-filtered
 inside OpenGL before they are read back (``resolve`` = 2, 4, ...; one draw,
 :class:`.gl_targets.BoxResolve`): the read-back colour is then ``resolve``
 times smaller each way, the area average ``cv2.INTER_AREA`` would give (within
-the 8-bit filtering of the OpenGL implementation), and on a GPU the filtering
-costs nothing.
+the 8-bit filtering of the OpenGL implementation). On a GPU that filtering
+costs nothing; on a CPU rasteriser (Mesa's llvmpipe, softpipe) it costs about
+three times what reading the full tile and shrinking it with OpenCV does, so
+there the backend reads full tiles and leaves the shrink to the caller
+(``resolve_in_gl=None`` picks by the OpenGL renderer's name).
 Depth stays at full size in the target framebuffer.
 
 Frames: tile poses are OpenCV camera frames (x right, y down, z forward) in
@@ -65,13 +68,16 @@ class PyrenderBackend:
         size: (width, height) of every tile (px).
         parts: [V] part id of each vertex (None: one part).
         znear, zfar: clip distances (m) along the tile axis.
-        resolve: box-filter factor of the colour read back (a power of two dividing both
-            sides of ``size``).
+        resolve: box-filter factor the caller wants the tiles shrunk by (a power of two
+            dividing both sides of ``size``).
+        resolve_in_gl: whether that box filter runs in OpenGL (then :attr:`resolve` is
+            ``resolve``) or is left to the caller (:attr:`resolve` 1, full-size colour);
+            None: in OpenGL unless the renderer runs on the CPU (:func:`is_software_renderer`).
     """
 
     def __init__(self, faces: np.ndarray, num_vertices: int, size: tuple[int, int],
                  parts: np.ndarray | None = None, znear: float = 0.005, zfar: float = 50.0,
-                 resolve: int = 1):  # fmt: skip
+                 resolve: int = 1, resolve_in_gl: bool | None = None):  # fmt: skip
         self.platform = configure_platform()
         import pyrender
 
@@ -111,11 +117,18 @@ class PyrenderBackend:
         self._camera = pyrender.IntrinsicsCamera(1.0, 1.0, 0.0, 0.0, znear=self.znear, zfar=self.zfar)
         self._camera_node = self._scene.add(self._camera)
         self._dirty = False
-        self._resolve = BoxResolve(self._target, self.size, int(resolve)) if resolve > 1 else None
+        from OpenGL import GL
+
+        self.renderer_name = GL.glGetString(GL.GL_RENDERER).decode(errors="replace")
+        if resolve_in_gl is None:
+            resolve_in_gl = not is_software_renderer(self.renderer_name)
+        in_gl = resolve > 1 and resolve_in_gl
+        self._resolve = BoxResolve(self._target, self.size, int(resolve)) if in_gl else None
+        GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)  # rows of two-channel pixels need not be 4-byte aligned
 
     @property
     def resolve(self) -> int:
-        """Box-filter factor of the colour :meth:`render_into` writes (1: none)."""
+        """Box-filter factor of the colour :meth:`render_into` writes (1: full size)."""
         return self._resolve.factor if self._resolve is not None else 1
 
     @property
@@ -190,9 +203,9 @@ class PyrenderBackend:
 
     # ------------------------------------------------------------ drawing
     def render_into(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float],
-                    rgba: np.ndarray, depth: np.ndarray | None = None) -> None:  # fmt: skip
-        """Draw one tile into ``rgba`` [h, w, 4] uint8 (:attr:`colour_size`; box-filtered by
-        :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full size) if given, both
+                    colour: np.ndarray, depth: np.ndarray | None = None) -> None:  # fmt: skip
+        """Draw one tile into ``colour`` [h, w, 2] uint8 (luma, coverage; :attr:`colour_size`,
+        box-filtered by :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full size) if given, both
         C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px with pixel centres
         at integers (top-left origin)."""
         self._context.make_current()
@@ -216,7 +229,7 @@ class PyrenderBackend:
         if self._resolve is not None:
             self._resolve.run()  # binds its output for reading
         w, h = self.colour_size
-        GL.glReadPixels(0, 0, w, h, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, rgba.ctypes.data)
+        GL.glReadPixels(0, 0, w, h, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour.ctypes.data)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._target)  # read_depth reads the tile's depth
 
     def read_depth(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -248,6 +261,12 @@ class PyrenderBackend:
         self._renderer.delete()
         self._context.delete_context()
         self._context = None
+
+
+def is_software_renderer(name: str) -> bool:
+    """Whether an OpenGL renderer (``GL_RENDERER``) rasterises on the CPU (Mesa's llvmpipe,
+    softpipe or swrast)."""
+    return any(k in name.lower() for k in ("llvmpipe", "softpipe", "swrast"))
 
 
 def _open_context(platform: str, size: tuple[int, int]):

@@ -3,10 +3,10 @@
 Stages (all per camera):
 
 1. :func:`assemble` - remap the tile atlas through the plan's lookup table
-   into the exact camera image at the render size: body colour over black,
-   body coverage in alpha (anti-aliased at the silhouette); :func:`camera_range`
+   into the exact camera image: body luma over black and body coverage
+   (anti-aliased at the silhouette); :func:`camera_range`
    gives the range along each pixel's ray (m) where depth images are wanted.
-2. :func:`shrink` - area-average colour and coverage to the output size.
+2. :func:`shrink` - area-average luma and coverage to the output size.
 3. :func:`sample_background` - the skybox's luma seen along every output pixel's ray
    (:func:`background_luma` converts the skybox once per frame).
 4. :func:`composite` - body over background in monochrome (ITU-R BT.601 luma; luma
@@ -26,16 +26,17 @@ from .tiles import TilePlan
 
 @dataclass(frozen=True, eq=False)
 class CameraRender:
-    """One camera at the render size: ``rgba`` [H, W, 4] uint8, the body's colour over
-    black with its coverage in alpha (255 = body, anti-aliased at the silhouette)."""
+    """One camera: ``la`` [H, W, 2] uint8, the body's luma over black and its coverage
+    (255 = body, anti-aliased at the silhouette)."""
 
-    rgba: np.ndarray
+    la: np.ndarray
 
 
 def assemble(plan: TilePlan, atlas: np.ndarray) -> CameraRender:
-    """Remap the RGBA tile atlas (see :class:`~.tiles.TilePlan`) into the camera image."""
-    rgba = cv2.remap(atlas, plan.map1, plan.map2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
-    return CameraRender(rgba)
+    """Remap the tile atlas of luma and coverage (see :class:`~.tiles.TilePlan`) into the
+    camera image."""
+    la = cv2.remap(atlas, plan.map1, plan.map2, cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT)
+    return CameraRender(la)
 
 
 def nearest_map(plan: TilePlan) -> np.ndarray:
@@ -84,9 +85,8 @@ def composite(body: np.ndarray, coverage: np.ndarray, background: np.ndarray) ->
     return body + (1.0 - coverage) * background
 
 
-def body_luma(rgba: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Premultiplied body luma and coverage [h, w] float32 in [0, 1] of an RGBA image [h, w, 4]
-    (uint8 or float32 in [0, 1])."""
-    scale = np.float32(1.0 / 255.0) if rgba.dtype == np.uint8 else np.float32(1.0)
-    f = rgba.astype(np.float32) * scale
-    return cv2.cvtColor(f, cv2.COLOR_RGBA2GRAY), np.ascontiguousarray(f[..., 3])
+def body_luma(la: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Premultiplied body luma and coverage [h, w] float32 in [0, 1] of a luma-coverage image
+    [h, w, 2] uint8."""
+    f = la.astype(np.float32) * np.float32(1.0 / 255.0)
+    return np.ascontiguousarray(f[..., 0]), np.ascontiguousarray(f[..., 1])

@@ -1,15 +1,18 @@
 """OpenGL framebuffers and the supersampling resolve pass (used by :mod:`.backend` only).
 
 Call everything here with the backend's context current. Sizes are (width,
-height) in pixels; rows are OpenGL's, bottom-up.
+height) in pixels; rows are OpenGL's, bottom-up. Colour is two 8-bit channels
+(RG8): the body's luma and its coverage (see :mod:`.shading`).
 
 The resolve box-filters a supersampled colour texture by an integer power of
 two ``f`` in one draw: each output pixel takes ``(f / 2)^2`` bilinear samples,
 each placed on the shared corner of a 2x2 texel block, so it is the mean of
 the f x f texels it covers (the area average ``cv2.INTER_AREA`` gives, within
 the 8-bit filtering of the OpenGL implementation). On Mesa's CPU rasteriser
-this costs about a third of two chained half-size ``glBlitFramebuffer`` calls
-(1.1 -> 0.36 ms per 492x864 tile), on a GPU next to nothing.
+it costs about a third of two chained half-size ``glBlitFramebuffer`` calls,
+but still more than reading the tile at full size and shrinking it with OpenCV
+(its cost is per texel sampled, not per draw), so the backend resolves in
+OpenGL only on hardware renderers, where it costs next to nothing.
 """
 
 from __future__ import annotations
@@ -59,7 +62,7 @@ class Framebuffer(int):
 
 
 def make_framebuffer(size: tuple[int, int], depth: bool, colour_texture: bool = False) -> Framebuffer:
-    """A complete framebuffer of ``size``: RGBA8 colour (a linearly filtered texture if
+    """A complete framebuffer of ``size``: RG8 colour (a linearly filtered texture if
     ``colour_texture``, else a renderbuffer) and, if ``depth``, a 24-bit depth buffer."""
     fb = Framebuffer(GL.glGenFramebuffers(1))
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
@@ -67,13 +70,13 @@ def make_framebuffer(size: tuple[int, int], depth: bool, colour_texture: bool = 
     if colour_texture:
         fb.colour_texture = int(GL.glGenTextures(1))
         GL.glBindTexture(GL.GL_TEXTURE_2D, fb.colour_texture)
-        GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RGBA8, *size, 0, GL.GL_RGBA, GL.GL_UNSIGNED_BYTE, None)
+        GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RG8, *size, 0, GL.GL_RG, GL.GL_UNSIGNED_BYTE, None)
         for name, value in ((GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR), (GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR),
                             (GL.GL_TEXTURE_WRAP_S, GL.GL_CLAMP_TO_EDGE), (GL.GL_TEXTURE_WRAP_T, GL.GL_CLAMP_TO_EDGE)):  # fmt: skip
             GL.glTexParameteri(GL.GL_TEXTURE_2D, name, value)
         GL.glFramebufferTexture2D(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D, fb.colour_texture, 0)
         GL.glBindTexture(GL.GL_TEXTURE_2D, 0)
-    attachments = ([] if colour_texture else [(GL.GL_RGBA8, GL.GL_COLOR_ATTACHMENT0)]) + (
+    attachments = ([] if colour_texture else [(GL.GL_RG8, GL.GL_COLOR_ATTACHMENT0)]) + (
         [(GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)] if depth else []
     )
     for internal, attachment in attachments:

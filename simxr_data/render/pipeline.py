@@ -134,9 +134,9 @@ class FrameRenderer:
         self.backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body),
                                        resolve=_resolve_factor((W, H), (ws, hs)))  # fmt: skip
         rows = max(len(p.tiles) for p in self.plans) * H
-        self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 4), dtype=np.uint8)
+        self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 2), dtype=np.uint8)
         self._z_atlas = np.ones((rows, W), dtype=np.float32)
-        self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 4), dtype=np.uint8)
+        self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
         self._out_rays, self._out_valid, self._radius2 = [], [], []
         for c in self.rig_out.cameras:
@@ -227,7 +227,7 @@ class FrameRenderer:
                         cv2.resize(atlas[k * hc : (k + 1) * hc], (ws, hs), dst=self._small[k * hs : (k + 1) * hs],
                                    interpolation=cv2.INTER_AREA)  # fmt: skip
                     atlas = self._small[: len(plan.tiles) * hs]
-                lum_body, coverage = body_luma(shrink(assemble(out_plan, atlas).rgba, size))
+                lum_body, coverage = body_luma(shrink(assemble(out_plan, atlas).la, size))
                 rays = self._out_rays[i]
                 rays_world = (T_wc[:3, :3].astype(np.float32) @ rays.reshape(3, -1)).reshape(rays.shape)
                 bg = sample_background(bg_luma, scene.background.yaw, rays_world)

@@ -14,7 +14,8 @@ sum_l E_l (n.h)^shininess`` (the highlight only where ``n.l > 0``), clamped to
 [0, 1], with ``E_l`` the light's colour times intensity, attenuated by
 ``1 / max(d^2, 1e-4)`` (point, spot; d in m) and, for spots, by
 ``smoothstep(cos outer, cos inner, cos angle)``; ``h`` is the half vector
-between the light and the eye (the headset).
+between the light and the eye (the headset). The fragment shader writes the
+lit colour's luma (the cameras are monochrome) and the body's coverage.
 
 :class:`BodyProgramCache` hands pyrender this program in place of its FLAT
 one (``RenderFlags.FLAT``), and :func:`light_uniforms` packs a scene's lights.
@@ -89,13 +90,19 @@ void main()
 }
 """
 
-FRAGMENT_SHADER = """#version 330 core
+#: ITU-R BT.601 luma weights of linear RGB (as OpenCV's RGB -> grey conversion)
+LUMA_WEIGHTS = (0.299, 0.587, 0.114)
+
+# The target is two-channel (see .gl_targets): the lit colour's luma, and coverage 1
+# (the clear colour leaves 0 where no body is drawn). Luma is linear in the colour, so
+# converting here, before anti-aliasing and resampling, gives what converting after would.
+FRAGMENT_SHADER = f"""#version 330 core
 in vec4 lit_colour;
 out vec4 frag_color;
 void main()
-{
-    frag_color = lit_colour;
-}
+{{
+    frag_color = vec4(dot(lit_colour.rgb, vec3{LUMA_WEIGHTS}), 1.0, 0.0, 1.0);
+}}
 """
 
 
