@@ -13,14 +13,15 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   shading (uploading the vertex buffer and the lights), rasterising
   (everything inside pyrender/OpenGL: drawing tiles with the per-vertex
   lighting of the vertex shader, the supersampling resolve of the tiles where
-  it runs in OpenGL, reading pixels), remapping (tiles -> exact fisheye,
-  shrinking on the CPU where needed, background), randomising (draws,
+  it runs in OpenGL - on GPUs, not on llvmpipe - reading pixels), remapping
+  (shrinking the tiles on the CPU, tiles -> exact fisheye, background), randomising (draws,
   materials, backgrounds, sensor model), labels, encoding (PNG), writing
   (messages, MCAP);
 * the share of everything but rasterising;
 * with ``--resolve-cost``, what bringing the tiles to the output scale costs per
   default quest2 frame: drawn, box-filtered 4x in OpenGL and read back (how the
-  renderer does it), against drawn, read back at full size and shrunk by OpenCV.
+  renderer does it on a GPU), against drawn, read back at full size and shrunk
+  by OpenCV (how it does it on llvmpipe).
 
 The load average before each run is printed: other processes on the machine
 take cores from the workers and lower the figures.
@@ -72,8 +73,8 @@ def run(name: str, render: tuple[int, int], output: tuple[int, int], workers: in
 
 def resolve_cost(repeats: int = 60) -> dict[str, float]:
     """ms per default quest2 frame (8 tiles) of drawing a tile that sees the body and bringing
-    it to the output scale: in OpenGL (resolve 4), or read at full size ("full read") and
-    shrunk by OpenCV ("opencv"). The three are timed in turn, repeat by repeat (one OpenGL
+    it to the output scale: in OpenGL (resolve 4, what GPUs do), or read at full size
+    ("full read") and shrunk by OpenCV ("opencv", what the renderer does on llvmpipe). The three are timed in turn, repeat by repeat (one OpenGL
     context each), so that they share whatever else runs on the machine; medians."""
     import cv2
     import numpy as np
@@ -92,25 +93,26 @@ def resolve_cost(repeats: int = 60) -> dict[str, float]:
     pose[:3, :3] = [[1, 0, 0], [0, 0, 1], [0, -1, 0]]  # looking along +y at the standing body
     pose[:3, 3] = [0.0, -1.2, 0.3]
     v = body.bind_vertices.astype(np.float32)
-    small = np.zeros((H // 4, W // 4, 4), np.uint8)
+    small = np.zeros((H // 4, W // 4, 2), np.uint8)
     runs = {}
     try:
-        for name, resolve in (("opengl", 4), ("full read", 1), ("opencv", 1)):
-            backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body), resolve=resolve)
+        for name, in_gl in (("opengl", True), ("full read", False), ("opencv", False)):
+            backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body), resolve=4,
+                                      resolve_in_gl=in_gl)  # fmt: skip
             backend.set_body(v, np.tile(np.float32([0, 0, 1]), (len(v), 1)), np.full_like(v, 0.5))
             backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
             w, h = backend.colour_size
-            runs[name] = (backend, np.zeros((h, w, 4), np.uint8), [])
+            runs[name] = (backend, np.zeros((h, w, 2), np.uint8), [])
         for k in range(repeats + 3):
-            for name, (backend, rgba, times) in runs.items():
+            for name, (backend, la, times) in runs.items():
                 t0 = time.perf_counter()
-                backend.render_into(pose, (t.fx, t.fy, t.cx, t.cy), rgba)
+                backend.render_into(pose, (t.fx, t.fy, t.cx, t.cy), la)
                 if name == "opencv":
-                    cv2.resize(rgba, (W // 4, H // 4), dst=small, interpolation=cv2.INTER_AREA)
+                    cv2.resize(la, (W // 4, H // 4), dst=small, interpolation=cv2.INTER_AREA)
                 if k >= 3:
                     times.append(time.perf_counter() - t0)
         out = {name: 1000 * float(np.median(times)) * tiles for name, (_, _, times) in runs.items()}
-        out["coverage"] = float((runs["full read"][1][..., 3] > 0).mean())
+        out["coverage"] = float((runs["full read"][1][..., 1] > 0).mean())
     finally:
         for backend, _, _ in runs.values():
             backend.close()

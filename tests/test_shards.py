@@ -221,3 +221,48 @@ def test_render_from_a_motion_library(tmp_path):
     assert len(shapes) == 2  # --randomize-shape: one shape per sequence, recorded
     offsets = [np.asarray(ds.info(s)["skeleton_offsets"]) for s in ds.sequence_ids]
     assert np.abs(offsets[0] - offsets[1]).max() > 0.002
+
+
+def test_pose_and_annotation_messages_carry_their_inputs():
+    from scipy.spatial.transform import Rotation
+
+    from simxr_data.shards.messages import annotations_message, pose_messages
+
+    rng = np.random.default_rng(0)
+
+    def transform(seed: int) -> np.ndarray:
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = Rotation.random(random_state=seed).as_matrix(), rng.normal(size=3)
+        return T
+
+    def matrix(translation, rotation) -> np.ndarray:  # 4x4 of a Foxglove position and orientation
+        T = np.eye(4)
+        T[:3, :3] = Rotation.from_quat([rotation.x, rotation.y, rotation.z, rotation.w]).as_matrix()
+        T[:3, 3] = [translation.x, translation.y, translation.z]
+        return T
+
+    T_wh, T_hc = transform(0), {"cam0": transform(1), "cam1": transform(2)}
+    rotations, positions = Rotation.random(24, random_state=3).as_matrix(), rng.normal(size=(24, 3))
+    head, tf, joints = pose_messages(12 * 10**9 + 345, T_wh, T_hc, positions, rotations)
+    for msg in (head, *tf.transforms, joints):
+        assert (msg.timestamp.seconds, msg.timestamp.nanos) == (12, 345)
+    assert head.frame_id == "world" and np.allclose(matrix(head.pose.position, head.pose.orientation), T_wh, atol=1e-12)
+    assert [(t.parent_frame_id, t.child_frame_id) for t in tf.transforms] == [
+        ("world", "headset"), ("headset", "cam0"), ("headset", "cam1")]  # fmt: skip
+    for t, T in zip(tf.transforms, [T_wh, *T_hc.values()]):
+        assert np.allclose(matrix(t.translation, t.rotation), T, atol=1e-12)
+    assert joints.frame_id == "world" and len(joints.poses) == 24
+    for p, x, R in zip(joints.poses, positions, rotations):
+        assert [p.position.x, p.position.y, p.position.z] == x.tolist() and p.orientation.w >= 0
+        assert np.allclose(matrix(p.position, p.orientation)[:3, :3], R, atol=1e-12)
+
+    uv = rng.uniform(0, 160, size=(24, 2))
+    in_frame = np.arange(24) % 3 != 0
+    visible = in_frame & (np.arange(24) % 2 == 0)
+    green, orange = annotations_message(5, uv, in_frame, visible).points
+    assert [(p.x, p.y) for p in green.points] == [tuple(x) for x in uv[visible].tolist()]
+    assert [(p.x, p.y) for p in orange.points] == [tuple(x) for x in uv[in_frame & ~visible].tolist()]
+    assert green.fill_color.g > 0.5 and orange.fill_color.r == 1.0 and green.thickness == 3.0
+    assert len(annotations_message(5, uv, in_frame, in_frame).points) == 1  # nothing occluded: green only
+    none = np.zeros(24, bool)
+    assert len(annotations_message(5, uv, none, none).points) == 0  # nothing in frame: no groups

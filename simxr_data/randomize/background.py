@@ -7,7 +7,10 @@
 * :class:`PhotoBackgrounds` - user photos (``--backgrounds DIR``), each
   stretched over the sphere as an equirectangular panorama.
 
-Images are [H, W, 3] uint8, W = 2 H (see :class:`~simxr_data.render.scene.Background`).
+Both give luma panoramas, [H, W] float32 in [0, 1] (ITU-R BT.601 luma of linear
+RGB; W = 2 H; see :class:`~simxr_data.render.scene.Background`): the cameras
+are monochrome, so a background is drawn (or a photo converted) in luma once,
+not in colour for every frame.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ import numpy as np
 
 from ..errors import InputError
 from ..randomness import rng_for
-from .colour import random_colour
+from .colour import luma, random_colour
 
 SIZE = (256, 128)  # (width, height) of procedural backgrounds
 PHOTO_SIZE = (1024, 512)
@@ -37,42 +40,43 @@ def _grid(size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np
 
 
 def procedural_background(seed: int, size: tuple[int, int] = SIZE) -> np.ndarray:
-    """A random room-or-outdoors-like panorama [H, W, 3] uint8 from ``seed``."""
+    """A random room-or-outdoors-like luma panorama [H, W] float32 in [0, 1] from ``seed``
+    (colours are drawn in RGB and drawn with their luma)."""
     rng = rng_for(seed, "procedural-background")
     W, H = size
     lat, lon, cos_lon, sin_lon = _grid((W, H))
-    sky, sky2, ground, floor2 = (np.asarray(random_colour(rng), np.float32) for _ in range(4))
+    sky, sky2, ground, floor2 = (np.float32(luma(random_colour(rng))) for _ in range(4))
     horizon = float(rng.uniform(-0.25, 0.25))
     row_h = int(np.searchsorted(-lat, -horizon))  # first row below the horizon
-    img = np.empty((H, W, 3), np.float32)
-    up = np.clip((lat[:row_h] - horizon) / (np.pi / 2 - horizon), 0, 1)[:, None, None]
-    img[:row_h] = (1 - up) * sky + up * sky2
+    img = np.empty((H, W), np.float32)
+    up = np.clip((lat[:row_h] - horizon) / (np.pi / 2 - horizon), 0, 1)[:, None]
+    img[:row_h] = sky + up * (sky2 - sky)
     # floor: a checker on the plane below the eye, seen in perspective, fading with distance
     depth = 1.0 / np.tan(np.clip(horizon - lat[row_h:], 0.02, None))  # per row, eye height = 1
     tile = float(rng.uniform(0.3, 1.5))
     d = (depth / np.float32(tile))[:, None]
     checker = (np.floor(d * cos_lon).astype(np.int32) + np.floor(d * sin_lon).astype(np.int32)) & 1
     fade = (0.6 * np.exp(-depth / 8.0))[:, None] * checker
-    img[row_h:] = ground + fade[..., None] * (floor2 - ground)
+    img[row_h:] = ground + fade * (floor2 - ground)
     # blocks standing on the horizon: lon/lat rectangles (walls, furniture, buildings)
     for _ in range(int(rng.integers(2, 9))):
         centre, width = rng.uniform(-np.pi, np.pi), rng.uniform(0.1, 1.2)
         top, bottom = horizon + rng.uniform(0.05, 1.0), horizon - rng.uniform(0.0, 0.3)
-        colour = np.asarray(random_colour(rng), np.float32)
+        colour = np.float32(luma(random_colour(rng)))
         rows = np.flatnonzero((lat < top) & (lat > bottom))
         d = np.mod(lon - centre + np.pi, 2 * np.pi) - np.pi
         cols = np.flatnonzero(np.abs(d) < width / 2)
         if rows.size and cols.size:
-            shade = (0.7 + 0.3 * np.cos(d[cols] / width * np.pi))[None, :, None]
+            shade = (0.7 + 0.3 * np.cos(d[cols] / width * np.pi))[None, :]
             img[rows[0] : rows[-1] + 1, cols] = colour * shade
     # smooth noise
-    grid = rng.uniform(-1, 1, size=(int(rng.integers(3, 9)), int(rng.integers(6, 17)), 3)).astype(np.float32)
-    img += float(rng.uniform(0.0, 0.25)) * _smooth(grid, (W, H))
-    return (np.clip(img, 0.0, 1.0) * 255).astype(np.uint8)
+    grid = rng.uniform(-1, 1, size=(int(rng.integers(3, 9)), int(rng.integers(6, 17)))).astype(np.float32)
+    img += np.float32(rng.uniform(0.0, 0.25)) * _smooth(grid, (W, H))
+    return np.clip(img, 0.0, 1.0, out=img)
 
 
 def _smooth(grid: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """A few random cells [h, w, 3] interpolated smoothly over ``size`` (width, height):
+    """A few random cells [h, w] interpolated smoothly over ``size`` (width, height):
     bicubic to a quarter of the size, then bilinear (the cells are at least 16 px wide;
     the same look as bicubic all the way, at a tenth of the cost)."""
     quarter = (max(size[0] // 4, grid.shape[1]), max(size[1] // 4, grid.shape[0]))
@@ -93,9 +97,12 @@ def list_photos(folder: str | Path) -> tuple[Path, ...]:
 
 @functools.lru_cache(maxsize=64)
 def load_photo(path: Path) -> np.ndarray:
-    """A photo as an equirectangular background [H, W, 3] uint8 (RGB)."""
+    """A photo as an equirectangular luma background [H, W] float32 in [0, 1] (its pixel
+    values taken as linear RGB)."""
     img = cv2.imread(str(path), cv2.IMREAD_COLOR)
     if img is None:
         raise InputError(path, "cannot read this image (unsupported or corrupt)")
-    img = cv2.cvtColor(img, cv2.COLOR_BGR2RGB)
-    return cv2.resize(img, PHOTO_SIZE, interpolation=cv2.INTER_AREA)
+    img = cv2.resize(img, PHOTO_SIZE, interpolation=cv2.INTER_AREA).astype(np.float32) * np.float32(1 / 255)
+    img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
+    img.flags.writeable = False  # shared by every frame that draws this photo
+    return img

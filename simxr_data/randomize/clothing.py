@@ -111,30 +111,32 @@ def _square(x: np.ndarray, sharpness: float = 6.0) -> np.ndarray:
 
 def _value_noise(p: np.ndarray, cell: float, rng: np.random.Generator) -> np.ndarray:
     """Trilinearly interpolated random grid values in [0, 1] at points [N, 3] (m)."""
-    q = (p - p.min(axis=0)) / cell
+    q = (p - p.min(axis=0)) / np.float32(cell)
     n = np.floor(q.max(axis=0)).astype(int) + 2
-    grid = rng.uniform(size=tuple(n))
-    i = np.floor(q).astype(int)
+    grid = rng.uniform(size=tuple(n)).astype(np.float32).ravel()
+    i = np.floor(q).astype(np.int64)
     f = q - i
     f = f * f * (3 - 2 * f)
-    out = np.zeros(len(p))
+    base = (i[:, 0] * n[1] + i[:, 1]) * n[2] + i[:, 2]  # flat index of the cell's lower corner
+    out = np.zeros(len(p), np.float32)
     for dx in (0, 1):
+        wx = f[:, 0] if dx else 1 - f[:, 0]
         for dy in (0, 1):
-            for dz in (0, 1):
-                w = (f[:, 0] if dx else 1 - f[:, 0]) * (f[:, 1] if dy else 1 - f[:, 1]) * (f[:, 2] if dz else 1 - f[:, 2])
-                out += w * grid[i[:, 0] + dx, i[:, 1] + dy, i[:, 2] + dz]
+            wxy = wx * (f[:, 1] if dy else 1 - f[:, 1])
+            corner = base + (dx * n[1] + dy) * n[2]
+            out += wxy * ((1 - f[:, 2]) * grid[corner] + f[:, 2] * grid[corner + 1])
     return out
 
 
 def pattern_mix(g: Garment, p: np.ndarray) -> np.ndarray:
-    """Weight [N] of ``colour2`` at rest-pose points ``p`` [N, 3] for garment ``g``."""
-    d = np.asarray(g.direction)
+    """Weight [N] of ``colour2`` at rest-pose points ``p`` [N, 3] (float32, m) for garment ``g``."""
+    d = np.asarray(g.direction, p.dtype)
     if g.pattern == "solid" or len(p) == 0:
-        return np.zeros(len(p))
+        return np.zeros(len(p), p.dtype)
     if g.pattern == "stripes":
         return _square(p @ d / g.scale + g.phase)
     if g.pattern == "checks":
-        e = np.cross(d, [0.0, 0.0, 1.0] if abs(d[2]) < 0.9 else [1.0, 0.0, 0.0])
+        e = np.cross(d, [0.0, 0.0, 1.0] if abs(d[2]) < 0.9 else [1.0, 0.0, 0.0]).astype(p.dtype)
         e /= np.linalg.norm(e)
         a, b = _square(p @ d / (2 * g.scale) + g.phase), _square(p @ e / (2 * g.scale))
         return a * (1 - b) + b * (1 - a)
@@ -145,7 +147,7 @@ def pattern_mix(g: Garment, p: np.ndarray) -> np.ndarray:
         centres = p[rng.integers(len(p), size=min(60, len(p)))]
         # squared distance to the nearest centre, |p|^2 - 2 p.c + |c|^2 as one matrix product
         d2 = ((centres * centres).sum(1)[None] - 2.0 * (p @ centres.T)).min(axis=1) + (p * p).sum(1)
-        return np.clip((g.scale**2 - d2) / (0.3 * g.scale**2), 0.0, 1.0)
+        return np.clip((np.float32(g.scale**2) - d2) / np.float32(0.3 * g.scale**2), 0.0, 1.0)
     raise ValueError(f"unknown pattern {g.pattern!r}")
 
 
@@ -163,6 +165,7 @@ class _BodyRegions:
     inner: np.ndarray
     waist_z: float  # rest-pose height of the Torso joint (m, pelvis at the origin)
     head_offset: np.ndarray  # [V, 3] rest position minus the Head joint (m)
+    rest: np.ndarray  # [V, 3] float32 rest positions (m), where patterns are evaluated
 
 
 @functools.lru_cache(maxsize=8)
@@ -174,6 +177,7 @@ def _regions(body: RiggedBody) -> _BodyRegions:
         feet=np.isin(s.group, _FEET), head=s.group == JOINT_INDEX["Head"],
         eye=s.surface == SURFACE_EYE, inner=s.surface == SURFACE_INNER,
         waist_z=float(rest[JOINT_INDEX["Torso"], 2]), head_offset=s.rest_position - rest[JOINT_INDEX["Head"]],
+        rest=s.rest_position.astype(np.float32),
     )  # fmt: skip
 
 
@@ -199,12 +203,13 @@ def body_surface(body: RiggedBody, o: Outfit) -> Surface:
     albedo[:] = o.skin
     specular = np.full(V, 0.12, np.float32)
     regions = {k: np.flatnonzero(m) for k, m in garment_masks(body, o).items()}  # indices: faster writes
-    p = body.surface.rest_position
+    p = _regions(body).rest
     for name in ("top", "bottom", "shoes"):
         g: Garment = getattr(o, name)
         idx = regions[name]
         t = pattern_mix(g, p[idx])[:, None]
-        albedo[idx] = (1 - t) * np.asarray(g.colour) + t * np.asarray(g.colour2)
+        c1 = np.asarray(g.colour, np.float32)
+        albedo[idx] = c1 + t * (np.asarray(g.colour2, np.float32) - c1)
         specular[idx] = g.specular
     for name, colour, spec in (("hair", o.hair, 0.2), ("eye", EYE_ALBEDO, 0.6), ("inner", INNER_ALBEDO, None)):
         albedo[regions[name]] = colour

@@ -41,6 +41,15 @@ def hsv(h: float, s: float, v: float) -> tuple[float, float, float]:
     return tuple(float(c) for c in colorsys.hsv_to_rgb(h % 1.0, s, v))
 
 
+#: ITU-R BT.601 luma weights (R, G, B), as OpenCV's RGB -> grey conversion
+LUMA_WEIGHTS = (0.299, 0.587, 0.114)
+
+
+def luma(colour) -> float:
+    """Luma of a linear RGB colour."""
+    return float(np.dot(colour, LUMA_WEIGHTS))
+
+
 def random_colour(rng: np.random.Generator) -> tuple[float, float, float]:
     """A garment colour: any hue, saturation up to 0.9, value 0.05-0.95."""
     return hsv(rng.uniform(), rng.uniform(0.0, 0.9), rng.uniform(0.05, 0.95))

@@ -28,7 +28,7 @@ inside OpenGL before they are read back (``resolve`` = 2, 4, ...; one draw,
 times smaller each way, the area average ``cv2.INTER_AREA`` would give (within
 the 8-bit filtering of the OpenGL implementation). On a GPU that filtering
 costs nothing; on a CPU rasteriser (Mesa's llvmpipe, softpipe) it costs about
-three times what reading the full tile and shrinking it with OpenCV does, so
+twice what reading the full tile and shrinking it with OpenCV does, so
 there the backend reads full tiles and leaves the shrink to the caller
 (``resolve_in_gl=None`` picks by the OpenGL renderer's name).
 Depth stays at full size in the target framebuffer.

@@ -8,7 +8,7 @@ Stages (all per camera):
    gives the range along each pixel's ray (m) where depth images are wanted.
 2. :func:`shrink` - area-average luma and coverage to the output size.
 3. :func:`sample_background` - the skybox's luma seen along every output pixel's ray
-   (:func:`background_luma` converts the skybox once per frame).
+   (:func:`background_luma` applies its gain once per frame).
 4. :func:`composite` - body over background in monochrome (ITU-R BT.601 luma; luma
    is linear in the colour, so blending and resampling commute with it).
 """
@@ -61,8 +61,7 @@ def shrink(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 def background_luma(background: Background) -> np.ndarray:
     """The skybox as luma (gain applied; 1 = white), twice around: [H, 2 W] float32, so that
     :func:`sample_background` looks up any longitude without wrapping coordinates."""
-    luma = cv2.cvtColor(background.image.astype(np.float32), cv2.COLOR_RGB2GRAY)
-    luma *= np.float32(background.gain / 255.0)
+    luma = background.image * np.float32(background.gain)
     return np.concatenate([luma, luma], axis=1)
 
 

@@ -48,9 +48,10 @@ class Light:
 class Background:
     """An equirectangular image on a sphere at infinity around the wearer (a skybox).
 
-    ``image`` [H, W, 3] uint8: column 0 at longitude ``yaw`` - pi, increasing
-    eastwards (counter-clockwise seen from above, world z up); row 0 at latitude
-    +pi/2 (straight up), the last row at -pi/2. ``gain`` scales its brightness.
+    ``image`` [H, W] float32, luma in [0, 1] (the cameras are monochrome): column 0
+    at longitude ``yaw`` - pi, increasing eastwards (counter-clockwise seen from
+    above, world z up); row 0 at latitude +pi/2 (straight up), the last row at
+    -pi/2. ``gain`` scales its brightness.
     """
 
     image: np.ndarray

@@ -27,6 +27,7 @@ from typing import ClassVar
 
 import numpy as np
 
+from ..randomize.colour import LUMA_WEIGHTS
 from .platform import configure_platform
 from .scene import LIGHT_KINDS, Light
 
@@ -89,9 +90,6 @@ void main()
     lit_colour = vec4(clamp(color_0.rgb * diffuse + color_0.a * highlight, 0.0, 1.0), 1.0);
 }
 """
-
-#: ITU-R BT.601 luma weights of linear RGB (as OpenCV's RGB -> grey conversion)
-LUMA_WEIGHTS = (0.299, 0.587, 0.114)
 
 # The target is two-channel (see .gl_targets): the lit colour's luma, and coverage 1
 # (the clear colour leaves 0 where no body is drawn). Luma is linear in the colour, so

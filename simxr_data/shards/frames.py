@@ -12,23 +12,22 @@ from ..randomize.sampler import Randomization
 from ..render.pipeline import CameraFrame
 from ..render.timing import StageTimer
 from .messages import (
-    HEADSET,
-    WORLD,
     annotations_message,
     calibration_message,
     camera_topic,
     depth_message,
     image_message,
-    joints_message,
-    pose_message,
-    transforms_message,
+    pose_messages,
 )
 from .writer import ShardWriter
 
-# zlib's run-length strategy: sensor noise leaves LZ77 nothing to match, while the black
-# outside the fisheye circle and the masks are runs; on the default 160x120 images this is
-# 35 % faster than level 3's default strategy and 9 % smaller (0.33 vs 0.51 ms, 11.3 vs 12.5 kB)
-PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE]
+# zlib's run-length strategy at level 1 and PNG's "average" filter on every row: sensor
+# noise leaves LZ77 little to match, while the black outside the fisheye circle and the
+# masks are runs; one fixed filter spares libpng trying all five per row. On 32 rendered
+# default 160x120 images: 0.49 against 1.04 ms per image with adaptive filters, 11.6 kB
+# either way (level 3's default strategy: slower and larger still).
+PNG_PARAMS = [cv2.IMWRITE_PNG_COMPRESSION, 1, cv2.IMWRITE_PNG_STRATEGY, cv2.IMWRITE_PNG_STRATEGY_RLE,
+              cv2.IMWRITE_PNG_FILTER, cv2.IMWRITE_PNG_FILTER_AVG]  # fmt: skip
 
 
 def encode_png(image: np.ndarray) -> bytes:
@@ -90,15 +89,26 @@ def write_frame_messages(writer: ShardWriter, t_ns: int, frame: int, cameras: di
                 writer.write_proto(camera_topic(label, "mask"), image_message(t_ns, label, mask_pngs[label]), t_ns)
             if depth:
                 writer.write_proto(camera_topic(label, "depth"), depth_message(t_ns, label, cf.range), t_ns)
-        writer.write_proto("/headset/pose", pose_message(t_ns, T_world_headset), t_ns)
-        tf = [(WORLD, HEADSET, T_world_headset)] + [(HEADSET, c, T) for c, T in T_headset_cameras.items()]
-        writer.write_proto("/tf", transforms_message(t_ns, tf), t_ns)
-        writer.write_proto("/body/joints", joints_message(t_ns, body.joints, body.rotations), t_ns)
-        writer.write_json("/body/state", {
-            "frame": frame, "root_translation": body.root_translation,
-            "local_quats_xyzw": body.local_quats, "joint_positions": body.joints,
-        }, t_ns)  # fmt: skip
-        writer.write_json("/visibility", {"frame": frame, "cameras": {
-            c: {"uv": cf.labels.uv, "in_frame": cf.labels.in_frame, "visible": cf.labels.visible,
-                "range": cf.labels.range} for c, cf in cameras.items()}}, t_ns)  # fmt: skip
+        head, tf, joints = pose_messages(t_ns, T_world_headset, T_headset_cameras, body.joints, body.rotations)
+        writer.write_proto("/headset/pose", head, t_ns)
+        writer.write_proto("/tf", tf, t_ns)
+        writer.write_proto("/body/joints", joints, t_ns)
+        writer.write_json("/body/state", body_state(frame, body), t_ns)
+        writer.write_json("/visibility", visibility(frame, cameras), t_ns)
         writer.write_json("/randomization", {"frame": frame, **randomization}, t_ns)
+
+
+def body_state(frame: int, body: BodyFrame) -> dict:
+    """The /body/state payload as plain lists: root translation and joint positions (world
+    frame, m), local joint rotations (quaternions x, y, z, w)."""
+    return {"frame": frame, "root_translation": body.root_translation.tolist(),
+            "local_quats_xyzw": body.local_quats.tolist(), "joint_positions": body.joints.tolist()}  # fmt: skip
+
+
+def visibility(frame: int, cameras: dict[str, CameraFrame]) -> dict:
+    """The /visibility payload: per camera the joints' uv (output px), in_frame, visible
+    and range (m from the camera centre), as plain lists."""
+    return {"frame": frame, "cameras": {c: {
+        "uv": cf.labels.uv.tolist(), "in_frame": cf.labels.in_frame.tolist(),
+        "visible": cf.labels.visible.tolist(), "range": cf.labels.range.tolist(),
+    } for c, cf in cameras.items()}}  # fmt: skip

@@ -35,14 +35,10 @@ from foxglove_schemas_protobuf.CompressedImage_pb2 import CompressedImage
 from foxglove_schemas_protobuf.FrameTransform_pb2 import FrameTransform
 from foxglove_schemas_protobuf.FrameTransforms_pb2 import FrameTransforms
 from foxglove_schemas_protobuf.ImageAnnotations_pb2 import ImageAnnotations
-from foxglove_schemas_protobuf.Point2_pb2 import Point2
 from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
-from foxglove_schemas_protobuf.Pose_pb2 import Pose
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
-from foxglove_schemas_protobuf.Quaternion_pb2 import Quaternion
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
-from foxglove_schemas_protobuf.Vector3_pb2 import Vector3
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from ..rotations import rotmat_to_quat
@@ -82,11 +78,14 @@ def timestamp(t_ns: int) -> Timestamp:
     return Timestamp(seconds=t_ns // 10**9, nanos=t_ns % 10**9)
 
 
-def pose(T: np.ndarray, q: np.ndarray | None = None) -> Pose:
-    """A Foxglove pose of a 4x4 transform (``q``: its quaternion x, y, z, w if known)."""
-    q = rotmat_to_quat(T[:3, :3]) if q is None else q
-    return Pose(position=Vector3(x=float(T[0, 3]), y=float(T[1, 3]), z=float(T[2, 3])),
-                orientation=Quaternion(x=float(q[0]), y=float(q[1]), z=float(q[2]), w=float(q[3])))  # fmt: skip
+def pose_fields(translations: np.ndarray, quats: np.ndarray) -> list[dict]:
+    """Fields of ``foxglove.Pose`` messages (as protobuf constructors take them) of
+    translations [N, 3] (m) and quaternions [N, 4] (x, y, z, w).
+
+    Plain dicts of Python floats: building the nested messages from them is several
+    times faster than ``Vector3``/``Quaternion`` instances (which protobuf copies)."""
+    return [{"position": {"x": x, "y": y, "z": z}, "orientation": {"x": qx, "y": qy, "z": qz, "w": qw}}
+            for (x, y, z), (qx, qy, qz, qw) in zip(translations.tolist(), quats.tolist())]  # fmt: skip
 
 
 def image_message(t_ns: int, camera: str, png: bytes) -> CompressedImage:
@@ -103,26 +102,40 @@ def calibration_message(t_ns: int, camera: str, fields: dict) -> CameraCalibrati
     return CameraCalibration(timestamp=timestamp(t_ns), frame_id=camera, **fields)
 
 
-def transforms_message(t_ns: int, transforms: list[tuple[str, str, np.ndarray]]) -> FrameTransforms:
-    """``(parent, child, T_parent_child)`` triples as Foxglove frame transforms."""
-    out = []
-    quats = rotmat_to_quat(np.stack([T[:3, :3] for _, _, T in transforms]))
-    for (parent, child, T), q in zip(transforms, quats):
-        p = pose(T, q)
-        out.append(FrameTransform(timestamp=timestamp(t_ns), parent_frame_id=parent, child_frame_id=child,
-                                  translation=p.position, rotation=p.orientation))  # fmt: skip
-    return FrameTransforms(transforms=out)
+def transforms_message(t_ns: int, transforms: list[tuple[str, str, dict]]) -> FrameTransforms:
+    """``(parent, child, pose fields of T_parent_child)`` triples (see :func:`pose_fields`)
+    as Foxglove frame transforms."""
+    stamp = timestamp(t_ns)
+    return FrameTransforms(transforms=[
+        FrameTransform(timestamp=stamp, parent_frame_id=parent, child_frame_id=child,
+                       translation=p["position"], rotation=p["orientation"])
+        for parent, child, p in transforms])  # fmt: skip
 
 
-def pose_message(t_ns: int, T: np.ndarray, frame: str = WORLD) -> PoseInFrame:
-    return PoseInFrame(timestamp=timestamp(t_ns), frame_id=frame, pose=pose(T))
+def pose_message(t_ns: int, fields: dict, frame: str = WORLD) -> PoseInFrame:
+    """One pose (its :func:`pose_fields`) in ``frame``."""
+    return PoseInFrame(timestamp=timestamp(t_ns), frame_id=frame, pose=fields)
 
 
-def joints_message(t_ns: int, positions: np.ndarray, rotations: np.ndarray) -> PosesInFrame:
-    T = np.broadcast_to(np.eye(4), (len(positions), 4, 4)).copy()
-    T[:, :3, :3], T[:, :3, 3] = rotations, positions
-    quats = rotmat_to_quat(rotations)
-    return PosesInFrame(timestamp=timestamp(t_ns), frame_id=WORLD, poses=[pose(t, q) for t, q in zip(T, quats)])
+def joints_message(t_ns: int, poses: list[dict]) -> PosesInFrame:
+    """The global joint poses (their :func:`pose_fields`, world frame) of one frame."""
+    return PosesInFrame(timestamp=timestamp(t_ns), frame_id=WORLD, poses=poses)
+
+
+def pose_messages(t_ns: int, T_world_headset: np.ndarray, T_headset_cameras: dict[str, np.ndarray],
+                  joint_positions: np.ndarray, joint_rotations: np.ndarray,
+                  ) -> tuple[PoseInFrame, FrameTransforms, PosesInFrame]:  # fmt: skip
+    """/headset/pose, /tf (world->headset, headset-><camera>) and /body/joints of one frame,
+    from the 4x4 transforms T_world_headset and T_headset_<camera> (m) and the joints'
+    positions [N, 3] (m) and rotations [N, 3, 3] in the world frame. One batched quaternion
+    conversion for all of them: scipy's cost is per call (~0.2-0.4 ms), hardly per matrix."""
+    head_and_cameras = [T_world_headset, *T_headset_cameras.values()]
+    translations = np.concatenate([np.stack([T[:3, 3] for T in head_and_cameras]), joint_positions])
+    rotations = np.concatenate([np.stack([T[:3, :3] for T in head_and_cameras]), joint_rotations])
+    poses = pose_fields(translations, rotmat_to_quat(rotations))
+    head, cameras, joints = poses[0], poses[1 : len(head_and_cameras)], poses[len(head_and_cameras) :]
+    tf = [(WORLD, HEADSET, head)] + [(HEADSET, c, p) for c, p in zip(T_headset_cameras, cameras)]
+    return pose_message(t_ns, head), transforms_message(t_ns, tf), joints_message(t_ns, joints)
 
 
 _GREEN = Color(r=0.1, g=0.9, b=0.2, a=1.0)
@@ -130,15 +143,20 @@ _ORANGE = Color(r=1.0, g=0.55, b=0.0, a=1.0)
 
 
 def annotations_message(t_ns: int, uv: np.ndarray, in_frame: np.ndarray, visible: np.ndarray) -> ImageAnnotations:
-    """In-frame joints as points: green where visible, orange where occluded."""
-    groups = []
-    for sel, colour in ((visible, _GREEN), (in_frame & ~visible, _ORANGE)):
-        if sel.any():
-            pts = [Point2(x=float(u), y=float(v)) for u, v in uv[sel]]
-            groups.append(PointsAnnotation(timestamp=timestamp(t_ns), type=PointsAnnotation.Type.POINTS,
-                                           points=pts, outline_color=colour, fill_color=colour,
-                                           thickness=3.0))  # fmt: skip
-    return ImageAnnotations(points=groups)
+    """Joints (uv [N, 2], output px) as points: green where visible, orange where in frame
+    but occluded (a plain loop over the lists: cheaper than numpy masks for 24 joints)."""
+    seen: list[dict] = []
+    occluded: list[dict] = []
+    for (u, v), inside, vis in zip(uv.tolist(), in_frame.tolist(), visible.tolist()):
+        if vis:
+            seen.append({"x": u, "y": v})
+        elif inside:
+            occluded.append({"x": u, "y": v})
+    stamp = timestamp(t_ns)
+    return ImageAnnotations(points=[
+        PointsAnnotation(timestamp=stamp, type=PointsAnnotation.Type.POINTS, points=points,
+                         outline_color=colour, fill_color=colour, thickness=3.0)
+        for points, colour in ((seen, _GREEN), (occluded, _ORANGE)) if points])  # fmt: skip
 
 
 def sequence_cameras(rig) -> dict[str, dict]:
@@ -149,14 +167,20 @@ def sequence_cameras(rig) -> dict[str, dict]:
                       "T_headset_camera": np.asarray(c.T_headset_camera)} for c in rig.cameras}  # fmt: skip
 
 
-def json_bytes(payload: dict[str, Any]) -> bytes:
-    """Compact, deterministic JSON (floats as Python writes them)."""
-    return json.dumps(payload, separators=(",", ":"), sort_keys=True, default=_plain).encode("utf-8")
-
-
 def _plain(value: Any) -> Any:
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
         return value.item()
     raise TypeError(f"not JSON serialisable: {type(value).__name__}")
+
+
+_JSON = json.JSONEncoder(separators=(",", ":"), sort_keys=True, default=_plain)
+
+
+def json_bytes(payload: dict[str, Any]) -> bytes:
+    """Compact, deterministic JSON (floats as Python writes them, shortest round-trip).
+
+    numpy arrays and scalars are converted on the way (by a per-object hook); per-frame
+    payloads are faster built from ``.tolist()`` already (see :mod:`.frames`)."""
+    return _JSON.encode(payload).encode("utf-8")
