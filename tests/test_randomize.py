@@ -140,3 +140,16 @@ def test_sensor_model():
     vign = apply_sensor(img, SensorParams(gain=1.0, **{**base, "vignetting": 0.6}), np.full_like(img, 1.0),
                         valid, 1)  # fmt: skip
     assert abs(vign[valid].mean() - 0.4 * low[valid].mean()) < 2  # 60 % lost at the edge
+
+
+def test_choose_is_numpy_choice():
+    """``choose`` draws what ``Generator.choice`` draws (value and generator state)."""
+    from simxr_data.randomness import choose
+
+    kinds, p = ("a", "b", "c", "d", "e"), (0.3, 0.2, 0.15, 0.2, 0.15)
+    for seed in range(200):
+        r1, r2 = np.random.default_rng(seed), np.random.default_rng(seed)
+        for _ in range(5):
+            assert r1.choice(kinds, p=p) == choose(r2, kinds, p)
+            assert r1.choice([0.5, 1.5, 2.5]) == choose(r2, [0.5, 1.5, 2.5])
+        assert r1.random() == r2.random()

@@ -16,7 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body.model import LIMB_ARM, LIMB_LEG, SURFACE_EYE, SURFACE_INNER, RiggedBody
-from ..randomness import rng_for
+from ..randomness import choose, rng_for
 from ..render.scene import Surface
 from ..skeleton import JOINT_INDEX
 from .colour import HAIR_COLOURS, SKIN_TONES, jitter, random_colour
@@ -75,7 +75,7 @@ class Outfit:
 
 
 def _garment(rng: np.random.Generator, dark: bool = False) -> Garment:
-    pattern = str(rng.choice(PATTERNS, p=[0.3, 0.2, 0.15, 0.2, 0.15]))
+    pattern = choose(rng, PATTERNS, [0.3, 0.2, 0.15, 0.2, 0.15])
     d = rng.normal(size=3)
     c1 = random_colour(rng)
     c2 = random_colour(rng)
@@ -95,8 +95,8 @@ def sample_outfit(rng: np.random.Generator) -> Outfit:
     hair = jitter(HAIR_COLOURS[rng.integers(len(HAIR_COLOURS))], rng, 0.15)
     return Outfit(
         top=top, bottom=bottom, shoes=shoes,
-        sleeve=float(rng.choice([rng.uniform(0.0, 0.15), rng.uniform(0.25, 0.55), rng.uniform(0.9, 1.02)])),
-        trousers=float(rng.choice([rng.uniform(0.2, 0.45), rng.uniform(0.85, 1.0)], p=[0.3, 0.7])),
+        sleeve=float(choose(rng, [rng.uniform(0.0, 0.15), rng.uniform(0.25, 0.55), rng.uniform(0.9, 1.02)])),
+        trousers=float(choose(rng, [rng.uniform(0.2, 0.45), rng.uniform(0.85, 1.0)], [0.3, 0.7])),
         shoe_top=float(rng.uniform(0.9, 0.98)), waist=float(rng.uniform(-0.06, 0.04)),
         skin=skin, hair=hair, hairline=float(rng.uniform(0.07, 0.11)),
         hair_slope=float(rng.uniform(0.2, 1.2)), bald=bool(rng.uniform() < 0.1),

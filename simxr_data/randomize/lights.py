@@ -11,6 +11,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..randomness import choose
 from ..render.scene import LIGHT_KINDS, Light
 from .colour import kelvin_to_rgb
 
@@ -41,7 +42,7 @@ def sample_lighting(rng: np.random.Generator) -> Lighting:
     irradiance at the body 0.3-1.6, and an ambient level 0.05-0.45."""
     lights, temps = [], []
     for _ in range(int(rng.integers(1, 5))):
-        kind = str(rng.choice(LIGHT_KINDS, p=KIND_PROBABILITIES))
+        kind = choose(rng, LIGHT_KINDS, KIND_PROBABILITIES)
         temp = float(rng.uniform(2700.0, 8000.0))
         colour = kelvin_to_rgb(temp)
         irradiance = float(rng.uniform(0.3, 1.6))
