@@ -92,7 +92,7 @@ def test_projection_truth_spheres_land_on_the_model_projection(rig_name):
         assert (alpha[~plan.valid] == 0).all()
 
 
-def _tile_of_spheres(resolve: int, size=(256, 192)) -> np.ndarray:
+def _tile_of_spheres(resolve: int, size=(252, 188)) -> np.ndarray:
     """One tile (luma, coverage; rows bottom-up) of colourful spheres drawn by a backend
     resolving by ``resolve`` in OpenGL."""
     unit = trimesh.creation.icosphere(subdivisions=3)
@@ -114,10 +114,11 @@ def _tile_of_spheres(resolve: int, size=(256, 192)) -> np.ndarray:
 
 def test_resolve_in_opengl_is_the_area_average():
     """Tiles box-filtered inside OpenGL (one draw, 4 bilinear taps per pixel) equal OpenCV's
-    area average of the full tile within 8-bit rounding."""
+    area average of the full tile within 8-bit rounding (63 px wide: two-channel rows of
+    126 bytes, not a multiple of OpenGL's default 4-byte row alignment)."""
     full, resolved = _tile_of_spheres(1), _tile_of_spheres(4)
-    assert resolved.shape == (48, 64, 2) and (full[..., 1] > 0).mean() > 0.1
-    expected = cv2.resize(full, (64, 48), interpolation=cv2.INTER_AREA).astype(int)
+    assert resolved.shape == (47, 63, 2) and (full[..., 1] > 0).mean() > 0.1
+    expected = cv2.resize(full, (63, 47), interpolation=cv2.INTER_AREA).astype(int)
     diff = np.abs(resolved.astype(int) - expected)
     assert diff.max() <= 2 and diff.mean() < 0.5
 
