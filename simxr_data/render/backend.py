@@ -205,8 +205,8 @@ class PyrenderBackend:
     def render_into(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float],
                     colour: np.ndarray, depth: np.ndarray | None = None) -> None:  # fmt: skip
         """Draw one tile into ``colour`` [h, w, 2] uint8 (luma, coverage; :attr:`colour_size`,
-        box-filtered by :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full size) if given, both
-        C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px with pixel centres
+        box-filtered by :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full
+        size) if given, both C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px with pixel centres
         at integers (top-left origin)."""
         self._context.make_current()
         if self._dirty:

@@ -222,7 +222,7 @@ class FrameRenderer:
                 size = oc.camera.size
                 out_plan = self.out_plans[i]
                 ws, hs = out_plan.size
-                if (ws, hs) != self.backend.colour_size:  # tiles not yet at the output scale
+                if (ws, hs) != self.backend.colour_size:  # not resolved in OpenGL: shrink here
                     for k in range(len(plan.tiles)):
                         cv2.resize(atlas[k * hc : (k + 1) * hc], (ws, hs), dst=self._small[k * hs : (k + 1) * hs],
                                    interpolation=cv2.INTER_AREA)  # fmt: skip
@@ -250,8 +250,10 @@ class FrameRenderer:
 
 
 def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:
-    """The factor tiles of size ``tile`` are box-filtered by in OpenGL to reach ``shrunk``:
-    their common integer ratio if it is a power of two, else 1 (shrunk on the CPU)."""
+    """The box-filter factor asked of the backend for tiles of size ``tile`` to reach
+    ``shrunk``: their common integer ratio if it is a power of two, else 1. The backend
+    applies it in OpenGL on GPUs; otherwise (:attr:`PyrenderBackend.resolve` 1, or another
+    ratio) the tiles are shrunk here by OpenCV."""
     (W, H), (ws, hs) = tile, shrunk
     f = W // ws
     return f if f > 1 and not f & (f - 1) and (ws * f, hs * f) == (W, H) else 1
