@@ -31,7 +31,10 @@ costs nothing; on a CPU rasteriser (Mesa's llvmpipe, softpipe) it costs about
 twice what reading the full tile and shrinking it with OpenCV does, so
 there the backend reads full tiles and leaves the shrink to the caller
 (``resolve_in_gl=None`` picks by the OpenGL renderer's name).
-Depth stays at full size in the target framebuffer.
+Depth stays at full size in the target framebuffer. Full-size colour is read
+back only inside the rectangle the drawn parts' bounding spheres can cover
+(:func:`.culling.footprint`) and zero-filled elsewhere; :meth:`render_into`
+returns that rectangle, so the caller shrinks only it.
 
 Frames: tile poses are OpenCV camera frames (x right, y down, z forward) in
 the world; pyrender's cameras look down -z with y up, so the pose handed to
@@ -44,6 +47,7 @@ import os
 
 import numpy as np
 
+from .culling import Rect, footprint, hull_view, in_frustum, union
 from .gl_targets import BoxResolve, make_framebuffer
 from .platform import configure_platform
 
@@ -57,6 +61,13 @@ def sort_faces(faces: np.ndarray, part_of_vertex: np.ndarray) -> tuple[np.ndarra
     order = np.argsort(face_part, kind="stable")
     counts = np.bincount(face_part, minlength=int(part_of_vertex.max()) + 1)
     return faces[order], np.concatenate([[0], np.cumsum(counts)])
+
+
+def _edges(faces: np.ndarray, vertices: np.ndarray) -> np.ndarray:
+    """The unique edges [E, 2] of ``faces`` [F, 3], as indices into ``vertices`` (the sorted
+    vertex ids the faces use)."""
+    e = np.sort(np.concatenate([faces[:, [0, 1]], faces[:, [1, 2]], faces[:, [2, 0]]]), axis=1)
+    return np.searchsorted(vertices, np.unique(e, axis=0)).astype(np.int64)
 
 
 class PyrenderBackend:
@@ -98,9 +109,13 @@ class PyrenderBackend:
         self._faces = np.ascontiguousarray(faces, dtype=np.uint32)
         self._part_vertices = [np.unique(self._faces[a:b]) for a, b in zip(self._bounds[:-1], self._bounds[1:])]
         self._part_order = np.concatenate(self._part_vertices)
+        self._part_edges = [_edges(self._faces[a:b], v) for a, b, v in zip(self._bounds[:-1], self._bounds[1:],
+                                                                             self._part_vertices)]  # fmt: skip
         counts = np.array([len(p) for p in self._part_vertices])
         self._part_used = np.flatnonzero(counts)  # parts with faces (empty ones are never drawn)
-        self._part_starts = np.concatenate([[0], np.cumsum(counts)])[self._part_used]
+        self._part_bounds = np.concatenate([[0], np.cumsum(counts)])  # part k: [bounds[k], bounds[k + 1])
+        self._part_starts = self._part_bounds[self._part_used]
+        self._grouped = np.zeros((3, len(self._part_order)), np.float32)  # positions grouped by part, [3, V']
         self._centres = np.zeros((len(self._part_vertices), 3))
         self._radii = np.full(len(self._part_vertices), -np.inf)
         # per vertex: position (3), normal (3), albedo (3), specular weight (1)
@@ -124,6 +139,12 @@ class PyrenderBackend:
             resolve_in_gl = not is_software_renderer(self.renderer_name)
         in_gl = resolve > 1 and resolve_in_gl
         self._resolve = BoxResolve(self._target, self.size, int(resolve)) if in_gl else None
+        W, H = self.size
+        #: full-size colour is read back only inside the body's footprint, a rectangle aligned to
+        #: this (the caller's shrink factor where it divides the tile, so that shrinking the
+        #: rectangle alone gives the tile's shrink exactly); 0 when colour is resolved in OpenGL
+        #: and read whole (small, and GPUs read fast)
+        self.crop_align = 0 if in_gl else (resolve if resolve > 1 and not W % resolve and not H % resolve else 1)
         GL.glPixelStorei(GL.GL_PACK_ALIGNMENT, 1)  # rows of two-channel pixels need not be 4-byte aligned
 
     @property
@@ -145,6 +166,7 @@ class PyrenderBackend:
         iv[:, :3], iv[:, 3:6], iv[:, 6:9] = vertices, normals, albedo
         iv[:, 9] = 0.0 if specular is None else specular
         v = iv[self._part_order, :3]  # vertices grouped by part
+        self._grouped[:] = v.T
         lo, hi = np.minimum.reduceat(v, self._part_starts), np.maximum.reduceat(v, self._part_starts)
         self._centres[self._part_used] = (lo + hi) / 2.0
         self._radii[self._part_used] = np.linalg.norm(hi - lo, axis=1) / 2.0
@@ -172,19 +194,29 @@ class PyrenderBackend:
         GL.glBufferSubData(GL.GL_ARRAY_BUFFER, 0, self._interleaved.nbytes, self._interleaved)
         GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
 
-    def _visible_parts(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float]
-                       ) -> tuple[int, ...]:  # fmt: skip
-        """Parts whose bounding sphere meets the tile's view frustum."""
-        fx, fy, cx, cy = intrinsics
-        W, H = self.size
+    def _parts_in_view(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float]
+                       ) -> tuple[tuple[int, ...], Rect | None]:  # fmt: skip
+        """Parts that may show in the tile, and the pixel rectangle (top-left origin, aligned
+        to :attr:`crop_align`) they can cover (None: no part). A part is tested by its
+        bounding sphere; one whose sphere reaches the near plane (the head's holds the
+        headset's cameras) by its vertices."""
         R, t = T_world_tile[:3, :3], T_world_tile[:3, 3]
-        x0, x1 = (-0.5 - cx) / fx, (W - 0.5 - cx) / fx
-        y0, y1 = (-0.5 - cy) / fy, (H - 0.5 - cy) / fy
-        planes = np.array([[1.0, 0.0, -x0], [-1.0, 0.0, x1], [0.0, 1.0, -y0], [0.0, -1.0, y1]])
-        planes /= np.linalg.norm(planes, axis=1, keepdims=True)
+        size, zn = self.size, self.znear
         centres = (self._centres - t) @ R
-        inside = (planes @ centres.T >= -self._radii).all(axis=0) & (centres[:, 2] >= self.znear - self._radii)
-        return tuple(int(k) for k in np.flatnonzero(inside))
+        inside = in_frustum(centres, self._radii, size, intrinsics, zn)
+        close = inside & (centres[:, 2] - self._radii <= zn)
+        rects = []
+        for k in np.flatnonzero(close):
+            a, b = self._part_bounds[k], self._part_bounds[k + 1]
+            inside[k], rect = hull_view(self._grouped[:, a:b], self._part_edges[k], T_world_tile, size, intrinsics, zn,
+                                        self.crop_align or 1)  # fmt: skip
+            rects.append(rect)
+        rect = (0, 0, *size)
+        if self.crop_align:
+            far = inside & ~close
+            rects.append(footprint(centres[far], self._radii[far], size, intrinsics, zn, self.crop_align))
+            rect = union(rects)
+        return tuple(int(k) for k in np.flatnonzero(inside)), rect
 
     def _select(self, parts: tuple[int, ...]) -> None:
         """Put the faces of ``parts`` at the front of the index buffer (draw only those)."""
@@ -203,11 +235,15 @@ class PyrenderBackend:
 
     # ------------------------------------------------------------ drawing
     def render_into(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float],
-                    colour: np.ndarray, depth: np.ndarray | None = None) -> None:  # fmt: skip
+                    colour: np.ndarray, depth: np.ndarray | None = None) -> Rect | None:  # fmt: skip
         """Draw one tile into ``colour`` [h, w, 2] uint8 (luma, coverage; :attr:`colour_size`,
         box-filtered by :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full
-        size) if given, both C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px with pixel centres
-        at integers (top-left origin)."""
+        size) if given, both C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px
+        with pixel centres at integers (top-left origin).
+
+        Returns the rectangle (x0, y0, x1, y1) of ``colour``, in its own rows (bottom-up),
+        outside which it is 0 (no body there; None: no body anywhere): on full-size reads
+        only the body's footprint (:mod:`.culling`) is read back, the rest is zero-filled."""
         self._context.make_current()
         if self._dirty:
             self._upload()
@@ -217,20 +253,26 @@ class PyrenderBackend:
         # pyrender's IntrinsicsCamera puts pixel centres at half-integers; ours are at integers
         cam.fx, cam.fy, cam.cx, cam.cy = fx, fy, cx + 0.5, cy + 0.5
         self._scene.set_pose(self._camera_node, T_world_tile @ _CV_TO_GL)
-        if self._primitive._in_context():
-            self._select(self._visible_parts(T_world_tile, intrinsics))
+        W, H = self.size
+        rect: Rect | None = (0, 0, W, H)
+        if self._primitive._in_context():  # else the first draw: every part, uploaded by pyrender
+            parts, rect = self._parts_in_view(T_world_tile, intrinsics)
+            self._select(parts)
         from OpenGL import GL
 
         self._renderer.render(self._scene, self._pyrender.RenderFlags.FLAT)
-        W, H = self.size
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._target)
         if depth is not None:
             GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
         if self._resolve is not None:
             self._resolve.run()  # binds its output for reading
-        w, h = self.colour_size
-        GL.glReadPixels(0, 0, w, h, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour.ctypes.data)
+            w, h = self.colour_size
+            GL.glReadPixels(0, 0, w, h, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour.ctypes.data)
+            rect = (0, 0, w, h)
+        else:
+            rect = _read_rect(colour, rect)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._target)  # read_depth reads the tile's depth
+        return rect
 
     def read_depth(self, cols: np.ndarray, rows: np.ndarray) -> np.ndarray:
         """Window depth of the last drawn tile at pixels (cols, rows bottom-up)."""
@@ -261,6 +303,28 @@ class PyrenderBackend:
         self._renderer.delete()
         self._context.delete_context()
         self._context = None
+
+
+def _read_rect(colour: np.ndarray, rect: Rect | None) -> Rect | None:
+    """Read the bound framebuffer's two-channel colour inside ``rect`` (top-left origin) into
+    ``colour`` [H, W, 2] (rows bottom-up) and zero the rest; returns the rectangle in
+    ``colour``'s rows."""
+    from OpenGL import GL
+
+    if rect is None:
+        colour.fill(0)
+        return None
+    H, W = colour.shape[:2]
+    x0, top, x1, bottom = rect
+    y0, y1 = H - bottom, H - top  # OpenGL rows
+    colour[:y0] = 0
+    colour[y1:] = 0
+    colour[y0:y1, :x0] = 0
+    colour[y0:y1, x1:] = 0
+    GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, W)
+    GL.glReadPixels(x0, y0, x1 - x0, y1 - y0, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour[y0, x0:].ctypes.data)
+    GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, 0)
+    return x0, y0, x1, y1
 
 
 def is_software_renderer(name: str) -> bool:

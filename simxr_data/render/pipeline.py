@@ -208,11 +208,12 @@ class FrameRenderer:
                 ok, kk, cols, rows, factor = self._joint_pixels(i, proj)
             window = np.ones(len(joints), dtype=np.float32)
             hc = self.backend.colour_size[1]
+            rects = []
             with tm.stage("rasterising"):
                 for k, t in enumerate(plan.tiles):
                     z_view = self._z_atlas[k * H : (k + 1) * H] if with_range else None
-                    self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
-                                             self._atlas[k * hc : (k + 1) * hc], z_view)  # fmt: skip
+                    rects.append(self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
+                                                          self._atlas[k * hc : (k + 1) * hc], z_view))  # fmt: skip
                     sel = ok & (kk == k)
                     if sel.any():
                         window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not with_range
@@ -223,9 +224,9 @@ class FrameRenderer:
                 out_plan = self.out_plans[i]
                 ws, hs = out_plan.size
                 if (ws, hs) != self.backend.colour_size:  # not resolved in OpenGL: shrink here
-                    for k in range(len(plan.tiles)):
-                        cv2.resize(atlas[k * hc : (k + 1) * hc], (ws, hs), dst=self._small[k * hs : (k + 1) * hs],
-                                   interpolation=cv2.INTER_AREA)  # fmt: skip
+                    for k, rect in enumerate(rects):
+                        _shrink_tile(atlas[k * hc : (k + 1) * hc], self._small[k * hs : (k + 1) * hs], rect,
+                                     self.backend.crop_align)  # fmt: skip
                     atlas = self._small[: len(plan.tiles) * hs]
                 lum_body, coverage = body_luma(shrink(assemble(out_plan, atlas).la, size))
                 rays = self._out_rays[i]
@@ -257,6 +258,23 @@ def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:
     (W, H), (ws, hs) = tile, shrunk
     f = W // ws
     return f if f > 1 and not f & (f - 1) and (ws * f, hs * f) == (W, H) else 1
+
+
+def _shrink_tile(tile: np.ndarray, small: np.ndarray, rect: tuple[int, int, int, int] | None, align: int) -> None:
+    """Area-average ``tile`` [H, W, 2] into ``small`` [h, w, 2]. ``tile`` is 0 outside
+    ``rect`` (x0, y0, x1, y1; None: everywhere): where ``align`` is the integer ratio of the
+    two sizes and the rectangle is aligned to it, only the rectangle is shrunk, which is
+    the same average (a block either lies inside it or is all 0)."""
+    f = tile.shape[1] // small.shape[1]
+    if rect is None:
+        small.fill(0)
+    elif align == f > 1 and tile.shape[0] == small.shape[0] * f:
+        x0, y0, x1, y1 = rect
+        small.fill(0)
+        small[y0 // f : y1 // f, x0 // f : x1 // f] = cv2.resize(
+            tile[y0:y1, x0:x1], ((x1 - x0) // f, (y1 - y0) // f), interpolation=cv2.INTER_AREA)
+    else:
+        cv2.resize(tile, small.shape[1::-1], dst=small, interpolation=cv2.INTER_AREA)
 
 
 def _tile_pose(T_world_camera: np.ndarray, R_camera_tile: np.ndarray) -> np.ndarray:
