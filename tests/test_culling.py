@@ -37,31 +37,33 @@ def _turn(yaw: float, pitch: float) -> np.ndarray:
 
 
 def test_only_the_footprint_is_read_and_nothing_is_drawn_outside_it():
+    """Against a backend that reads whole tiles (footprints off), over views all round."""
     verts, faces, parts = _scene()
-    backend = PyrenderBackend(faces, len(verts), SIZE, parts, resolve=4, resolve_in_gl=False)
-    assert backend.crop_align == 4
-    from OpenGL import GL  # after the backend chose the platform
-
+    backends = [PyrenderBackend(faces, len(verts), SIZE, parts, resolve=4, resolve_in_gl=False) for _ in range(2)]
+    cropping, whole = backends
+    assert cropping.crop_align == 4
+    whole.crop_align = 0  # read whole tiles, draw every part that meets the frustum
     colour = np.zeros((SIZE[1], SIZE[0], 2), np.uint8)
     full = np.zeros_like(colour)
-    seen = cropped = 0
+    seen = cropped = blank = 0
     try:
-        backend.set_body(verts, verts * 0 + 1, np.full((len(verts), 3), 0.8, np.float32))
-        backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
-        backend.render_into(np.eye(4), INTRINSICS, colour)  # the first draw uploads the mesh
+        for backend in backends:
+            backend.set_body(verts, verts * 0 + 1, np.full((len(verts), 3), 0.8, np.float32))
+            backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
+            backend.render_into(np.eye(4), INTRINSICS, colour)  # the first draw uploads the mesh
         for yaw in np.linspace(-1.2, 1.2, 9):
             for pitch in (-0.4, 0.0, 0.4):
                 T = np.eye(4)
                 T[:3, :3] = _turn(yaw, pitch)
+                assert whole.render_into(T, INTRINSICS, full) in ((0, 0, *SIZE), None)
                 colour[:] = 77  # stale bytes: all must be overwritten
-                rect = backend.render_into(T, INTRINSICS, colour)
-                GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, backend._target)
-                GL.glReadPixels(0, 0, *SIZE, GL.GL_RG, GL.GL_UNSIGNED_BYTE, full.ctypes.data)
+                rect = cropping.render_into(T, INTRINSICS, colour)
                 np.testing.assert_array_equal(colour, full)
                 covered = full[..., 1] > 0
                 seen += covered.any()
                 if rect is None:
                     assert not covered.any()
+                    blank += 1
                     continue
                 x0, y0, x1, y1 = rect
                 assert all(v % 4 == 0 for v in rect) and 0 <= x0 < x1 <= SIZE[0] and 0 <= y0 < y1 <= SIZE[1]
@@ -70,8 +72,9 @@ def test_only_the_footprint_is_read_and_nothing_is_drawn_outside_it():
                 assert not (covered & ~inside).any()
                 cropped += (x1 - x0) * (y1 - y0) < SIZE[0] * SIZE[1]
     finally:
-        backend.close()
-    assert seen >= 10 and cropped >= 5  # the views see something, and the crop does crop
+        for backend in backends:
+            backend.close()
+    assert seen >= 10 and cropped >= 5 and blank >= 1  # views that see something, crop, see nothing
 
 
 def test_hull_view_culls_what_is_behind_or_beside_the_tile():

@@ -132,6 +132,7 @@ class PyrenderBackend:
         self._camera = pyrender.IntrinsicsCamera(1.0, 1.0, 0.0, 0.0, znear=self.znear, zfar=self.zfar)
         self._camera_node = self._scene.add(self._camera)
         self._dirty = False
+        self._blank = False  # whether the last tile had nothing to draw (and was not drawn)
         from OpenGL import GL
 
         self.renderer_name = GL.glGetString(GL.GL_RENDERER).decode(errors="replace")
@@ -235,7 +236,8 @@ class PyrenderBackend:
 
     # ------------------------------------------------------------ drawing
     def render_into(self, T_world_tile: np.ndarray, intrinsics: tuple[float, float, float, float],
-                    colour: np.ndarray, depth: np.ndarray | None = None) -> Rect | None:  # fmt: skip
+                    colour: np.ndarray, depth: np.ndarray | None = None, zero_outside: bool = True
+                    ) -> Rect | None:  # fmt: skip
         """Draw one tile into ``colour`` [h, w, 2] uint8 (luma, coverage; :attr:`colour_size`,
         box-filtered by :attr:`resolve`) and ``depth`` [H, W] float32 window depth (full
         size) if given, both C-contiguous, rows bottom-up. Intrinsics (fx, fy, cx, cy) in px
@@ -243,7 +245,9 @@ class PyrenderBackend:
 
         Returns the rectangle (x0, y0, x1, y1) of ``colour``, in its own rows (bottom-up),
         outside which it is 0 (no body there; None: no body anywhere): on full-size reads
-        only the body's footprint (:mod:`.culling`) is read back, the rest is zero-filled."""
+        only the body's footprint (:mod:`.culling`) is read back, and the rest is
+        zero-filled unless ``zero_outside`` is False (then it is left as it was, for a
+        caller that reads only the rectangle)."""
         self._context.make_current()
         if self._dirty:
             self._upload()
@@ -257,6 +261,13 @@ class PyrenderBackend:
         rect: Rect | None = (0, 0, W, H)
         if self._primitive._in_context():  # else the first draw: every part, uploaded by pyrender
             parts, rect = self._parts_in_view(T_world_tile, intrinsics)
+            self._blank = not parts or rect is None
+            if self._blank:  # nothing to draw: an empty tile, without OpenGL
+                if zero_outside:
+                    colour.fill(0)
+                if depth is not None:
+                    depth.fill(1.0)
+                return None
             self._select(parts)
         from OpenGL import GL
 
@@ -270,7 +281,7 @@ class PyrenderBackend:
             GL.glReadPixels(0, 0, w, h, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour.ctypes.data)
             rect = (0, 0, w, h)
         else:
-            rect = _read_rect(colour, rect)
+            rect = _read_rect(colour, rect, zero_outside)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._target)  # read_depth reads the tile's depth
         return rect
 
@@ -279,6 +290,8 @@ class PyrenderBackend:
         from OpenGL import GL
 
         out = np.ones(len(cols), dtype=np.float32)
+        if self._blank:  # not drawn: nothing anywhere
+            return out
         for i, (c, r) in enumerate(zip(cols, rows)):
             GL.glReadPixels(int(c), int(r), 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, out[i:].ctypes.data)
         return out
@@ -305,22 +318,24 @@ class PyrenderBackend:
         self._context = None
 
 
-def _read_rect(colour: np.ndarray, rect: Rect | None) -> Rect | None:
+def _read_rect(colour: np.ndarray, rect: Rect | None, zero_outside: bool) -> Rect | None:
     """Read the bound framebuffer's two-channel colour inside ``rect`` (top-left origin) into
-    ``colour`` [H, W, 2] (rows bottom-up) and zero the rest; returns the rectangle in
-    ``colour``'s rows."""
+    ``colour`` [H, W, 2] (rows bottom-up), zeroing the rest if ``zero_outside``; returns
+    the rectangle in ``colour``'s rows."""
     from OpenGL import GL
 
     if rect is None:
-        colour.fill(0)
+        if zero_outside:
+            colour.fill(0)
         return None
     H, W = colour.shape[:2]
     x0, top, x1, bottom = rect
     y0, y1 = H - bottom, H - top  # OpenGL rows
-    colour[:y0] = 0
-    colour[y1:] = 0
-    colour[y0:y1, :x0] = 0
-    colour[y0:y1, x1:] = 0
+    if zero_outside:
+        colour[:y0] = 0
+        colour[y1:] = 0
+        colour[y0:y1, :x0] = 0
+        colour[y0:y1, x1:] = 0
     GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, W)
     GL.glReadPixels(x0, y0, x1 - x0, y1 - y0, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour[y0, x0:].ctypes.data)
     GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, 0)

@@ -209,11 +209,13 @@ class FrameRenderer:
             window = np.ones(len(joints), dtype=np.float32)
             hc = self.backend.colour_size[1]
             rects = []
+            # where the tiles are shrunk by their rectangles alone, the rest need not be zeroed
+            whole = not _shrinks_rect_only(self.backend.crop_align, self.backend.colour_size, self.out_plans[i].size)
             with tm.stage("rasterising"):
                 for k, t in enumerate(plan.tiles):
                     z_view = self._z_atlas[k * H : (k + 1) * H] if with_range else None
                     rects.append(self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
-                                                          self._atlas[k * hc : (k + 1) * hc], z_view))  # fmt: skip
+                                                          self._atlas[k * hc : (k + 1) * hc], z_view, whole))  # fmt: skip
                     sel = ok & (kk == k)
                     if sel.any():
                         window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not with_range
@@ -260,19 +262,25 @@ def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:
     return f if f > 1 and not f & (f - 1) and (ws * f, hs * f) == (W, H) else 1
 
 
+def _shrinks_rect_only(align: int, tile: tuple[int, int], small: tuple[int, int]) -> bool:
+    """Whether :func:`_shrink_tile` shrinks tiles of size ``tile`` to ``small`` (width,
+    height) by their rectangle alone (aligned to ``align``, their integer ratio)."""
+    return align > 1 and (small[0] * align, small[1] * align) == tuple(tile)
+
+
 def _shrink_tile(tile: np.ndarray, small: np.ndarray, rect: tuple[int, int, int, int] | None, align: int) -> None:
-    """Area-average ``tile`` [H, W, 2] into ``small`` [h, w, 2]. ``tile`` is 0 outside
-    ``rect`` (x0, y0, x1, y1; None: everywhere): where ``align`` is the integer ratio of the
-    two sizes and the rectangle is aligned to it, only the rectangle is shrunk, which is
-    the same average (a block either lies inside it or is all 0)."""
-    f = tile.shape[1] // small.shape[1]
+    """Area-average ``tile`` [H, W, 2] into ``small`` [h, w, 2]. ``tile`` holds the body only
+    inside ``rect`` (x0, y0, x1, y1; None: nowhere): where ``align`` is the integer ratio of
+    the two sizes (:func:`_shrinks_rect_only`) only the rectangle is read and shrunk,
+    which gives the same average (a block lies either inside it or where the tile is 0);
+    otherwise ``tile`` must be 0 outside the rectangle."""
     if rect is None:
         small.fill(0)
-    elif align == f > 1 and tile.shape[0] == small.shape[0] * f:
+    elif _shrinks_rect_only(align, tile.shape[1::-1], small.shape[1::-1]):
         x0, y0, x1, y1 = rect
         small.fill(0)
-        small[y0 // f : y1 // f, x0 // f : x1 // f] = cv2.resize(
-            tile[y0:y1, x0:x1], ((x1 - x0) // f, (y1 - y0) // f), interpolation=cv2.INTER_AREA)
+        small[y0 // align : y1 // align, x0 // align : x1 // align] = cv2.resize(
+            tile[y0:y1, x0:x1], ((x1 - x0) // align, (y1 - y0) // align), interpolation=cv2.INTER_AREA)
     else:
         cv2.resize(tile, small.shape[1::-1], dst=small, interpolation=cv2.INTER_AREA)
 
