@@ -64,13 +64,20 @@ def apply_sensor(image: np.ndarray, params: SensorParams, radius2: np.ndarray, v
                  noise_seed: int) -> np.ndarray:  # fmt: skip
     """The sensor's 8-bit image [h, w] of a luminance image [h, w] (float32, 1 = white);
     ``radius2`` [h, w] float32 is (ray angle / max ray angle)^2 of each pixel, at most 1;
-    ``noise_seed`` seeds this image's noise (:func:`gaussian_noise`)."""
+    ``valid`` [h, w] marks the camera's valid pixels (bool, or float32 1 / 0: saves a
+    conversion per image); ``noise_seed`` seeds this image's noise (:func:`gaussian_noise`)."""
     s = image * (np.float32(1.0) - np.float32(params.vignetting) * radius2)
     if params.blur_sigma > 0:
         s = cv2.GaussianBlur(s, (0, 0), params.blur_sigma)
-    s = np.clip(s * np.float32(255.0 * params.exposure), 0.0, np.float32(4.0 * 255.0))  # signal in DN
-    dn_per_electron = 255.0 * params.gain / params.full_well
-    std = np.sqrt(s * np.float32(dn_per_electron) + np.float32((params.read_noise * params.gain) ** 2))
-    dn = s + gaussian_noise(s.shape, noise_seed) * std
-    out = np.clip(np.rint(dn), 0, 255).astype(np.uint8)
-    return np.multiply(out, valid, out=out)  # black outside (a tenth of the cost of out[~valid] = 0)
+    s *= np.float32(255.0 * params.exposure)
+    np.clip(s, 0.0, np.float32(4.0 * 255.0), out=s)  # signal in DN
+    std = s * np.float32(255.0 * params.gain / params.full_well)  # DN per electron
+    std += np.float32((params.read_noise * params.gain) ** 2)
+    np.sqrt(std, out=std)
+    dn = gaussian_noise(s.shape, noise_seed)
+    dn *= std
+    dn += s
+    # rounded to the nearest (ties to even, as np.rint), saturated to 0..255 and black outside
+    # the valid region, in one OpenCV product
+    mask = valid if valid.dtype == np.float32 else valid.astype(np.float32)
+    return cv2.multiply(dn, mask, dtype=cv2.CV_8U)

@@ -138,7 +138,7 @@ class FrameRenderer:
         self._z_atlas = np.ones((rows, W), dtype=np.float32)
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
-        self._out_rays, self._out_valid, self._radius2 = [], [], []
+        self._out_rays, self._out_valid, self._out_valid_f, self._radius2 = [], [], [], []
         for c in self.rig_out.cameras:
             w, h = c.camera.size
             u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
@@ -146,6 +146,7 @@ class FrameRenderer:
             rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
             self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
             self._out_valid.append(valid)
+            self._out_valid_f.append(valid.astype(np.float32))
             angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
             self._radius2.append(np.clip((angle / c.camera.max_ray_angle) ** 2, 0.0, 1.0).astype(np.float32))
 
@@ -181,6 +182,18 @@ class FrameRenderer:
         tile_h = plan.size[1]
         k = np.floor(my / tile_h).astype(int)
         return ok, k, np.rint(mx).astype(int), np.rint(my - k * tile_h).astype(int), plan.range_factor[r, c]
+
+    def _shrunk_atlas(self, rects: list) -> np.ndarray:
+        """The atlas of the tiles just drawn (``rects``: what :meth:`PyrenderBackend.render_into`
+        returned for each) at the output plan's scale: shrunk here unless OpenGL resolved it."""
+        hc = self.backend.colour_size[1]
+        atlas = self._atlas[: len(rects) * hc]
+        ws, hs = self.out_plans[0].size
+        if (ws, hs) == self.backend.colour_size:
+            return atlas
+        for k, rect in enumerate(rects):
+            _shrink_tile(atlas[k * hc : (k + 1) * hc], self._small[k * hs : (k + 1) * hs], rect, self.backend.crop_align)
+        return self._small[: len(rects) * hs]
 
     def render(self, scene: FrameScene, joints: np.ndarray, body: RiggedBody, draw: Randomization,
                randomizer: DomainRandomizer, sequence_id: str, frame: int, with_range: bool = False,
@@ -221,21 +234,16 @@ class FrameRenderer:
                         window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not with_range
                                        else z_view[rows[sel], cols[sel]])  # fmt: skip
             with tm.stage("remapping"):
-                atlas = self._atlas[: len(plan.tiles) * hc]
                 size = oc.camera.size
-                out_plan = self.out_plans[i]
-                ws, hs = out_plan.size
-                if (ws, hs) != self.backend.colour_size:  # not resolved in OpenGL: shrink here
-                    for k, rect in enumerate(rects):
-                        _shrink_tile(atlas[k * hc : (k + 1) * hc], self._small[k * hs : (k + 1) * hs], rect,
-                                     self.backend.crop_align)  # fmt: skip
-                    atlas = self._small[: len(plan.tiles) * hs]
-                lum_body, coverage = body_luma(shrink(assemble(out_plan, atlas).la, size))
                 rays = self._out_rays[i]
                 rays_world = (T_wc[:3, :3].astype(np.float32) @ rays.reshape(3, -1)).reshape(rays.shape)
                 bg = sample_background(bg_luma, scene.background.yaw, rays_world)
-                lum = composite(lum_body, coverage, bg)
-                mask = (coverage >= 0.5) & self._out_valid[i]
+                if all(rect is None for rect in rects):  # no body in view: the background alone
+                    lum, mask = bg, np.zeros(size[::-1], bool)
+                else:
+                    lum_body, coverage = body_luma(shrink(assemble(self.out_plans[i], self._shrunk_atlas(rects)).la, size))
+                    lum = composite(lum_body, coverage, bg)
+                    mask = (coverage >= 0.5) & self._out_valid[i]
                 rng_out = None
                 if with_range:
                     if self._near[i] is None:
@@ -243,7 +251,7 @@ class FrameRenderer:
                     z = self.backend.linear_depth(self._z_atlas[: len(plan.tiles) * H])
                     rng_out = _shrink_range(camera_range(plan, self._near[i], z), size)
             with tm.stage("randomising"):
-                image = apply_sensor(lum, draw.sensor, self._radius2[i], self._out_valid[i],
+                image = apply_sensor(lum, draw.sensor, self._radius2[i], self._out_valid_f[i],
                                      noise_seeds[rc.label])  # fmt: skip
             with tm.stage("labels"):
                 surface = self.backend.linear_depth(window) * np.where(ok, factor, 0.0)
