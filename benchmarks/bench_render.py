@@ -11,17 +11,20 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   camera images/s (frames x cameras);
 * the breakdown of worker time by stage (summed over workers): posing,
   shading (uploading the vertex buffer and the lights), rasterising
-  (everything inside pyrender/OpenGL: drawing tiles with the per-vertex
+  (everything inside pyrender/OpenGL and the choice of what to draw: culling
+  parts and finding each tile's footprint, drawing tiles with the per-vertex
   lighting of the vertex shader, the supersampling resolve of the tiles where
   it runs in OpenGL - on GPUs, not on llvmpipe - reading pixels), remapping
-  (shrinking the tiles on the CPU, tiles -> exact fisheye, background), randomising (draws,
+  (shrinking the tiles' footprints on the CPU, tiles -> exact fisheye,
+  background), randomising (draws,
   materials, backgrounds, sensor model), labels, encoding (PNG), writing
   (messages, MCAP);
 * the share of everything but rasterising;
 * with ``--resolve-cost``, what bringing the tiles to the output scale costs per
   default quest2 frame: drawn, box-filtered 4x in OpenGL and read back (how the
-  renderer does it on a GPU), against drawn, read back at full size and shrunk
-  by OpenCV (how it does it on llvmpipe).
+  renderer does it on a GPU), against drawn, read back at full size (inside
+  the body's footprint, the rest zero-filled) and shrunk by OpenCV (how it
+  does it on llvmpipe).
 
 The load average before each run is printed: other processes on the machine
 take cores from the workers and lower the figures.
