@@ -12,6 +12,14 @@ pixel centres at integers, origin top-left.
   cover. Nothing is drawn outside it, so only the rectangle needs reading back
   and shrinking: on a CPU rasteriser most of a tile is empty, and reading and
   shrinking it cost as much as a tenth of the rasterising.
+* :func:`hull_view` - both, from a part's vertices instead of its sphere, for
+  parts whose sphere reaches the near plane (the head's holds the headset's
+  cameras, so by its sphere it would meet every tile); :func:`union` joins
+  rectangles.
+
+All tests are conservative: a part they reject draws no pixel, a rectangle
+holds every pixel drawn (``tests/test_culling.py`` checks this against whole
+tiles).
 """
 
 from __future__ import annotations
