@@ -277,6 +277,31 @@ def test_same_frame_renders_identical_bytes(body, frames):
         assert np.array_equal(cf.labels.visible, again[label].labels.visible)
 
 
+def test_gpu_path_renders_what_the_cpu_path_does(body, frames):
+    """With the supersampling resolve in OpenGL (what GPUs get: tiles shrunk before they
+    are read, read whole, no footprints) the frames match the CPU path's (footprints,
+    OpenCV's area average) to the 8-bit filtering of the resolve (1-2 grey levels on the
+    body's edges, 0.01-0.04 on average), with the same labels."""
+    _, posed, T_heads, rendered, plans = frames
+    fr = FrameRenderer(load_rig("quest2"), body, (320, 240), (160, 120), plans=plans, resolve_in_gl=True)
+    assert fr.backend.resolve == 2 and fr.backend.crop_align == 0
+    rz = DomainRandomizer(0)
+    try:
+        for t, cams in rendered[:3]:
+            draw = rz.draw("s", t)
+            scene = build_scene(posed, t, body_surface(body, draw.outfit), draw, rz, T_heads[t],
+                                fr.camera_poses(T_heads[t]))  # fmt: skip
+            gpu = fr.render(scene, posed.joints[t], body, draw, rz, "s", t)
+            for label, cf in cams.items():
+                diff = np.abs(cf.image.astype(int) - gpu[label].image.astype(int))
+                assert diff.max() <= 4 and diff.mean() < 0.1, (t, label, diff.max(), diff.mean())
+                assert (cf.mask != gpu[label].mask).mean() < 0.002
+                assert np.array_equal(cf.labels.in_frame, gpu[label].labels.in_frame)
+                assert (cf.labels.visible != gpu[label].labels.visible).sum() <= 1
+    finally:
+        fr.close()
+
+
 def _render_in_subprocess(platform: str, out) -> None:
     """``simxr-data render`` of 3 default frames in a fresh process on ``platform``."""
     env = dict(os.environ, PYOPENGL_PLATFORM=platform)

@@ -118,11 +118,14 @@ class FrameRenderer:
         timer: where stage times go.
         plans: the tile plans of the rig at ``render_size`` (see :func:`rig_tile_plans`),
             computed here if not given (a few seconds).
+        resolve_in_gl: where the tiles are shrunk to the output scale: in OpenGL (True),
+            by OpenCV (False), or as the backend picks for the renderer (None; see
+            :class:`~.backend.PyrenderBackend`).
     """
 
     def __init__(self, rig: Rig, body: RiggedBody, render_size: tuple[int, int],
                  output_size: tuple[int, int], timer: StageTimer | None = None,
-                 plans: list[TilePlan] | None = None):  # fmt: skip
+                 plans: list[TilePlan] | None = None, resolve_in_gl: bool | None = None):  # fmt: skip
         self.rig = rig
         self.rig_render = rig.rescaled(tuple(render_size))
         self.rig_out = rig.rescaled(tuple(output_size))
@@ -132,7 +135,7 @@ class FrameRenderer:
         W, H = self.plans[0].size
         ws, hs = self.out_plans[0].size
         self.backend = PyrenderBackend(body.faces, body.num_vertices, (W, H), mesh_parts(body),
-                                       resolve=_resolve_factor((W, H), (ws, hs)))  # fmt: skip
+                                       resolve=_resolve_factor((W, H), (ws, hs)), resolve_in_gl=resolve_in_gl)  # fmt: skip
         rows = max(len(p.tiles) for p in self.plans) * H
         self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 2), dtype=np.uint8)
         self._z_atlas = np.ones((rows, W), dtype=np.float32)
