@@ -81,14 +81,14 @@ class Fisheye624(CameraModel):
     def _undistort(self, xy: torch.Tensor, d: torch.Tensor) -> torch.Tensor:
         k, p, s = self._coefficients(d)
 
-        def step(xr: torch.Tensor) -> torch.Tensor:  # -J^-1 (D(xr) - xy), J inverted analytically
+        def step(xr: torch.Tensor, target: torch.Tensor) -> torch.Tensor:  # -J^-1 (D(xr) - xy), J inverted analytically
             value, j = _rad_tan_prism(xr, p, s)
-            rx, ry = (xy - value).unbind(-1)
+            rx, ry = (target - value).unbind(-1)
             a, b, c, e = j
             det = a * e - b * c
             return torch.stack((e * rx - b * ry, a * ry - c * rx), -1) / det.unsqueeze(-1)
 
-        return radial_undistort(newton_solve(step, xy), k)
+        return radial_undistort(newton_solve(step, xy, xy, point_dims=1), k)
 
 
 class Fisheye62(Fisheye624):

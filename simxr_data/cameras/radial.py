@@ -45,11 +45,11 @@ def radial_distort(points: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
 def theta_from_distorted(theta_d: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
     """Invert theta_d(theta) by Newton's method from theta = theta_d, theta kept in [0, pi]."""
 
-    def step(theta: torch.Tensor) -> torch.Tensor:
+    def step(theta: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
         value, deriv = odd_polynomial(theta, k)
-        return (theta_d - value) / deriv
+        return (target - value) / deriv
 
-    return newton_solve(step, theta_d, clamp=lambda t: t.clamp(0.0, math.pi))
+    return newton_solve(step, theta_d, theta_d, clamp=lambda t: t.clamp(0.0, math.pi))
 
 
 def radial_undistort(xr: torch.Tensor, k: torch.Tensor) -> torch.Tensor:
