@@ -19,7 +19,6 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 
 import numpy as np
-import roma
 import torch
 from scipy.spatial.transform import Rotation
 
@@ -201,6 +200,8 @@ class Skeleton:
         self, root_translation: torch.Tensor, local_quats: torch.Tensor
     ) -> tuple[torch.Tensor, torch.Tensor]:
         """Differentiable FK from local quaternions (x, y, z, w) [..., 24, 4]."""
+        import roma  # here, not at the top: importing roma pulls in torch._dynamo (seconds)
+
         return self.forward_kinematics_torch(
             root_translation, roma.unitquat_to_rotmat(roma.quat_normalize(local_quats))
         )

@@ -21,7 +21,6 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-import roma
 import torch
 
 from ..rotations import rotmat_to_quat, swing_rotation
@@ -68,6 +67,15 @@ class FitResult:
     def core_error(self) -> float:
         """Mean distance (m) over the corresponding (weight >= 0.5) joints."""
         return float(np.nanmean(self.residual[:, CORE]))
+
+
+def _roma():
+    """roma, imported on first use: importing it pulls in torch._dynamo (seconds on a
+    slow machine), which every command that imports this module but fits nothing
+    (the whole CLI) would pay."""
+    import roma
+
+    return roma
 
 
 def fit_bone_lengths(targets: np.ndarray, base: Skeleton) -> Skeleton:
@@ -155,7 +163,7 @@ class _Problem:
         return scale[SMPL_JOINT][:, None]
 
     def model_points(self, root, rot6d):
-        rotmat = roma.special_gramschmidt(rot6d.reshape(*rot6d.shape[:-1], 3, 2))
+        rotmat = _roma().special_gramschmidt(rot6d.reshape(*rot6d.shape[:-1], 3, 2))
         pos, glob = self.sk.forward_kinematics_torch(root, rotmat)
         pts = pos[:, self.smpl_joint] + (glob[:, self.smpl_joint] @ self.offset.unsqueeze(-1)).squeeze(-1)
         return pts, pos, rotmat
@@ -165,7 +173,7 @@ class _Problem:
         data = (self.w * ((pts - self.target) ** 2).sum(-1)).sum() / self.w.sum().clamp(min=1.0)
         acc = pos[2:] - 2 * pos[1:-1] + pos[:-2]
         smooth = (acc**2).sum(-1).mean() if len(pos) > 2 else pos.sum() * 0
-        rv = roma.rotmat_to_rotvec(rotmat)  # the parameters are local rotations
+        rv = _roma().rotmat_to_rotvec(rotmat)  # the parameters are local rotations
         hinge = 0.0
         for j, axis in self.hinges:
             along = rv[:, j] @ axis
@@ -230,5 +238,5 @@ def _fit_window(skeleton, targets, root0, local0, cfg):
 
     lbfgs.step(closure)
     with torch.no_grad():
-        rotmat = roma.special_gramschmidt(rot6d.reshape(*rot6d.shape[:-1], 3, 2))
+        rotmat = _roma().special_gramschmidt(rot6d.reshape(*rot6d.shape[:-1], 3, 2))
     return root.detach().numpy(), rotmat.numpy()
