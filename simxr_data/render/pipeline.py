@@ -198,6 +198,28 @@ class FrameRenderer:
             _shrink_tile(atlas[k * hc : (k + 1) * hc], self._small[k * hs : (k + 1) * hs], rect, self.backend.crop_align)
         return self._small[: len(rects) * hs]
 
+    def _draw_tiles(self, i: int, T_world_camera: np.ndarray, joint_pixels: tuple, with_range: bool
+                    ) -> tuple[list, np.ndarray]:  # fmt: skip
+        """Draw camera ``i``'s tiles into the atlas (and the depth atlas if ``with_range``).
+        Returns each tile's rectangle (:meth:`PyrenderBackend.render_into`) and the window
+        depth [24] at each joint's pixel (1 = nothing there; ``joint_pixels`` as
+        :meth:`_joint_pixels` gives them)."""
+        ok, kk, cols, rows = joint_pixels
+        plan, H, hc = self.plans[i], self.plans[i].size[1], self.backend.colour_size[1]
+        window = np.ones(len(ok), dtype=np.float32)
+        # where the tiles are shrunk by their rectangles alone, the rest need not be zeroed
+        whole = not _shrinks_rect_only(self.backend.crop_align, self.backend.colour_size, self.out_plans[i].size)
+        rects = []
+        for k, t in enumerate(plan.tiles):
+            z_view = self._z_atlas[k * H : (k + 1) * H] if with_range else None
+            rects.append(self.backend.render_into(_tile_pose(T_world_camera, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
+                                                  self._atlas[k * hc : (k + 1) * hc], z_view, whole))  # fmt: skip
+            sel = ok & (kk == k)
+            if sel.any():
+                window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not with_range
+                               else z_view[rows[sel], cols[sel]])  # fmt: skip
+        return rects, window
+
     def render(self, scene: FrameScene, joints: np.ndarray, body: RiggedBody, draw: Randomization,
                randomizer: DomainRandomizer, sequence_id: str, frame: int, with_range: bool = False,
                projections: dict[str, JointProjection] | None = None) -> dict[str, CameraFrame]:  # fmt: skip
@@ -222,20 +244,8 @@ class FrameRenderer:
                 proj = (projections[rc.label] if projections is not None
                         else project_joints(joints, T_wc, oc.camera, rc.camera))  # fmt: skip
                 ok, kk, cols, rows, factor = self._joint_pixels(i, proj)
-            window = np.ones(len(joints), dtype=np.float32)
-            hc = self.backend.colour_size[1]
-            rects = []
-            # where the tiles are shrunk by their rectangles alone, the rest need not be zeroed
-            whole = not _shrinks_rect_only(self.backend.crop_align, self.backend.colour_size, self.out_plans[i].size)
             with tm.stage("rasterising"):
-                for k, t in enumerate(plan.tiles):
-                    z_view = self._z_atlas[k * H : (k + 1) * H] if with_range else None
-                    rects.append(self.backend.render_into(_tile_pose(T_wc, t.R_camera_tile), (t.fx, t.fy, t.cx, t.cy),
-                                                          self._atlas[k * hc : (k + 1) * hc], z_view, whole))  # fmt: skip
-                    sel = ok & (kk == k)
-                    if sel.any():
-                        window[sel] = (self.backend.read_depth(cols[sel], rows[sel]) if not with_range
-                                       else z_view[rows[sel], cols[sel]])  # fmt: skip
+                rects, window = self._draw_tiles(i, T_wc, (ok, kk, cols, rows), with_range)
             with tm.stage("remapping"):
                 size = oc.camera.size
                 rays = self._out_rays[i]
