@@ -318,16 +318,12 @@ class PyrenderBackend:
         self._context = None
 
 
-def _read_rect(colour: np.ndarray, rect: Rect | None, zero_outside: bool) -> Rect | None:
+def _read_rect(colour: np.ndarray, rect: Rect, zero_outside: bool) -> Rect:
     """Read the bound framebuffer's two-channel colour inside ``rect`` (top-left origin) into
     ``colour`` [H, W, 2] (rows bottom-up), zeroing the rest if ``zero_outside``; returns
     the rectangle in ``colour``'s rows."""
     from OpenGL import GL
 
-    if rect is None:
-        if zero_outside:
-            colour.fill(0)
-        return None
     H, W = colour.shape[:2]
     x0, top, x1, bottom = rect
     y0, y1 = H - bottom, H - top  # OpenGL rows

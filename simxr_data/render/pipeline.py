@@ -139,6 +139,10 @@ class FrameRenderer:
         rows = max(len(p.tiles) for p in self.plans) * H
         self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 2), dtype=np.uint8)
         self._z_atlas = np.ones((rows, W), dtype=np.float32)
+        # whether tiles are shrunk here by their footprint rectangles alone (then the backend need
+        # not zero the rest of them); the shrink factor if so, else 0
+        align = self.backend.crop_align
+        self._rect_shrink = align if align > 1 and (ws * align, hs * align) == self.backend.colour_size else 0
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
         self._out_rays, self._out_valid, self._out_valid_f, self._radius2 = [], [], [], []
@@ -195,7 +199,7 @@ class FrameRenderer:
         if (ws, hs) == self.backend.colour_size:
             return atlas
         for k, rect in enumerate(rects):
-            _shrink_tile(atlas[k * hc : (k + 1) * hc], self._small[k * hs : (k + 1) * hs], rect, self.backend.crop_align)
+            _shrink_tile(atlas[k * hc : (k + 1) * hc], self._small[k * hs : (k + 1) * hs], rect, self._rect_shrink)
         return self._small[: len(rects) * hs]
 
     def _draw_tiles(self, i: int, T_world_camera: np.ndarray, joint_pixels: tuple, with_range: bool
@@ -207,8 +211,7 @@ class FrameRenderer:
         ok, kk, cols, rows = joint_pixels
         plan, H, hc = self.plans[i], self.plans[i].size[1], self.backend.colour_size[1]
         window = np.ones(len(ok), dtype=np.float32)
-        # where the tiles are shrunk by their rectangles alone, the rest need not be zeroed
-        whole = not _shrinks_rect_only(self.backend.crop_align, self.backend.colour_size, self.out_plans[i].size)
+        whole = not self._rect_shrink  # the rest of each tile is read too: zero it
         rects = []
         for k, t in enumerate(plan.tiles):
             z_view = self._z_atlas[k * H : (k + 1) * H] if with_range else None
@@ -283,25 +286,19 @@ def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:
     return f if f > 1 and not f & (f - 1) and (ws * f, hs * f) == (W, H) else 1
 
 
-def _shrinks_rect_only(align: int, tile: tuple[int, int], small: tuple[int, int]) -> bool:
-    """Whether :func:`_shrink_tile` shrinks tiles of size ``tile`` to ``small`` (width,
-    height) by their rectangle alone (aligned to ``align``, their integer ratio)."""
-    return align > 1 and (small[0] * align, small[1] * align) == tuple(tile)
-
-
-def _shrink_tile(tile: np.ndarray, small: np.ndarray, rect: tuple[int, int, int, int] | None, align: int) -> None:
+def _shrink_tile(tile: np.ndarray, small: np.ndarray, rect: tuple[int, int, int, int] | None, factor: int) -> None:
     """Area-average ``tile`` [H, W, 2] into ``small`` [h, w, 2]. ``tile`` holds the body only
-    inside ``rect`` (x0, y0, x1, y1; None: nowhere): where ``align`` is the integer ratio of
-    the two sizes (:func:`_shrinks_rect_only`) only the rectangle is read and shrunk,
-    which gives the same average (a block lies either inside it or where the tile is 0);
-    otherwise ``tile`` must be 0 outside the rectangle."""
+    inside ``rect`` (x0, y0, x1, y1; None: nowhere). With ``factor`` (the sizes' integer
+    ratio, the rectangle aligned to it) only the rectangle is read and shrunk, which gives
+    the same average (a block lies either inside it or where the tile is 0); with 0 the
+    whole tile is, and it must be 0 outside the rectangle."""
     if rect is None:
         small.fill(0)
-    elif _shrinks_rect_only(align, tile.shape[1::-1], small.shape[1::-1]):
+    elif factor:
         x0, y0, x1, y1 = rect
         small.fill(0)
-        small[y0 // align : y1 // align, x0 // align : x1 // align] = cv2.resize(
-            tile[y0:y1, x0:x1], ((x1 - x0) // align, (y1 - y0) // align), interpolation=cv2.INTER_AREA)
+        small[y0 // factor : y1 // factor, x0 // factor : x1 // factor] = cv2.resize(
+            tile[y0:y1, x0:x1], ((x1 - x0) // factor, (y1 - y0) // factor), interpolation=cv2.INTER_AREA)
     else:
         cv2.resize(tile, small.shape[1::-1], dst=small, interpolation=cv2.INTER_AREA)
 
