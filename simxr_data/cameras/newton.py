@@ -44,7 +44,7 @@ def newton_solve(
     tol = TOLERANCE.get(x0.dtype, 1e-6)
     event = x0.shape[x0.dim() - point_dims :]
     with torch.no_grad():
-        flat = x0.detach().reshape(-1, *event).clone()
+        flat = x0.detach().reshape(-1, *event)  # replaced by a new tensor in the first iteration
         values = [d.detach().reshape(flat.shape[0], *d.shape[x0.dim() - point_dims :]) for d in data]
         active: torch.Tensor | None = None  # indices still iterating (None: all)
         for _ in range(max_iterations):
