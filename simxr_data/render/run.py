@@ -98,11 +98,11 @@ _WORKER = None
 _QUEUE = None
 
 
-def _init_worker(plan: DatasetPlan, tile_plans, progress_queue) -> None:
+def _init_worker(plan: DatasetPlan, tile_plans, body, progress_queue) -> None:
     global _WORKER, _QUEUE
     from .worker import Worker
 
-    _WORKER, _QUEUE = Worker(plan, tile_plans), progress_queue
+    _WORKER, _QUEUE = Worker(plan, tile_plans, body), progress_queue
 
 
 def _run_shard(shard: ShardJob) -> tuple[ShardInfo, dict[str, float]]:
@@ -112,13 +112,13 @@ def _run_shard(shard: ShardJob) -> tuple[ShardInfo, dict[str, float]]:
     return info, {k: after[k] - before.get(k, 0.0) for k in after}
 
 
-def _render_in_process(plan, todo, tile_plans, bar, timer) -> dict[int, ShardInfo]:
+def _render_in_process(plan, todo, tile_plans, body, bar, timer) -> dict[int, ShardInfo]:
     import torch
 
     from .worker import Worker
 
     threads = torch.get_num_threads()
-    worker = Worker(plan, tile_plans)
+    worker = Worker(plan, tile_plans, body)
     try:
         out = {}
         for shard in todo:
@@ -142,12 +142,12 @@ def _single_threaded_blas():
             del os.environ["OPENBLAS_NUM_THREADS"]
 
 
-def _render_in_pool(plan, todo, tile_plans, bar, timer, workers) -> dict[int, ShardInfo]:
+def _render_in_pool(plan, todo, tile_plans, body, bar, timer, workers) -> dict[int, ShardInfo]:
     ctx = mp.get_context("spawn")
     progress = ctx.Queue()
     out = {}
     with _single_threaded_blas(), ProcessPoolExecutor(workers, mp_context=ctx, initializer=_init_worker,
-                                                      initargs=(plan, tile_plans, progress)) as pool:  # fmt: skip
+                                                      initargs=(plan, tile_plans, body, progress)) as pool:  # fmt: skip
         pending = {pool.submit(_run_shard, s): s for s in todo}
         while pending:
             finished, _ = wait(pending, timeout=0.25, return_when=FIRST_COMPLETED)
@@ -182,7 +182,9 @@ def render_dataset(cfg: RenderConfig) -> RenderReport:
     if todo:
         from ..body import load_body
 
-        load_body(cfg.body, None, cfg.body_model)  # builds the body model's cache once, before any worker
+        # made once here and sent to the workers (pickled, a few MB), which then need not import
+        # and build the body model themselves
+        body = load_body(cfg.body, None, cfg.body_model)
         tile_plans = rig_tile_plans(plan.rig, plan.render_size, plan.output_size)
         frames_todo = sum(s.frames for shard in todo for s in shard.sequences)
         with tqdm(total=plan.frames, initial=plan.frames - frames_todo, unit="frame", desc="rendering",
@@ -191,9 +193,9 @@ def render_dataset(cfg: RenderConfig) -> RenderReport:
             progress = _Progress(bar)
             workers = max(1, min(cfg.workers, len(todo)))
             if workers == 1:
-                done.update(_render_in_process(plan, todo, tile_plans, progress, timer))
+                done.update(_render_in_process(plan, todo, tile_plans, body, progress, timer))
             else:
-                done.update(_render_in_pool(plan, todo, tile_plans, progress, timer, workers))
+                done.update(_render_in_pool(plan, todo, tile_plans, body, progress, timer, workers))
             report.seconds = time.perf_counter() - t_render
             report.steady_fps = progress.steady_fps(workers)
         report.shards_written, report.frames_rendered = len(todo), frames_todo

@@ -48,13 +48,16 @@ def sequence_clip(seq: SequenceJob) -> MotionClip:
 class Worker:
     """Renders shards of one plan (construct once per process)."""
 
-    def __init__(self, plan: DatasetPlan, tile_plans: list[TilePlan] | None = None):
+    def __init__(self, plan: DatasetPlan, tile_plans: list[TilePlan] | None = None,
+                 default_body: RiggedBody | None = None):  # fmt: skip
+        """``tile_plans`` and ``default_body`` (the body at the default shape): as the parent
+        made them, else made here (seconds each: Anny's import and build, the Newton solves)."""
         torch.set_num_threads(1)
         cv2.setNumThreads(1)
         cfg = plan.config
         self.plan, self.out = plan, Path(cfg.out)
         self.timer = StageTimer()
-        self.default_body = load_body(cfg.body, None, cfg.body_model)
+        self.default_body = default_body or load_body(cfg.body, None, cfg.body_model)
         self.renderer = FrameRenderer(plan.rig, self.default_body, plan.render_size, plan.output_size,
                                       self.timer, tile_plans)  # fmt: skip
         self.randomizer = DomainRandomizer(cfg.seed, cfg.randomize, plan.background_files)
