@@ -145,8 +145,13 @@ def pattern_mix(g: Garment, p: np.ndarray) -> np.ndarray:
         return np.clip((_value_noise(p, g.scale, rng) - 0.5) * 2.5 + 0.5, 0.0, 1.0)
     if g.pattern == "prints":
         centres = p[rng.integers(len(p), size=min(60, len(p)))]
-        # squared distance to the nearest centre, |p|^2 - 2 p.c + |c|^2 as one matrix product
-        d2 = ((centres * centres).sum(1)[None] - 2.0 * (p @ centres.T)).min(axis=1) + (p * p).sum(1)
+        # squared distance to the nearest centre, |p|^2 - 2 p.c + |c|^2 through one matrix
+        # product, laid out [centre, point] so the minimum runs over rows (vectorised; over
+        # each point's 60 columns it costs twice as much), in place (exact: a - 2 b == -2 b + a)
+        d2 = centres @ p.T
+        d2 *= -2.0
+        d2 += (centres * centres).sum(1)[:, None]
+        d2 = d2.min(axis=0) + (p * p).sum(1)
         return np.clip((np.float32(g.scale**2) - d2) / np.float32(0.3 * g.scale**2), 0.0, 1.0)
     raise ValueError(f"unknown pattern {g.pattern!r}")
 
