@@ -19,7 +19,8 @@ It checks, and reports as JSON (``--out``) and on stdout:
 
 Exit status 1 if a check fails. The machine has no Anny (its wheel and its dependency warp
 are too large to carry), so the body is the pickled default :class:`RiggedBody` from the
-preparation, given to every worker process (:func:`init_worker`).
+preparation (:func:`use_pickled_body`); ``render_dataset`` sends the parent's body to its
+workers, so they never build one.
 """
 
 from __future__ import annotations
@@ -34,45 +35,22 @@ import tempfile
 import time
 from pathlib import Path
 
-BODY_ENV = "SIMXR_DEVICE_BODY"  # path of the pickled RiggedBody, read by every worker
 
-
-def reference_config(out: Path, workers: int = 1):
+def reference_config(out: Path):
     """The dataset both sides render: default quest2 settings, 2 sequences x 12 frames."""
     from simxr_data.render import RenderConfig
 
-    return RenderConfig(out=out, rig="quest2", sequences=2, frames_per_sequence=12, workers=workers,
+    return RenderConfig(out=out, rig="quest2", sequences=2, frames_per_sequence=12,
                         sequences_per_shard=1, progress=False)  # fmt: skip
 
 
-def use_pickled_body() -> None:
-    """Make ``load_body("anny")`` return the pickled body named by ``$SIMXR_DEVICE_BODY``."""
+def use_pickled_body(path: Path) -> None:
+    """Make ``load_body("anny")`` in this process return the body pickled at ``path``."""
     import simxr_data.body as body_module
 
-    with open(os.environ[BODY_ENV], "rb") as f:
+    with open(path, "rb") as f:
         body = pickle.load(f)
     body_module.anny_body = lambda shape=None: body  # load_body looks the name up at call time
-
-
-def init_worker(*args) -> None:
-    """Render workers' initializer: the pickled body, then the toolkit's own initializer
-    (in a spawned worker ``run._init_worker`` is still the toolkit's)."""
-    from simxr_data.render import run
-
-    use_pickled_body()
-    getattr(run, "_ORIGINAL_INIT_WORKER", run._init_worker)(*args)
-
-
-def install_body(path: Path) -> None:
-    """The pickled body here and in every spawned worker (they unpickle :func:`init_worker`
-    by name from this module, which run.sh puts on PYTHONPATH)."""
-    from simxr_data.render import run
-
-    os.environ[BODY_ENV] = str(path.resolve())
-    use_pickled_body()
-    if not hasattr(run, "_ORIGINAL_INIT_WORKER"):
-        run._ORIGINAL_INIT_WORKER = run._init_worker
-    run._init_worker = init_worker
 
 
 def gl_info() -> dict:
@@ -135,7 +113,7 @@ def main(argv: list[str] | None = None) -> int:
     from simxr_data.render.platform import configure_platform
 
     configure_platform()
-    install_body(args.prepared / "body.pkl")
+    use_pickled_body(args.prepared / "body.pkl")
     report: dict = {"python": sys.version.split()[0]}
     t0 = time.perf_counter()
     report["gl"] = gl = gl_info()

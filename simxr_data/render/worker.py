@@ -57,7 +57,9 @@ class Worker:
         cfg = plan.config
         self.plan, self.out = plan, Path(cfg.out)
         self.timer = StageTimer()
-        self.default_body = default_body or load_body(cfg.body, None, cfg.body_model)
+        if default_body is None:
+            default_body = load_body(cfg.body, None, cfg.body_model)
+        self.default_body = default_body
         self.renderer = FrameRenderer(plan.rig, self.default_body, plan.render_size, plan.output_size,
                                       self.timer, tile_plans)  # fmt: skip
         self.randomizer = DomainRandomizer(cfg.seed, cfg.randomize, plan.background_files)
