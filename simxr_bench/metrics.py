@@ -118,3 +118,17 @@ def aggregate(errors: list[SequenceErrors]) -> MetricSummary:
         parts = [getattr(e, name) for e in errors if getattr(e, name).size]
         values[name] = float(np.concatenate(parts).mean()) if parts else float("nan")
     return MetricSummary(len(errors), int(sum(e.frames for e in errors)), values)
+
+
+def per_joint_pa_mpjpe(pred: np.ndarray, gt: np.ndarray, joints: tuple[int, ...] = EVAL_JOINTS,
+                       drop_first: bool = True) -> np.ndarray:  # fmt: skip
+    """PA-MPJPE per frame and joint [T', J] (mm): the same alignment as
+    :func:`sequence_errors` (root subtracted, Procrustes over ``joints``), kept per joint
+    (the paper's Table 4 and A.1); the first frame dropped as there."""
+    pred = np.asarray(pred, dtype=np.float64)
+    gt = np.asarray(gt, dtype=np.float64)
+    j = list(joints)
+    p_root = pred[:, j] - pred[:, ROOT : ROOT + 1]
+    g_root = gt[:, j] - gt[:, ROOT : ROOT + 1]
+    err = np.linalg.norm(procrustes_align(p_root, g_root) - g_root, axis=-1) * 1000.0
+    return err[1:] if drop_first and pred.shape[0] > 1 else err

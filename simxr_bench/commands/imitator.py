@@ -45,6 +45,11 @@ def train_group() -> None:
     """Train imitators and methods."""
 
 
+from .simxr import train_simxr_command
+
+train_group.add_command(train_simxr_command)
+
+
 @train_group.command("imitator")
 @click.option("--library", required=True, type=click.Path(path_type=Path), help="Motion library to imitate.")
 @click.option("--split", type=click.Choice(SPLITS), default="train", show_default=True, help="Sequences to train on.")
@@ -83,6 +88,11 @@ def train_imitator_command(library, split, out, iterations, envs, workers, steps
 @click.group("eval")
 def eval_group() -> None:
     """Evaluate imitators and methods."""
+
+
+from .simxr import eval_simxr_command
+
+eval_group.add_command(eval_simxr_command)
 
 
 @eval_group.command("imitator")

@@ -6,6 +6,9 @@ its first frame, in ``workers`` processes, and returns an
 G-MPJPE, device-relative MPJPE, PA-MPJPE, acc and vel errors over all
 sequences and over the successful ones (SimXR rule), on the 11 evaluation
 joints and on all 24, and the mean residual force as a fraction of body weight.
+Failed sequences are scored two ways, both labelled: until they stop (the
+first rows), and PHC's way (every frame, the humanoid reset to the reference
+after each fall).
 """
 
 from __future__ import annotations
@@ -13,7 +16,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -21,13 +24,13 @@ from tqdm import tqdm
 
 from simxr_data.motion import MotionClip
 
-from ..metrics import aggregate
+from ..metrics import ALL_JOINTS, aggregate, sequence_errors
 from ..parallel import process_pool
 from ..sim.env import HumanoidEnv
 from ..sim.humanoid import humanoid_for
 from ..teachers.base import Imitator
-from ..teachers.tracking import GAIN_PRESETS, TrackingController, TrackingGains
-from .rollout import EpisodeResult, rollout
+from ..teachers.tracking import GAIN_PRESETS, TrackingGains
+from .rollout import EpisodeResult, rollout, rollout_reset_after_fall
 
 
 @dataclass(frozen=True)
@@ -44,16 +47,10 @@ class ImitatorSpec:
     gains: TrackingGains = field(default_factory=TrackingGains)
 
     def build(self, humanoid=None) -> Imitator:
-        humanoid = humanoid or humanoid_for()
-        if self.kind == "tracking":
-            return TrackingController(humanoid, self.residual_bound, self.gains)
-        if self.kind == "ppo":
-            from ..teachers.ppo.imitator import PPOImitator
+        from ..policies.registry import make_teacher
 
-            if not self.checkpoint:
-                raise ValueError("a ppo imitator needs a checkpoint")
-            return PPOImitator.load(self.checkpoint, humanoid)
-        raise ValueError(f"unknown imitator kind {self.kind!r}; choose tracking or ppo")
+        return make_teacher(self.kind, humanoid or humanoid_for(), residual_bound=self.residual_bound,
+                            gains=self.gains, checkpoint=self.checkpoint)  # fmt: skip
 
     def describe(self) -> str:
         if self.kind == "tracking":
@@ -115,11 +112,14 @@ class ImitationTable:
         return "\n".join(lines)
 
 
-def _row(label: str, results: list[EpisodeResult], all_joints: bool = False) -> TableRow:
+def _row(label: str, results: list[EpisodeResult], all_joints: bool = False, phc: bool = False) -> TableRow:
     if not results:
         nan = float("nan")
         return TableRow(label, 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan)
-    summary = aggregate([r.errors_all if all_joints else r.errors for r in results])
+    if phc:
+        summary = aggregate([r.errors_phc_all if all_joints else r.errors_phc for r in results])
+    else:
+        summary = aggregate([r.errors_all if all_joints else r.errors for r in results])
     steps = np.array([max(r.simulated - 1, 1) for r in results], dtype=np.float64)
 
     def stat(key: str) -> float:
@@ -133,9 +133,14 @@ def _row(label: str, results: list[EpisodeResult], all_joints: bool = False) -> 
 
 
 def build_table(results: list[EpisodeResult], imitator: str, source: str, seconds: float = 0.0) -> ImitationTable:
-    """Rows: all sequences, the successful ones (SimXR rule), and all sequences on 24 joints."""
+    """Rows: all sequences, the successful ones (SimXR rule), and all sequences on 24 joints,
+    failed sequences scored until they stop; then all sequences scored PHC's way (every
+    frame, reset to the reference after each fall) on 11 and 24 joints, where computed."""
     ok = [r for r in results if r.simxr_success]
     rows = [_row("all", results), _row("successful", ok), _row("all, 24 joints", results, all_joints=True)]
+    if results and all(r.errors_phc is not None for r in results):
+        rows += [_row("all, PHC scoring (reset after falls)", results, phc=True),
+                 _row("all, PHC scoring, 24 joints", results, all_joints=True, phc=True)]  # fmt: skip
     episodes = [
         {"name": r.name, "frames": r.frames, "simulated": r.simulated, "simxr_success": r.simxr_success,
          "phc_success": r.phc_success, "g_mpjpe": float(np.mean(r.errors.g_mpjpe)) if r.errors.frames else None,
@@ -162,7 +167,12 @@ def _run_one(item: tuple[str, MotionClip]) -> EpisodeResult:
     name, clip = item
     env: HumanoidEnv = _WORKER["env"]
     reference = env.reference_for(clip, name)
-    return rollout(env, _WORKER["imitator"], reference)[1]
+    result = rollout(env, _WORKER["imitator"], reference)[1]
+    if result.simxr_success:  # nothing fell: PHC's scoring is the same frames
+        return replace(result, errors_phc=result.errors, errors_phc_all=result.errors_all)
+    positions, _ = rollout_reset_after_fall(env, _WORKER["imitator"], reference)
+    return replace(result, errors_phc=sequence_errors(positions, reference.body_pos),
+                   errors_phc_all=sequence_errors(positions, reference.body_pos, ALL_JOINTS))  # fmt: skip
 
 
 def evaluate_imitator(

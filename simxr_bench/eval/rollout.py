@@ -1,4 +1,10 @@
-"""Roll one imitator through one reference motion and score it."""
+"""Roll one imitator through one reference motion and score it.
+
+:func:`rollout` stops when the evaluation rule stops the episode and scores the
+frames until then; :func:`rollout_reset_after_fall` scores a failed sequence
+the way PHC's evaluation does: after each fall (SimXR's rule) the humanoid is
+reset to the reference at that frame and goes on, so every frame counts.
+"""
 
 from __future__ import annotations
 
@@ -11,6 +17,8 @@ from ..metrics import ALL_JOINTS, SequenceErrors, sequence_errors
 from ..sim.env import HumanoidEnv
 from ..sim.reference import ReferenceMotion
 from ..sim.success import EVALUATION_TERMINATION, Termination
+
+FALL = Termination("simxr")
 from ..teachers.base import Imitator
 
 
@@ -25,6 +33,8 @@ class EpisodeResult:
     phc_success: bool
     errors: SequenceErrors  # on the 11 evaluation joints
     errors_all: SequenceErrors  # on all 24 joints
+    errors_phc: SequenceErrors | None = None  # every frame, reset after falls (11 joints)
+    errors_phc_all: SequenceErrors | None = None  # the same on 24 joints
     stats: dict[str, float] = field(default_factory=dict)  # imitator figures (residual use, ...)
     seconds: float = 0.0  # wall time of the rollout
 
@@ -66,3 +76,24 @@ def rollout(env: HumanoidEnv, imitator: Imitator, reference: ReferenceMotion,
         stats=imitator.stats(), seconds=seconds,
     )  # fmt: skip
     return sim, result
+
+
+def rollout_reset_after_fall(env: HumanoidEnv, imitator: Imitator, reference: ReferenceMotion) -> tuple[np.ndarray, int]:
+    """Simulated joints [T, 24, 3] of every frame, the humanoid reset to the reference
+    after each fall (module doc), and the number of resets."""
+    env.termination = FALL
+    state = env.reset(reference, 0)
+    imitator.reset()
+    positions = np.zeros((reference.num_frames, *state.body_pos.shape))
+    positions[0] = state.body_pos
+    resets = 0
+    while env.frame < reference.num_frames - 1:
+        action = imitator.act(state, reference.frame(env.frame + 1))
+        step = env.step(action.pd_targets, action.residual)
+        positions[step.frame] = step.state.body_pos
+        state = step.state
+        if step.terminated and step.frame < reference.num_frames - 1:
+            state = env.reset(reference, step.frame)
+            imitator.reset()
+            resets += 1
+    return positions, resets

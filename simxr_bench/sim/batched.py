@@ -18,6 +18,7 @@ import numpy as np
 
 from ..parallel import context
 from .env import HumanoidEnv
+from .humanoid import humanoid_for
 from .reference import ReferenceMotion
 from .state import SimState
 from .success import NO_TERMINATION, Termination
@@ -49,18 +50,31 @@ class BatchStep:
     ref: RefBatch  # reference at ``frame``
     ref_next: RefBatch  # reference at ``frame + 1`` (= ``ref`` where the clip ends)
     power: np.ndarray  # [N] W, actuators' mechanical power sum |tau q_dot| at the last substep
-    actions: np.ndarray | None = None  # [N, 69] teacher actions (step_teacher only)
+    actions: np.ndarray | None = None  # [N, 69] teacher actions (step_teacher, step_labelled)
+    weight: np.ndarray | None = None  # [N] N, body weight m g of each environment's humanoid
+    residuals: np.ndarray | None = None  # [N, 6] teacher residuals (step_labelled)
 
 
 class _Worker:
     """The environments of one process (also used in-process)."""
 
     def __init__(self, count: int, rig, termination: Termination, teacher):
+        self.rig, self.termination, self.teacher_spec = rig, termination, teacher
         self.envs = [HumanoidEnv(rig=rig, termination=termination) for _ in range(count)]
         self.refs: dict[str, ReferenceMotion] = {}
         self.done = np.ones(count, dtype=bool)
         self.terminated = np.zeros(count, dtype=bool)
         self.teachers = [teacher.build(self.envs[0].humanoid) for _ in range(count)] if teacher else None
+
+    def _fit(self, i: int, ref: ReferenceMotion) -> None:
+        """Environment ``i`` (and its teacher) rebuilt on ``ref``'s skeleton where it differs."""
+        env = self.envs[i]
+        if np.allclose(env.humanoid.skeleton.offsets, ref.skeleton.offsets, atol=1e-9):
+            return
+        humanoid = humanoid_for(ref.skeleton)
+        self.envs[i] = HumanoidEnv(humanoid, rig=self.rig, termination=self.termination)
+        if self.teachers:
+            self.teachers[i] = self.teacher_spec.build(humanoid)
 
     def set_clips(self, clips: dict) -> None:
         env = self.envs[0]
@@ -69,6 +83,7 @@ class _Worker:
 
     def reset(self, ids: list[int], names: list[str], frames: list[int]) -> None:
         for i, name, frame in zip(ids, names, frames):
+            self._fit(i, self.refs[name])
             self.envs[i].reset(self.refs[name], int(frame))
             self.done[i] = False
             self.terminated[i] = False
@@ -93,6 +108,29 @@ class _Worker:
             self.done[i], self.terminated[i] = res.done, res.terminated
         return actions
 
+    def step_labelled(self, actions: np.ndarray, residuals: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """The teachers label the current states (PD targets [n, 69], residuals [n, 6]),
+        then the environments step with ``actions``, not with the labels (DAgger)."""
+        labels, label_res = np.zeros((len(self.envs), 69)), np.zeros((len(self.envs), 6))
+        for i, env in enumerate(self.envs):
+            if self.done[i]:
+                continue
+            act = self.teachers[i].act(env.state, env.reference.frame(env.frame + 1))
+            labels[i] = act.pd_targets
+            if act.residual is not None:
+                label_res[i] = act.residual
+            res = env.step(actions[i], None if residuals is None else residuals[i])
+            self.done[i], self.terminated[i] = res.done, res.terminated
+        return labels, label_res
+
+    def set_termination(self, termination: Termination) -> None:
+        self.termination = termination
+        for env in self.envs:
+            env.termination = termination
+
+    def weights(self) -> np.ndarray:
+        return np.array([e.humanoid.weight for e in self.envs])
+
     def collect(self, light: bool) -> dict:
         out = {"done": self.done.copy(), "terminated": self.terminated.copy(),
                "frame": np.array([e.frame for e in self.envs])}  # fmt: skip
@@ -100,6 +138,7 @@ class _Worker:
             return out
         states = [e.state for e in self.envs]
         out["state"] = SimState.stack(states)
+        out["weight"] = self.weights()
         out["power"] = np.array([float(np.abs(e.data.actuator_force * e.data.qvel[6:]).sum()) for e in self.envs])
         for key, offset in (("ref", 0), ("ref_next", 1)):
             frames = [e.reference.frame(min(e.frame + offset, e.reference.num_frames - 1)) for e in self.envs]
@@ -167,7 +206,8 @@ class BatchedEnv:
             out.append(result)
         return out
 
-    def _gather(self, light: bool, actions: np.ndarray | None = None) -> BatchStep | dict:
+    def _gather(self, light: bool, actions: np.ndarray | None = None,
+                residuals: np.ndarray | None = None) -> BatchStep | dict:  # fmt: skip
         parts = self._call("collect", [(light,)] * max(len(self._conns), 1))
         flat = {k: np.concatenate([p[k] for p in parts]) for k in ("done", "terminated", "frame")}
         if light:
@@ -177,8 +217,9 @@ class BatchedEnv:
         refs = {k: RefBatch(**{f: np.concatenate([p[k][f] for p in parts]) for f in _REF_FIELDS})
                 for k in ("ref", "ref_next")}  # fmt: skip
         power = np.concatenate([p["power"] for p in parts])
+        weight = np.concatenate([p["weight"] for p in parts])
         return BatchStep(state, flat["frame"], flat["done"], flat["terminated"], refs["ref"], refs["ref_next"], power,
-                         actions)  # fmt: skip
+                         actions, weight, residuals)  # fmt: skip
 
     # ------------------------------------------------------------ API
     def set_clips(self, clips: dict) -> None:
@@ -208,6 +249,23 @@ class BatchedEnv:
         """Each environment's teacher acts and its environment steps (module doc)."""
         acts = np.concatenate(self._call("step_teacher", [()] * max(len(self._conns), 1)))
         return self._gather(light, acts) if not light else {**self._gather(True), "actions": acts}
+
+    def set_termination(self, termination: Termination) -> None:
+        """The rule that ends episodes from now on, in every environment."""
+        self._call("set_termination", [(termination,)] * max(len(self._conns), 1))
+
+    def step_labelled(self, actions: np.ndarray, residuals: np.ndarray | None = None) -> BatchStep:
+        """Each environment's teacher labels its current state, then every running
+        environment steps with ``actions`` [N, 69] (and ``residuals`` [N, 6]); the labels
+        come back in ``BatchStep.actions`` / ``.residuals`` (zeros where done)."""
+        actions = np.asarray(actions, dtype=np.float64)
+        if actions.shape != (self.num_envs, 69):
+            raise ValueError(f"actions must be [{self.num_envs}, 69], got {actions.shape}")
+        args = [(actions[sl], None if residuals is None else np.asarray(residuals)[sl]) for sl in self._slices]
+        parts = self._call("step_labelled", args)
+        labels = np.concatenate([p[0] for p in parts])
+        label_res = np.concatenate([p[1] for p in parts])
+        return self._gather(False, labels, label_res)
 
     def close(self) -> None:
         for conn in self._conns:

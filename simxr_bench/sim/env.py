@@ -74,13 +74,19 @@ class HumanoidEnv:
         return ReferenceMotion.from_clip(clip, name, self.T_head_headset, self.humanoid, level)
 
     def reset(self, reference: ReferenceMotion, frame: int = 0) -> SimState:
-        """Start at ``frame`` of ``reference`` with its joint positions and velocities."""
+        """Start at ``frame`` of ``reference`` with its joint positions and velocities
+        (the headset mount becomes the reference's own, where it has one)."""
         if reference.num_frames < 2:
             raise ValueError(f"reference {reference.name!r} has fewer than two frames")
         if not 0 <= frame < reference.num_frames - 1:
             raise ValueError(f"reset frame {frame} outside 0..{reference.num_frames - 2} of {reference.name!r}")
         if reference.headset is None:
             raise ValueError(f"reference {reference.name!r} has no headset poses: build it with env.reference_for")
+        if reference.skeleton is not self.humanoid.skeleton and not np.allclose(
+                reference.skeleton.offsets, self.humanoid.skeleton.offsets, atol=1e-9):  # fmt: skip
+            raise ValueError(f"reference {reference.name!r} has another skeleton than this environment's humanoid")
+        if reference.T_head_headset is not None:
+            self.T_head_headset = reference.T_head_headset
         self.reference = reference
         self.frame = frame
         mujoco.mj_resetData(self.model, self.data)

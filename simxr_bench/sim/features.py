@@ -17,7 +17,11 @@ rotation matrix, Zhou et al.). Arrays may carry leading batch dimensions.
   reference rotation (6).
 * :func:`headset_feature` (9): rotation difference R_headset R_sim^T (6D) and
   position difference headset - simulated headset (3), the simulated
-  headset being the simulated Head through the rig mount.
+  headset being the simulated Head through the rig mount (the paper's form).
+* :func:`headset_tracking_feature` (24): PHC's per-body goal restricted to the
+  headset, as SimXR's code feeds its student: position difference (3),
+  rotation difference (6D), linear (3) and angular (3) velocity differences,
+  the measured headset relative to the simulated root (3) and its rotation (6D).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from simxr_data.skeleton import NUM_JOINTS
 PROPRIO_DIM = 1 + 3 * (NUM_JOINTS - 1) + 6 * NUM_JOINTS + 3 * NUM_JOINTS + 3 * NUM_JOINTS  # 358
 GOAL_DIM = 24 * NUM_JOINTS  # 576
 HEADSET_DIM = 9
+HEADSET_TRACKING_DIM = 24
 OBS_DIM = PROPRIO_DIM + GOAL_DIM  # 934
 
 
@@ -111,6 +116,33 @@ def headset_feature(sim_root_rot: np.ndarray, sim_headset: np.ndarray, headset: 
     rot = rot6d(H @ diff @ Ht)
     pos = np.einsum("...ij,...j->...i", H, headset[..., :3, 3] - sim_headset[..., :3, 3])
     return np.concatenate([rot, pos], axis=-1)
+
+
+def headset_tracking_feature(sim_root_pos: np.ndarray, sim_root_rot: np.ndarray, sim_headset: np.ndarray,
+                             sim_headset_velocity: np.ndarray, headset: np.ndarray,
+                             headset_velocity: np.ndarray) -> np.ndarray:  # fmt: skip
+    """SimXR's code form of the headset feature [..., 24] (module doc).
+
+    ``sim_root_pos`` [..., 3] and ``sim_root_rot`` [..., 3, 3]: the simulated Pelvis;
+    ``sim_headset`` / ``headset`` [..., 4, 4]: simulated and measured T_world_headset;
+    ``*_velocity`` [..., 6]: linear (m/s) then angular (rad/s) velocity, world axes."""
+    H = heading_inverse(sim_root_rot)
+    Ht = np.swapaxes(H, -1, -2)
+    R, R_sim = headset[..., :3, :3], sim_headset[..., :3, :3]
+    p, p_sim = headset[..., :3, 3], sim_headset[..., :3, 3]
+
+    def local(v: np.ndarray) -> np.ndarray:
+        return np.einsum("...ij,...j->...i", H, v)
+
+    parts = [
+        local(p - p_sim),
+        rot6d(H @ (R @ np.swapaxes(R_sim, -1, -2)) @ Ht),
+        local(headset_velocity[..., :3] - sim_headset_velocity[..., :3]),
+        local(headset_velocity[..., 3:] - sim_headset_velocity[..., 3:]),
+        local(p - sim_root_pos),
+        rot6d(H @ R),
+    ]
+    return np.concatenate(parts, axis=-1)
 
 
 def imitation_observation(state, ref) -> np.ndarray:

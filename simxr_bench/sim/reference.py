@@ -83,6 +83,7 @@ class ReferenceMotion:
     body_linvel: np.ndarray
     body_angvel: np.ndarray
     headset: np.ndarray | None = None
+    T_head_headset: np.ndarray | None = None  # [4, 4] the mount the headset poses were made with
 
     @property
     def num_frames(self) -> int:
@@ -150,6 +151,7 @@ class ReferenceMotion:
         return cls(
             name=name, fps=float(fps), skeleton=skeleton, qpos=qpos, qvel=qvel, qacc=qacc, plan_qpos=plan_qpos,
             body_pos=pos, body_rot=rot, body_linvel=linvel, body_angvel=angvel, headset=headset,
+            T_head_headset=None if T_head_headset is None else np.asarray(T_head_headset, dtype=np.float64),
         )  # fmt: skip
 
     @classmethod

@@ -15,7 +15,6 @@ than 0.25 m from its reference (:data:`TRAINING_TERMINATION`).
 from __future__ import annotations
 
 import math
-
 from dataclasses import dataclass
 
 import numpy as np
@@ -41,18 +40,21 @@ class Termination:
     failure of that success rule), "both" (stop once both rules have failed:
     evaluation, so each rule is judged on the whole episode), "body" (stop when
     any body of :data:`TERMINATION_BODIES` is more than ``body_distance`` from
-    its reference: training).
+    its reference: training), "head" (stop when the simulated headset is more than
+    ``head_distance`` from the reference headset: SimXR's training rule).
     """
 
     rule: str = "none"
     body_distance: float = 0.25  # m, for rule "body"
+    head_distance: float = 0.25  # m, for rule "head"
 
     def __post_init__(self) -> None:
-        if self.rule not in ("none", "simxr", "phc", "both", "body"):
+        if self.rule not in ("none", "simxr", "phc", "both", "body", "head"):
             raise ValueError(f"unknown termination rule {self.rule!r}")
 
 
 TRAINING_TERMINATION = Termination("body", 0.25)
+HEAD_TRAINING_TERMINATION = Termination("head", head_distance=0.25)
 NO_TERMINATION = Termination("none")
 EVALUATION_TERMINATION = Termination("both")
 
@@ -123,4 +125,6 @@ def should_stop(termination: Termination, check: StepCheck, tracker: SuccessTrac
         return not check.phc_ok
     if termination.rule == "body":
         return check.max_body_distance > termination.body_distance
+    if termination.rule == "head":
+        return check.head_distance > termination.head_distance
     return False

@@ -15,7 +15,6 @@ Checkpoint (``torch.save`` of a dict, format :data:`CHECKPOINT_VERSION`)::
 
 from __future__ import annotations
 
-import itertools
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from torch import nn
 
 from simxr_data.errors import InputError
 
+from ...layers import RunningNorm, mlp
 from ...sim.features import OBS_DIM
 from ...sim.hinges import NUM_HINGES
 
@@ -45,43 +45,13 @@ class PolicyConfig:
             raise ValueError(f"action_mode must be 'reference' or 'absolute', got {self.action_mode!r}")
 
 
-def _mlp(sizes: list[int]) -> nn.Sequential:
-    layers: list[nn.Module] = []
-    for a, b in itertools.pairwise(sizes[:-1]):
-        layers += [nn.Linear(a, b), nn.SiLU()]
-    layers.append(nn.Linear(sizes[-2], sizes[-1]))
-    return nn.Sequential(*layers)
-
-
-class RunningNorm(nn.Module):
-    """Running mean and variance of observations (float64 statistics)."""
-
-    def __init__(self, dim: int):
-        super().__init__()
-        self.register_buffer("mean", torch.zeros(dim, dtype=torch.float64))
-        self.register_buffer("var", torch.ones(dim, dtype=torch.float64))
-        self.register_buffer("count", torch.tensor(1e-4, dtype=torch.float64))
-
-    def update(self, x: torch.Tensor) -> None:
-        x = x.to(torch.float64)
-        b_mean, b_var, n = x.mean(0), x.var(0, unbiased=False), x.shape[0]
-        delta = b_mean - self.mean
-        total = self.count + n
-        self.mean += delta * n / total
-        self.var = (self.var * self.count + b_var * n + delta**2 * self.count * n / total) / total
-        self.count = total
-
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        return ((x - self.mean.float()) / torch.sqrt(self.var.float() + 1e-8)).clamp(-5.0, 5.0)
-
-
 class ActorCritic(nn.Module):
     def __init__(self, config: PolicyConfig = PolicyConfig()):
         super().__init__()
         self.config = config
         self.norm = RunningNorm(config.obs_dim)
-        self.actor = _mlp([config.obs_dim, *config.hidden, config.act_dim])
-        self.critic = _mlp([config.obs_dim, *config.hidden, 1])
+        self.actor = mlp([config.obs_dim, *config.hidden, config.act_dim])
+        self.critic = mlp([config.obs_dim, *config.hidden, 1])
         self.log_std = nn.Parameter(torch.full((config.act_dim,), config.init_log_std))
         with torch.no_grad():  # start near the reference: small initial actions
             self.actor[-1].weight.mul_(0.01)

@@ -1,0 +1,171 @@
+"""The evaluation table of a method on a rendered dataset (the paper's Tables 2, 4, A.1).
+
+``evaluate_method(stream, policy, sequences)`` runs every sequence from its
+first frame (:func:`~.policy_rollout.run_policy`, SimXR's success rule: the
+simulated headset within 0.5 m of the recorded one throughout) and scores the
+simulated joints against the shard's ground truth:
+
+* **rows**: Succ, G-MPJPE, device-relative MPJPE, PA-MPJPE, acc, vel
+  (:mod:`simxr_bench.metrics`), on SimXR's 11 joints and on all 24, over all
+  sequences and over the successful ones. A failed sequence is scored two
+  ways, both labelled: ``until fall`` (its frames up to the fall, as the
+  imitation table does) and ``PHC`` (every frame, the humanoid reset to the
+  reference after each fall, as PHC's evaluation does);
+* **per joint**: PA-MPJPE of each of the 11 joints (Table 4);
+* **in frame / visible** (Table A.1): per joint, the share of frames in which
+  it is in frame (projects into at least one camera: the paper's
+  approximation) and visible (in frame and not occluded, this project's true
+  visibility), and PA-MPJPE over the frames where it is / is not;
+* **speed**: control steps per second, network and simulation together.
+
+Per-joint and in-frame figures use the ``until fall`` frames.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+from tqdm import tqdm
+
+from simxr_data.atomic import atomic_write_bytes
+from simxr_data.skeleton import EVAL_JOINTS, JOINT_NAMES
+
+from ..metrics import ALL_JOINTS, aggregate, per_joint_pa_mpjpe, sequence_errors
+from ..policies.base import Policy
+from ..sensors import SensorStream
+from ..sim.batched import BatchedEnv
+from .policy_rollout import PolicyEpisode, run_policy
+
+EVAL_FORMAT = "simxr-eval"
+EVAL_VERSION = 1
+
+
+@dataclass(frozen=True)
+class MethodRow:
+    """One line of the table (mm, mm/frame, mm/frame^2; succ a fraction)."""
+
+    label: str
+    scoring: str  # "until fall" | "PHC"
+    joints: int  # 11 | 24
+    sequences: int
+    frames: int
+    succ: float
+    g_mpjpe: float
+    mpjpe: float
+    pa_mpjpe: float
+    acc: float
+    vel: float
+
+
+@dataclass
+class MethodTable:
+    """A method's evaluation (module doc); ``to_dict`` is the saved file's content."""
+
+    method: str
+    source: dict  # checkpoint, dataset identity, split
+    rows: list[MethodRow]
+    per_joint: dict[str, float]
+    in_frame: list[dict]
+    speed: dict[str, float]
+    episodes: list[dict] = field(default_factory=list)
+    model: dict = field(default_factory=dict)  # size, physics, config
+
+    def to_dict(self) -> dict:
+        return {"format": EVAL_FORMAT, "version": EVAL_VERSION, "method": self.method, "source": self.source,
+                "model": self.model, "rows": [asdict(r) for r in self.rows], "per_joint_pa_mpjpe": self.per_joint,
+                "in_frame": self.in_frame, "speed": self.speed, "episodes": self.episodes}  # fmt: skip
+
+    def save(self, path: str | Path) -> None:
+        atomic_write_bytes(Path(path), json.dumps(self.to_dict(), indent=1).encode())
+
+    def to_markdown(self) -> str:
+        src = self.source
+        lines = [f"{self.method} on {src.get('dataset', {}).get('root', '?')} ({src.get('split')})", "",
+                 "| set | scoring | joints | seq | frames | Succ | G-MPJPE | MPJPE | PA-MPJPE | acc | vel |",
+                 "|" + "---|" * 11]  # fmt: skip
+        for r in self.rows:
+            lines.append(f"| {r.label} | {r.scoring} | {r.joints} | {r.sequences} | {r.frames} | {100 * r.succ:.1f} % "
+                         f"| {r.g_mpjpe:.1f} | {r.mpjpe:.1f} | {r.pa_mpjpe:.1f} | {r.acc:.2f} | {r.vel:.2f} |")  # fmt: skip
+        lines += ["", "PA-MPJPE per joint (mm): " + ", ".join(f"{k} {v:.1f}" for k, v in self.per_joint.items()), "",
+                  "| joint | in frame | PA in / out | visible | PA visible / occluded |", "|---|---|---|---|---|"]  # fmt: skip
+        for r in self.in_frame:
+            lines.append(f"| {r['joint']} | {100 * r['in_frame']:.1f} % | {_f(r['pa_in_frame'])} / "
+                         f"{_f(r['pa_out_of_frame'])} | {100 * r['visible']:.1f} % | {_f(r['pa_visible'])} / "
+                         f"{_f(r['pa_occluded'])} |")  # fmt: skip
+        sp = self.speed
+        lines += ["", (f"speed: {sp['steps_per_second']:.1f} control steps/s over {sp['envs']} environments "
+                      f"(network {100 * sp['policy_share']:.0f} % of the time)")]  # fmt: skip
+        return "\n".join(lines)
+
+
+def _f(v: float) -> str:
+    return "-" if v is None or not np.isfinite(v) else f"{v:.1f}"
+
+
+def _row(label: str, scoring: str, joints: tuple[int, ...], eps: list[PolicyEpisode], gt: dict[str, np.ndarray]) -> MethodRow:
+    if not eps:
+        nan = float("nan")
+        return MethodRow(label, scoring, len(joints), 0, 0, nan, nan, nan, nan, nan, nan)
+    errors = []
+    for e in eps:
+        pos = e.until_fall() if scoring == "until fall" else e.positions
+        errors.append(sequence_errors(pos, gt[e.name][: pos.shape[0]], joints))
+    s = aggregate(errors)
+    return MethodRow(label, scoring, len(joints), len(eps), s.frames, float(np.mean([e.success for e in eps])),
+                     s["g_mpjpe"], s["mpjpe"], s["pa_mpjpe"], s["acc"], s["vel"])  # fmt: skip
+
+
+def score_episodes(episodes: list[PolicyEpisode], stream: SensorStream) -> tuple[list[MethodRow], dict, list[dict]]:
+    """Rows, per-joint PA-MPJPE and the in-frame analysis of ``episodes`` (module doc)."""
+    gt = {e.name: stream.sensors(e.name).joints for e in episodes}
+    ok = [e for e in episodes if e.success]
+    rows = [
+        _row("all", "until fall", EVAL_JOINTS, episodes, gt),
+        _row("all", "PHC", EVAL_JOINTS, episodes, gt),
+        _row("successful", "until fall", EVAL_JOINTS, ok, gt),
+        _row("all", "until fall", ALL_JOINTS, episodes, gt),
+        _row("all", "PHC", ALL_JOINTS, episodes, gt),
+    ]
+    pa, in_frame, visible = [], [], []
+    for e in episodes:
+        pos = e.until_fall()
+        if pos.shape[0] < 2:
+            continue
+        pa.append(per_joint_pa_mpjpe(pos, gt[e.name][: pos.shape[0]]))
+        sens = stream.sensors(e.name)
+        in_frame.append(sens.in_frame[1 : pos.shape[0]].any(axis=1)[:, list(EVAL_JOINTS)])
+        visible.append(sens.visible[1 : pos.shape[0]].any(axis=1)[:, list(EVAL_JOINTS)])
+    names = [JOINT_NAMES[j] for j in EVAL_JOINTS]
+    if not pa:
+        return rows, {n: float("nan") for n in names}, []
+    pa_all, inf, vis = np.concatenate(pa), np.concatenate(in_frame), np.concatenate(visible)
+
+    def mean(values: np.ndarray) -> float | None:
+        return float(values.mean()) if values.size else None
+
+    per_joint = {n: float(pa_all[:, k].mean()) for k, n in enumerate(names)}
+    analysis = [
+        {"joint": n, "in_frame": float(inf[:, k].mean()), "visible": float(vis[:, k].mean()),
+         "pa_in_frame": mean(pa_all[inf[:, k], k]), "pa_out_of_frame": mean(pa_all[~inf[:, k], k]),
+         "pa_visible": mean(pa_all[vis[:, k], k]), "pa_occluded": mean(pa_all[~vis[:, k], k])}
+        for k, n in enumerate(names)
+    ]  # fmt: skip
+    return rows, per_joint, analysis
+
+
+def evaluate_method(stream: SensorStream, policy: Policy, sequences: list[str], envs: int = 8, workers: int = 2,
+                    progress: bool = True) -> MethodTable:  # fmt: skip
+    """Run and score ``sequences`` (module doc); ``source`` and ``model`` are left for the caller."""
+    bar = tqdm(total=len(sequences), desc="evaluating", unit="seq", disable=not progress)
+    with BatchedEnv(min(envs, len(sequences)), workers, rig=None) as env:
+        episodes, timing = run_policy(env, stream, policy, sequences, continue_after_fall=True, progress=bar.update)
+    bar.close()
+    rows, per_joint, analysis = score_episodes(episodes, stream)
+    eps = [{"name": e.name, "frames": e.frames, "success": e.success, "fall_frame": e.fall_frame, "resets": e.resets}
+           for e in episodes]  # fmt: skip
+    speed = {"steps_per_second": timing.steps_per_second, "envs": timing.envs, "steps": timing.steps,
+             "seconds": timing.seconds, "policy_share": timing.policy_seconds / max(timing.seconds, 1e-9)}  # fmt: skip
+    return MethodTable(policy.name, {}, rows, per_joint, analysis, speed, eps)

@@ -1,0 +1,2 @@
+"""The methods (one folder each: configuration + model) and the registry of all
+controllers by name: :mod:`.registry`."""

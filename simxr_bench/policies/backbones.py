@@ -1,0 +1,128 @@
+"""Image encoders shared by the methods: one monochrome view in, a feature vector out.
+
+* :class:`ResNet18`: He et al.'s ResNet-18 (BasicBlock x [2, 2, 2, 2]) with a
+  one-channel 7x7 stride-2 first convolution and no classifier: 512 features
+  per view after global average pooling (SimXR's backbone). Parameter names and
+  shapes are torchvision's ``resnet18`` (conv1, bn1, layer1..4, downsample), so
+  its state dict loads either way; built here because torchvision's Linux
+  wheels on PyPI need a CUDA build of torch (its CPU build is not on PyPI).
+  ``norm="group"`` puts GroupNorm(32) where ResNet has BatchNorm (SimXR),
+  ``"batch"`` keeps BatchNorm (the paper's ablation). Random initialisation: the
+  one-channel first convolution replaces ImageNet's anyway (as in SimXR's
+  code), and no weights are downloaded.
+* :class:`SmallCNN`: a 5x5 stride-4 convolution then three strided 3x3 ones
+  (16-32-64-128 channels, GroupNorm(8)), 128 features per view, about 5 M
+  multiply-adds per 120x160 view (ResNet-18: about 0.6 G): a CPU-sized
+  stand-in, not the paper's.
+
+Inputs are [N, 1, h, w] float in [0, 1] (uint8 / 255); any size that survives
+the strides (120x160 gives a 4x5 map before ResNet's pooling).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+BACKBONES = ("resnet18", "small")
+NORMS = ("group", "batch")
+
+
+def norm_layer(kind: str, channels: int, groups: int = 32) -> nn.Module:
+    if kind == "group":
+        return nn.GroupNorm(min(groups, channels), channels)
+    if kind == "batch":
+        return nn.BatchNorm2d(channels)
+    raise ValueError(f"unknown norm {kind!r}; choose one of {NORMS}")
+
+
+class BasicBlock(nn.Module):
+    def __init__(self, cin: int, cout: int, stride: int, norm: str):
+        super().__init__()
+        self.conv1 = nn.Conv2d(cin, cout, 3, stride, 1, bias=False)
+        self.bn1 = norm_layer(norm, cout)
+        self.relu = nn.ReLU(inplace=True)
+        self.conv2 = nn.Conv2d(cout, cout, 3, 1, 1, bias=False)
+        self.bn2 = norm_layer(norm, cout)
+        self.downsample = None
+        if stride != 1 or cin != cout:
+            self.downsample = nn.Sequential(nn.Conv2d(cin, cout, 1, stride, bias=False), norm_layer(norm, cout))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        out = self.relu(self.bn1(self.conv1(x)))
+        out = self.bn2(self.conv2(out))
+        return self.relu(out + (x if self.downsample is None else self.downsample(x)))
+
+
+class ResNet18(nn.Module):
+    """ResNet-18 trunk, one input channel, 512 features out (module doc)."""
+
+    features = 512
+
+    def __init__(self, norm: str = "group"):
+        super().__init__()
+        self.conv1 = nn.Conv2d(1, 64, 7, 2, 3, bias=False)
+        self.bn1 = norm_layer(norm, 64)
+        self.relu = nn.ReLU(inplace=True)
+        self.maxpool = nn.MaxPool2d(3, 2, 1)
+        widths = (64, 128, 256, 512)
+        cin = 64
+        for i, w in enumerate(widths):
+            stride = 1 if i == 0 else 2
+            setattr(self, f"layer{i + 1}", nn.Sequential(BasicBlock(cin, w, stride, norm), BasicBlock(w, w, 1, norm)))
+            cin = w
+        self.avgpool = nn.AdaptiveAvgPool2d(1)
+        for m in self.modules():
+            if isinstance(m, nn.Conv2d):
+                nn.init.kaiming_normal_(m.weight, mode="fan_out", nonlinearity="relu")
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        x = self.maxpool(self.relu(self.bn1(self.conv1(x))))
+        x = self.layer4(self.layer3(self.layer2(self.layer1(x))))
+        return torch.flatten(self.avgpool(x), 1)
+
+
+class SmallCNN(nn.Module):
+    """Four strided convolutions, 128 features out (module doc)."""
+
+    features = 128
+
+    def __init__(self, norm: str = "group"):
+        super().__init__()
+        layers: list[nn.Module] = []
+        cin = 1
+        for cout, k, stride in ((16, 5, 4), (32, 3, 2), (64, 3, 2), (128, 3, 2)):
+            layers += [nn.Conv2d(cin, cout, k, stride, k // 2, bias=False), norm_layer(norm, cout, groups=8),
+                       nn.ReLU(inplace=True)]  # fmt: skip
+            cin = cout
+        self.body = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return self.body(x)
+
+
+def make_backbone(name: str, norm: str = "group") -> nn.Module:
+    """A backbone by name (:data:`BACKBONES`); its ``features`` attribute is its width."""
+    if name == "resnet18":
+        return ResNet18(norm)
+    if name == "small":
+        return SmallCNN(norm)
+    raise ValueError(f"unknown backbone {name!r}; choose one of {BACKBONES}")
+
+
+class SiameseEncoder(nn.Module):
+    """One backbone shared by every view; features concatenated in camera order."""
+
+    def __init__(self, backbone: nn.Module, views: int):
+        super().__init__()
+        self.backbone, self.views = backbone, views
+        self.features = backbone.features * views
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        """``images`` [B, V, h, w] uint8 (or float in [0, 1]) -> [B, V x features]."""
+        b, v, h, w = images.shape
+        if v != self.views:
+            raise ValueError(f"expected {self.views} views, got {v}")
+        x = images.reshape(b * v, 1, h, w)
+        x = x.float() / 255.0 if x.dtype == torch.uint8 else x.float()
+        return self.backbone(x).reshape(b, v * self.backbone.features)

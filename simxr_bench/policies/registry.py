@@ -1,0 +1,79 @@
+"""Every controller by name: the privileged teachers and the methods.
+
+Teachers (:class:`~simxr_bench.teachers.base.Imitator`, they read the
+reference): ``tracking`` (inverse dynamics with a bounded residual force, no
+training) and ``ppo`` (a checkpoint of ``simxr-bench train imitator``).
+Methods (:class:`~simxr_bench.policies.base.Policy`, they read only the
+headset): ``simxr`` (planned: ``kinpoly_v``, ``unrealego``). A method's folder
+under ``simxr_bench/policies/<name>/`` holds its configuration dataclass, its
+model and its policy; :func:`load_policy` rebuilds a trained one from its
+checkpoint.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+from ..checkpoint import TrainingCheckpoint, load_checkpoint
+
+
+@dataclass(frozen=True)
+class Entry:
+    name: str
+    kind: str  # "teacher" | "method"
+    summary: str
+    build: Callable  # teacher: (humanoid, **options) -> Imitator; method: (checkpoint) -> Policy
+
+
+def _tracking(humanoid=None, residual_bound: float = 0.1, gains=None, checkpoint=None):
+    from ..teachers.tracking import TrackingController, TrackingGains
+
+    return TrackingController(humanoid, residual_bound, gains or TrackingGains())
+
+
+def _ppo(humanoid=None, checkpoint: str | None = None, **_):
+    from ..teachers.ppo.imitator import PPOImitator
+
+    if not checkpoint:
+        raise ValueError("the ppo teacher needs a checkpoint (simxr-bench train imitator)")
+    return PPOImitator.load(checkpoint, humanoid)
+
+
+def _simxr(ckpt: TrainingCheckpoint):
+    from .simxr.config import SimXRConfig
+    from .simxr.model import SimXRNet
+    from .simxr.policy import SimXRPolicy
+
+    model = SimXRNet(SimXRConfig.from_dict(ckpt.config))
+    model.load_state_dict(ckpt.model)
+    return SimXRPolicy(model)
+
+
+REGISTRY: dict[str, Entry] = {
+    e.name: e
+    for e in (
+        Entry("tracking", "teacher", "inverse-dynamics tracking with a bounded residual force (no training)", _tracking),
+        Entry("ppo", "teacher", "PPO imitator on PHC's observation (simxr-bench train imitator)", _ppo),
+        Entry("simxr", "method", "SimXR: images + headset -> PD targets, distilled from a teacher by DAgger", _simxr),
+    )
+}
+
+
+def entry(name: str, kind: str | None = None) -> Entry:
+    if name not in REGISTRY or (kind and REGISTRY[name].kind != kind):
+        names = sorted(n for n, e in REGISTRY.items() if kind is None or e.kind == kind)
+        raise ValueError(f"unknown {kind or 'controller'} {name!r}; choose one of {names}")
+    return REGISTRY[name]
+
+
+def make_teacher(name: str, humanoid=None, **options):
+    """A teacher imitator by name (``options``: residual_bound, gains, checkpoint)."""
+    return entry(name, "teacher").build(humanoid, **options)
+
+
+def load_policy(path: str | Path, method: str | None = None):
+    """(policy, checkpoint) of a trained method's checkpoint file or run folder."""
+    ckpt = load_checkpoint(path, method)
+    return entry(ckpt.method, "method").build(ckpt), ckpt

@@ -1,0 +1,83 @@
+"""SimXR's student network (paper §3.3; ZhengyiLuo/SimXR's ``amp_resnet`` builder).
+
+Per control step::
+
+    images [B, V, h, w] uint8 --/255--> shared backbone per view --> [B, V x F]  (zeros without vision)
+    proprioception [B, 358]  --running norm-->  ┐
+    headset feature [B, 24|9] --running norm--> ┼ concat --> MLP (SiLU) [--> GRU] --> action [B, 69 (+6)]
+    image latent [B, V x F] ────────────────────┘
+
+The image latent is not normalised (SimXR leaves images out of its running
+mean). The last layer starts near zero, so an untrained student holds the
+current pose (:mod:`simxr_bench.policies.action_space`).
+"""
+
+from __future__ import annotations
+
+import torch
+from torch import nn
+
+from ...layers import RunningNorm, mlp
+from ...sim.features import PROPRIO_DIM
+from ..action_space import action_dim
+from ..backbones import ResNet18, SiameseEncoder, SmallCNN, make_backbone
+from .config import SimXRConfig
+
+_FEATURES = {"resnet18": ResNet18.features, "small": SmallCNN.features}
+
+
+class SimXRNet(nn.Module):
+    """The student (module doc). ``forward`` takes one step; with ``config.gru`` it also
+    takes and returns the GRU's hidden state [B, gru_hidden]."""
+
+    def __init__(self, config: SimXRConfig):
+        super().__init__()
+        self.config = config
+        self.proprio_norm = RunningNorm(PROPRIO_DIM)
+        self.headset_norm = RunningNorm(config.headset_dim) if config.headset else None
+        self.latent_dim = config.views * _FEATURES[config.backbone]
+        self.encoder = SiameseEncoder(make_backbone(config.backbone, config.norm), config.views) if config.vision else None
+        width = PROPRIO_DIM + config.headset_dim + self.latent_dim
+        out = action_dim(config.residual)
+        if config.gru:
+            self.trunk = nn.Sequential(mlp([width, *config.mlp]), nn.SiLU())
+            self.gru = nn.GRUCell(config.mlp[-1], config.gru_hidden)
+            self.head = nn.Linear(config.gru_hidden, out)
+        else:
+            self.trunk = mlp([width, *config.mlp, out])
+            self.gru, self.head = None, None
+        last = self.head if self.head is not None else self.trunk[-1]
+        with torch.no_grad():
+            last.weight.mul_(0.01)
+            last.bias.zero_()
+
+    def image_latent(self, images: torch.Tensor | None, batch: int) -> torch.Tensor:
+        if self.encoder is None or images is None:
+            return torch.zeros(batch, self.latent_dim)
+        return self.encoder(images)
+
+    def forward(self, proprio: torch.Tensor, headset: torch.Tensor | None, images: torch.Tensor | None,
+                hidden: torch.Tensor | None = None) -> tuple[torch.Tensor, torch.Tensor | None]:  # fmt: skip
+        """Actions [B, 69 (+6)] and the new hidden state (None without GRU)."""
+        parts = [self.proprio_norm(proprio)]
+        if self.headset_norm is not None:
+            parts.append(self.headset_norm(headset))
+        parts.append(self.image_latent(images, proprio.shape[0]))
+        x = self.trunk(torch.cat(parts, dim=-1))
+        if self.gru is None:
+            return x, None
+        if hidden is None:
+            hidden = torch.zeros(x.shape[0], self.config.gru_hidden)
+        hidden = self.gru(x, hidden)
+        return self.head(hidden), hidden
+
+    def update_normalizers(self, proprio: torch.Tensor, headset: torch.Tensor | None) -> None:
+        self.proprio_norm.update(proprio)
+        if self.headset_norm is not None and headset is not None:
+            self.headset_norm.update(headset)
+
+
+def parameter_count(model: nn.Module) -> tuple[int, float]:
+    """(parameters, size in MB as float32 weights)."""
+    n = sum(p.numel() for p in model.parameters())
+    return n, n * 4 / 1e6

@@ -1,0 +1,103 @@
+"""SimXR behind the :class:`~simxr_bench.policies.base.Policy` interface.
+
+:func:`student_inputs` turns an :class:`~simxr_bench.policies.base.Observation`
+into the network's three inputs (proprioception, headset feature, images); the
+trainer stores exactly these, so what is learned is what is acted on.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+
+from ...sim.features import headset_feature, headset_tracking_feature, proprioception
+from ...teachers.base import Action
+from ..action_space import decode
+from ..base import Observation, Policy
+from .config import SimXRConfig
+from .model import SimXRNet
+
+
+@dataclass(frozen=True)
+class StudentInputs:
+    """The network's inputs for a batch [B]: float32 arrays and uint8 images (or None)."""
+
+    proprio: np.ndarray  # [B, 358]
+    headset: np.ndarray  # [B, 24 | 9 | 0]
+    images: np.ndarray | None  # [B, V, h, w] uint8
+
+
+def student_inputs(config: SimXRConfig, obs: Observation) -> StudentInputs:
+    """The network's inputs of a batched observation (module doc)."""
+    s = obs.state
+    proprio = proprioception(s.body_pos, s.body_rot, s.body_linvel, s.body_angvel).astype(np.float32)
+    batch = proprio.shape[0]
+    if not config.headset:
+        head = np.zeros((batch, 0), np.float32)
+    else:
+        sim_T, sim_vel = obs.simulated_headset()
+        if config.headset_feature == "paper9":
+            head = headset_feature(s.body_rot[:, 0], sim_T, obs.headset_pose)
+        else:
+            head = headset_tracking_feature(s.body_pos[:, 0], s.body_rot[:, 0], sim_T, sim_vel, obs.headset_pose,
+                                            obs.headset_velocity)  # fmt: skip
+        head = head.astype(np.float32)
+    images = None
+    if config.vision:
+        if obs.images is None:
+            raise ValueError("this SimXR student uses images, and the observation has none")
+        if obs.images.shape[1:] != (config.views, *config.image_size):
+            raise ValueError(f"images of shape {obs.images.shape[1:]}; the student was built for "
+                             f"{(config.views, *config.image_size)}")  # fmt: skip
+        images = obs.images
+    return StudentInputs(proprio, head, images)
+
+
+def as_tensors(inputs: StudentInputs) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
+    images = None if inputs.images is None else torch.from_numpy(np.ascontiguousarray(inputs.images))
+    return torch.from_numpy(inputs.proprio), torch.from_numpy(inputs.headset), images
+
+
+class SimXRPolicy(Policy):
+    """The student's deterministic action for each observation (GRU memory per environment)."""
+
+    name = "simxr"
+
+    def __init__(self, model: SimXRNet):
+        self.model = model.eval()
+        self.config: SimXRConfig = model.config
+        self._hidden: torch.Tensor | None = None
+
+    def reset(self, mask: np.ndarray | None = None) -> None:
+        if self._hidden is None or mask is None:
+            self._hidden = None
+        else:
+            self._hidden[torch.from_numpy(np.asarray(mask, bool))] = 0.0
+
+    @torch.no_grad()
+    def act_vectors(self, inputs: StudentInputs) -> np.ndarray:
+        """Predicted action vectors [B, 69 (+6)] (:mod:`..action_space`)."""
+        proprio, head, images = as_tensors(inputs)
+        if self._hidden is not None and self._hidden.shape[0] != proprio.shape[0]:
+            self._hidden = None
+        out, self._hidden = self.model(proprio, head, images, self._hidden)
+        return out.double().numpy()
+
+    def act(self, observation: Observation) -> Action:
+        single = not observation.batched
+        obs = _batch(observation) if single else observation
+        pd, residual = decode(self.act_vectors(student_inputs(self.config, obs)), obs.state, obs.body_weight)
+        if single:
+            return Action(pd[0], None if residual is None else residual[0])
+        return Action(pd, residual)
+
+
+def _batch(obs: Observation) -> Observation:
+    from ...sim.state import SimState
+
+    return Observation(
+        None if obs.images is None else obs.images[None], obs.headset_pose[None], obs.headset_velocity[None],
+        obs.T_head_headset[None], np.asarray(obs.body_weight, dtype=np.float64).reshape(1), SimState.stack([obs.state]),
+    )  # fmt: skip

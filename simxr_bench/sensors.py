@@ -1,0 +1,191 @@
+"""A rendered dataset bound to the simulator: what the headset measures, and the reference.
+
+:class:`SensorStream` opens a dataset written by ``simxr-data render`` (or
+``simxr-data adt-shards``) and gives, per sequence:
+
+* the **sensor readings** a method may see (:class:`SequenceSensors`): the
+  camera images, the headset pose and its velocity (finite differences at the
+  sequence's rate), the headset's mount on the body, and the labels that
+  evaluation needs (in-frame and visible joints);
+* the **reference motion** the simulator follows and the teacher imitates
+  (:meth:`SensorStream.reference`): rebuilt from the shard's own ground truth
+  (local joint rotations, root translation, the label skeleton, the mount), so
+  the reference and the images describe the same motion. No clean-up is
+  applied (no floor levelling, no lift out of the floor): the reference
+  headset equals the recorded headset pose at every frame, up to rounding.
+
+:meth:`SensorStream.observe` assembles a batched
+:class:`~simxr_bench.policies.base.Observation` for environments at frames
+``t``: the images and headset reading of frame t+1 (the incoming frame, as
+SimXR looks images up by the reference clock, nearest frame) and the simulated
+state. Sequences are read whole with random access into the shards and kept
+in an LRU cache of ``cache_bytes``.
+
+Aria images are turned upright (``upright``, default: for rigs named ``aria*``),
+as ADT stores them and SimXR's Aria student sees them; other rigs' images are
+given as stored (Quest's landscape 160x120, as SimXR's Quest student sees them).
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from scipy.spatial.transform import Rotation
+
+from simxr_data.dataset import Dataset
+from simxr_data.errors import InputError
+from simxr_data.rig import upright_turns
+from simxr_data.skeleton import Skeleton
+
+from .policies.base import Observation
+from .sim.humanoid import humanoid_for
+from .sim.reference import ReferenceMotion
+from .sim.state import SimState
+
+
+@dataclass(frozen=True, eq=False)
+class SequenceSensors:
+    """One sequence's headset readings and labels (frames T, cameras V)."""
+
+    name: str
+    images: np.ndarray  # [T, V, h, w] uint8, upright
+    headset_pose: np.ndarray  # [T, 4, 4] T_world_headset
+    headset_velocity: np.ndarray  # [T, 6] linear (m/s), angular (rad/s), world; frame t: from t-1 to t
+    T_head_headset: np.ndarray  # [4, 4]
+    joints: np.ndarray  # [T, 24, 3] ground-truth joints (m), for evaluation only
+    in_frame: np.ndarray  # [T, V, 24] bool
+    visible: np.ndarray  # [T, V, 24] bool
+
+    @property
+    def num_frames(self) -> int:
+        return int(self.headset_pose.shape[0])
+
+    @property
+    def nbytes(self) -> int:
+        return int(self.images.nbytes + self.joints.nbytes + self.headset_pose.nbytes)
+
+
+def headset_velocity(poses: np.ndarray, fps: float) -> np.ndarray:
+    """[T, 6] finite-difference velocity of poses [T, 4, 4]: frame t from t-1 to t
+    (frame 0 repeats frame 1's); angular velocity in world axes (rad/s)."""
+    if poses.shape[0] < 2:
+        return np.zeros((poses.shape[0], 6))
+    lin = np.diff(poses[:, :3, 3], axis=0) * fps
+    rel = poses[1:, :3, :3] @ np.swapaxes(poses[:-1, :3, :3], -1, -2)  # R_t R_{t-1}^T, world axes
+    ang = Rotation.from_matrix(rel).as_rotvec() * fps
+    vel = np.concatenate([lin, ang], axis=-1)
+    return np.concatenate([vel[:1], vel], axis=0)
+
+
+class SensorStream:
+    """A dataset's sequences as sensor readings and references (module doc)."""
+
+    def __init__(self, root: str | Path, cache_bytes: int = 2 << 30, upright: bool | None = None):
+        self.root = Path(root)
+        self.dataset = Dataset(self.root)
+        self.meta = self.dataset.meta
+        self.cameras = self.dataset.cameras
+        self.rig_name = str(self.meta.get("rig", {}).get("name", "unknown"))
+        self.cache_bytes = int(cache_bytes)
+        self._sensors: OrderedDict[str, SequenceSensors] = OrderedDict()
+        self._refs: dict[str, ReferenceMotion] = {}
+        self._motion: dict[str, dict[str, np.ndarray]] = {}  # root translation, local rotations (privileged)
+        self._weights: dict[str, float] = {}
+        self._turns: tuple[int, ...] | None = None
+        self.upright = self.rig_name.lower().startswith("aria") if upright is None else bool(upright)
+
+    # ------------------------------------------------------------ identity
+    def identity(self) -> dict:
+        """What a checkpoint records of the data it was trained on."""
+        return {"root": str(self.root.resolve()), "rig": self.rig_name, "cameras": list(self.cameras),
+                "config_hash": self.meta.get("config_hash"), "sequences": len(self.dataset),
+                "frames": self.meta.get("frames")}  # fmt: skip
+
+    def split(self, name: str) -> list[str]:
+        """Sequence ids of ``name`` ("train", "test" or "all")."""
+        ids = self.dataset.sequence_ids if name == "all" else self.dataset.split(name)
+        return sorted(ids)
+
+    @property
+    def image_shape(self) -> tuple[int, int, int]:
+        """(V, h, w) of the images a method sees (upright)."""
+        return self.sensors(self.split("all")[0]).images.shape[1:]
+
+    def frames(self, sequence: str) -> int:
+        return self.dataset.frames(sequence)
+
+    # ------------------------------------------------------------ readings
+    def turns(self) -> tuple[int, ...]:
+        if self._turns is None and not self.upright:
+            self._turns = (0,) * len(self.cameras)
+        if self._turns is None:
+            info = self.dataset.info(self.split("all")[0])
+            self._turns = tuple(upright_turns(np.asarray(info["cameras"][c]["T_headset_camera"])) for c in self.cameras)
+        return self._turns
+
+    def sensors(self, sequence: str) -> SequenceSensors:
+        """The sequence's readings (read once, then cached)."""
+        if sequence in self._sensors:
+            self._sensors.move_to_end(sequence)
+            return self._sensors[sequence]
+        data = self.dataset.sequence(sequence)
+        info = self.dataset.info(sequence)
+        images = data["images"]
+        turns = self.turns()
+        if any(turns):
+            images = np.stack([np.rot90(images[:, v], -k, axes=(1, 2)) for v, k in enumerate(turns)], axis=1)
+        poses = data["headset_pose"]
+        if not np.isfinite(poses).all():
+            raise InputError(self.root, f"{sequence}: headset poses hold NaN or infinite values")
+        item = SequenceSensors(
+            sequence, np.ascontiguousarray(images), poses, headset_velocity(poses, float(info["fps"])),
+            np.asarray(info["T_head_headset"], dtype=np.float64), data["joints"], data["in_frame"], data["visible"],
+        )  # fmt: skip
+        self._sensors[sequence] = item
+        self._motion[sequence] = {"root_translation": data["root_translation"], "local_quats": data["local_quats"]}
+        while len(self._sensors) > 1 and sum(s.nbytes for s in self._sensors.values()) > self.cache_bytes:
+            self._sensors.popitem(last=False)
+        return item
+
+    def reference(self, sequence: str) -> ReferenceMotion:
+        """The motion the simulator follows for ``sequence`` (module doc), built once."""
+        if sequence not in self._refs:
+            info = self.dataset.info(sequence)
+            if sequence not in self._motion:
+                self.sensors(sequence)
+            gt = self._motion[sequence]
+            skeleton = Skeleton(np.asarray(info["skeleton_offsets"], dtype=np.float64))
+            self._refs[sequence] = ReferenceMotion.from_arrays(
+                gt["root_translation"], gt["local_quats"], float(info["fps"]), skeleton, sequence,
+                np.asarray(info["T_head_headset"], dtype=np.float64), humanoid_for(skeleton), clear_floor=False,
+            )  # fmt: skip
+        return self._refs[sequence]
+
+    def body_weight(self, sequence: str) -> float:
+        """m g (N) of the humanoid built on the sequence's skeleton."""
+        if sequence not in self._weights:
+            info = self.dataset.info(sequence)
+            self._weights[sequence] = humanoid_for(Skeleton(np.asarray(info["skeleton_offsets"], np.float64))).weight
+        return self._weights[sequence]
+
+    # ------------------------------------------------------------ observations
+    def observe(self, sequences: list[str], frames: np.ndarray, state: SimState,
+                with_images: bool = True) -> Observation:  # fmt: skip
+        """The batched observation of environments following ``sequences`` at ``frames``
+        (their simulated ``state``): readings of frame t+1 (the last frame where the
+        sequence ends)."""
+        imgs, poses, vels, mounts, weights = [], [], [], [], []
+        for name, t in zip(sequences, np.asarray(frames).tolist()):
+            s = self.sensors(name)
+            k = min(int(t) + 1, s.num_frames - 1)
+            if with_images:
+                imgs.append(s.images[k])
+            poses.append(s.headset_pose[k])
+            vels.append(s.headset_velocity[k])
+            mounts.append(s.T_head_headset)
+            weights.append(self.body_weight(name))
+        return Observation(np.stack(imgs) if with_images else None, np.stack(poses), np.stack(vels),
+                           np.stack(mounts), np.asarray(weights), state)  # fmt: skip

@@ -1,0 +1,1 @@
+"""Training loops for the methods (distillation from a teacher)."""

@@ -1,0 +1,338 @@
+"""DAgger distillation of a student from a privileged teacher (SimXR §3.3; its public code).
+
+One epoch:
+
+1. every environment starts an episode at a random frame of a training
+   sequence (:class:`~.sampler.SequenceSampler`: uniform, or hard negatives);
+2. for ``horizon`` control steps the **student's** action drives the
+   simulation (β = 0 from the first epoch: no teacher-driven warm-up) while
+   the **teacher** labels every state the student visits
+   (:meth:`~simxr_bench.sim.batched.BatchedEnv.step_labelled`); an episode ends
+   when the simulated headset is ``termination_distance`` (0.25 m) off the
+   recorded one or after ``episode_length`` steps, and the environment starts
+   another;
+3. the samples join the aggregated data (:class:`~.replay.ReplayBuffer`,
+   ``replay`` samples; 0: this epoch's alone, as SimXR's code); the student's
+   running normalisers take in the epoch's inputs, then ``mini_epochs`` x
+   (epoch samples / ``minibatch``) Adam steps on minibatches drawn from the
+   data minimise the mean L2 norm of (student − teacher) action vectors
+   (:mod:`simxr_bench.policies.action_space`), gradient norm clipped at
+   ``grad_clip``. With no replay these are SimXR's passes over shuffled
+   minibatches; with replay, the same number of steps over the aggregate (DAgger
+   proper, far more sample-efficient at CPU scale). GRU students train on the
+   epoch's whole environment histories instead.
+
+Every ``eval_every`` epochs every training sequence is run from its first
+frame with SimXR's 0.5 m rule; its failures feed the hard-negative sampler
+and the log (Succ, G-MPJPE). Checkpoints are written every
+``checkpoint_every`` epochs and after each evaluation.
+
+Episodes restart at every epoch (SimXR's run them on across epochs): the
+state of a run is then only what the checkpoint holds, so a resumed run is
+bit-for-bit the uninterrupted one. Every random draw comes from
+:func:`simxr_data.randomness.rng_for` keyed by (seed, epoch, ...), and torch
+runs on ``threads`` threads, so two runs with the same seed give the same
+weights on the same machine.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from simxr_data.atomic import atomic_write_bytes
+from simxr_data.errors import InputError
+from simxr_data.randomness import rng_for
+
+from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
+from ..eval.imitation import ImitatorSpec
+from ..eval.policy_rollout import run_policy
+from ..metrics import aggregate, sequence_errors
+from ..policies.action_space import decode, encode
+from ..policies.simxr.config import SimXRConfig
+from ..policies.simxr.model import SimXRNet
+from ..policies.simxr.policy import SimXRPolicy, student_inputs
+from ..sensors import SensorStream
+from ..sim.batched import BatchedEnv
+from ..sim.success import Termination
+from .replay import FIELDS as REPLAY_FIELDS
+from .replay import ReplayBuffer
+from .sampler import SequenceSampler
+
+METHOD = "simxr"
+FREE_ON_RESUME = ("epochs", "workers")  # may change when a run is resumed (the results do not depend on them)
+
+
+@dataclass(frozen=True)
+class DistillConfig:
+    """The distillation loop (module doc). SimXR's own run: 512 environments x 32 steps,
+    6 mini-epochs of 1024, Adam 5e-4, clip 50, about 1e8 samples on a GPU."""
+
+    epochs: int = 100
+    num_envs: int = 16
+    horizon: int = 32
+    mini_epochs: int = 6
+    minibatch: int = 1024
+    lr: float = 5e-4
+    grad_clip: float = 50.0
+    episode_length: int = 300
+    termination_distance: float = 0.25  # m, headset
+    eval_every: int = 10  # epochs (0: never)
+    checkpoint_every: int = 5  # epochs
+    hard_negatives: bool = True
+    replay: int = 0  # samples kept (DAgger's aggregate); 0: the latest epoch only (SimXR)
+    teacher: str = "tracking"
+    teacher_residual: float = 0.1  # x body weight
+    workers: int = 2
+    threads: int = 1
+    seed: int = 0
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> DistillConfig:
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
+
+
+@dataclass(frozen=True)
+class EpochLog:
+    epoch: int
+    samples: int  # total so far
+    loss: float  # mean over the epoch's minibatches
+    samples_per_second: float
+    mean_episode_length: float  # steps of the episodes that ended this epoch (nan if none)
+    seconds: float
+
+
+class DistillTrainer:
+    """Trains a SimXR student on a dataset into a run folder (module doc)."""
+
+    def __init__(self, stream: SensorStream, student: SimXRConfig, config: DistillConfig, run_dir: str | Path):
+        self.stream, self.student_config, self.config = stream, student, config
+        self.run_dir = Path(run_dir)
+        self.train_seqs = stream.split("train")
+        if not self.train_seqs:
+            raise InputError(stream.root, "no sequences in the train split")
+        torch.manual_seed(config.seed)
+        torch.set_num_threads(config.threads)
+        self.model = SimXRNet(student)
+        self.policy = SimXRPolicy(self.model)
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=config.lr)
+        self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
+        self.replay = ReplayBuffer(config.replay)
+        self.epoch, self.samples, self.history = 0, 0, []
+        if checkpoint_file(self.run_dir).exists():
+            self._resume(load_checkpoint(self.run_dir, METHOD))
+        self.env: BatchedEnv | None = None
+
+    # ------------------------------------------------------------ state
+    def _resume(self, ckpt: TrainingCheckpoint) -> None:
+        path = checkpoint_file(self.run_dir)
+        mine, theirs = self.config.to_dict(), dict(ckpt.train_config)
+        for key in FREE_ON_RESUME:
+            mine.pop(key), theirs.pop(key, None)
+        if ckpt.config != self.student_config.to_dict() or theirs != mine:
+            raise InputError(path, "holds a run with other settings; use another --out or the same options")
+        if ckpt.dataset.get("config_hash") != self.stream.identity().get("config_hash"):
+            raise InputError(path, "was trained on another dataset; use another --out")
+        self.model.load_state_dict(ckpt.model)
+        self.opt.load_state_dict(ckpt.optimizer)
+        self.sampler.load_state_dict(ckpt.sampler)
+        self.replay.load_state_dict(ckpt.replay)
+        self.epoch, self.samples, self.history = ckpt.epoch, ckpt.samples, list(ckpt.history)
+
+    def checkpoint(self) -> TrainingCheckpoint:
+        return TrainingCheckpoint(
+            method=METHOD, config=self.student_config.to_dict(), model=self.model.state_dict(),
+            train_config=self.config.to_dict(), optimizer=self.opt.state_dict(), rng=torch.get_rng_state(),
+            sampler=self.sampler.state_dict(), replay=self.replay.state_dict(), dataset=self.stream.identity(), rig=self.stream.rig_name,
+            epoch=self.epoch, samples=self.samples, history=self.history,
+        )  # fmt: skip
+
+    def save(self) -> None:
+        save_checkpoint(self.run_dir, self.checkpoint())
+        lines = "".join(json.dumps(h) + "\n" for h in self.history)
+        atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
+        from .curves import plot_training_curve
+
+        plot_training_curve(self.history, self.run_dir / "curve.png", METHOD)
+
+    # ------------------------------------------------------------ loop
+    def _open_env(self) -> BatchedEnv:
+        cfg = self.config
+        teacher = ImitatorSpec(cfg.teacher, cfg.teacher_residual)
+        env = BatchedEnv(cfg.num_envs, cfg.workers, rig=None, teacher=teacher,
+                         termination=Termination("head", head_distance=cfg.termination_distance))  # fmt: skip
+        env.set_clips({s: self.stream.reference(s) for s in self.train_seqs})
+        return env
+
+    def _draw(self, key: tuple) -> tuple[str, int]:
+        rng = rng_for(self.config.seed, "dagger", *key)
+        name = self.sampler.draw(rng)
+        return name, int(rng.integers(0, max(self.stream.frames(name) - 2, 1)))
+
+    def collect(self, env: BatchedEnv) -> tuple[dict[str, np.ndarray], list[int]]:
+        """One epoch's rollout: student inputs and teacher labels, [horizon x envs]."""
+        cfg, n = self.config, self.config.num_envs
+        draws = [self._draw((self.epoch, "start", i)) for i in range(n)]
+        names = [d[0] for d in draws]
+        step = env.reset(range(n), names, [d[1] for d in draws])
+        self.policy.reset()
+        length = np.zeros(n, dtype=np.int64)
+        ended: list[int] = []
+        buf: dict[str, list] = {k: [] for k in ("proprio", "headset", "images", "label", "first", "image_sequence",
+                                                  "image_frame")}  # fmt: skip
+        index = {name: i for i, name in enumerate(self.train_seqs)}
+        first = np.ones(n, dtype=bool)
+        uses_images = self.student_config.vision
+        for t in range(cfg.horizon):
+            inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
+            vectors = self.policy.act_vectors(inputs)
+            pd, res = decode(vectors, step.state, step.weight)
+            nxt = env.step_labelled(pd, res)
+            labels = encode(nxt.actions, nxt.residuals, step.state, step.weight, self.student_config.residual)
+            buf["proprio"].append(inputs.proprio)
+            buf["headset"].append(inputs.headset)
+            if uses_images and self.student_config.gru:  # others read images by their keys
+                buf["images"].append(inputs.images)
+            buf["label"].append(labels.astype(np.float32))
+            buf["first"].append(first.copy())
+            buf["image_sequence"].append(np.array([index[nm] for nm in names]))
+            buf["image_frame"].append(np.minimum(step.frame + 1, [self.stream.frames(nm) - 1 for nm in names]))
+            length += 1
+            restart = np.flatnonzero(nxt.done | (length >= cfg.episode_length))
+            first[:] = False
+            if restart.size:
+                ended += length[restart].tolist()
+                new = [self._draw((self.epoch, "restart", t, int(i))) for i in restart]
+                for i, (name, _) in zip(restart, new):
+                    names[i] = name
+                nxt = env.reset(restart.tolist(), [d[0] for d in new], [d[1] for d in new])
+                length[restart] = 0
+                first[restart] = True
+                self.policy.reset(first)
+            step = nxt
+        data = {k: np.stack(v) for k, v in buf.items() if v}
+        return data, ended
+
+    def update(self, data: dict[str, np.ndarray]) -> float:
+        """Aggregate, normalisers, then Adam steps on the mean action-difference norm (module doc)."""
+        cfg = self.config
+        proprio = torch.from_numpy(data["proprio"])
+        headset = torch.from_numpy(data["headset"])
+        self.model.update_normalizers(proprio, headset if self.student_config.headset else None)
+        self.model.train()
+        gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + self.epoch)
+        if self.student_config.gru:
+            losses = self._update_recurrent(data, gen)
+        else:
+            self.replay.add({k: data[k].reshape(-1, *data[k].shape[2:]) for k in REPLAY_FIELDS})
+            new = data["label"].shape[0] * data["label"].shape[1]
+            steps_per_pass = -(-new // cfg.minibatch)
+            losses = []
+            for _ in range(cfg.mini_epochs):
+                if cfg.replay <= 0:  # SimXR: one shuffled pass over the epoch's samples
+                    batches = torch.randperm(self.replay.size, generator=gen).split(cfg.minibatch)
+                else:
+                    batches = [torch.randint(self.replay.size, (min(cfg.minibatch, self.replay.size),), generator=gen)
+                               for _ in range(steps_per_pass)]  # fmt: skip
+                for idx in batches:
+                    b = self.replay.get(idx.numpy())
+                    pred, _ = self.model(torch.from_numpy(b["proprio"]), torch.from_numpy(b["headset"]),
+                                         self._images(b))  # fmt: skip
+                    losses.append(self._step(pred, torch.from_numpy(b["label"])))
+        self.model.eval()
+        return float(np.mean(losses))
+
+    def _images(self, batch: dict[str, np.ndarray]) -> torch.Tensor | None:
+        """The images of a minibatch, read from the sensor stream by their (sequence, frame)."""
+        if not self.student_config.vision:
+            return None
+        seqs = self.train_seqs
+        return torch.from_numpy(np.stack([self.stream.sensors(seqs[int(s)]).images[int(f)]
+                                          for s, f in zip(batch["image_sequence"], batch["image_frame"])]))  # fmt: skip
+
+    def _update_recurrent(self, data: dict[str, np.ndarray], gen: torch.Generator) -> list[float]:
+        """GRU students: minibatches of whole environment histories, the hidden state
+        zeroed where an episode starts (truncated back-propagation over the horizon)."""
+        cfg = self.config
+        steps, n = data["label"].shape[:2]
+        per_batch = max(1, cfg.minibatch // steps)
+        t = {k: torch.from_numpy(v) for k, v in data.items()}
+        losses = []
+        for _ in range(cfg.mini_epochs):
+            for envs in torch.randperm(n, generator=gen).split(per_batch):
+                hidden, preds = None, []
+                for s in range(steps):
+                    if hidden is not None:
+                        hidden = hidden * (~t["first"][s, envs]).float()[:, None]
+                    images = t["images"][s, envs] if "images" in t else None
+                    pred, hidden = self.model(t["proprio"][s, envs], t["headset"][s, envs], images, hidden)
+                    preds.append(pred)
+                losses.append(self._step(torch.stack(preds), t["label"][:, envs]))
+        return losses
+
+    def _step(self, pred: torch.Tensor, label: torch.Tensor) -> float:
+        loss = torch.linalg.vector_norm(pred - label, dim=-1).mean()
+        self.opt.zero_grad()
+        loss.backward()
+        torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.config.grad_clip)
+        self.opt.step()
+        return float(loss.detach())
+
+    def evaluate(self, env: BatchedEnv) -> dict:
+        """Every training sequence from frame 0 (SimXR's 0.5 m rule, stop at the fall)."""
+        episodes, _ = run_policy(env, self.stream, self.policy, self.train_seqs, continue_after_fall=False)
+        errors = [sequence_errors(e.until_fall(), self.stream.reference(e.name).body_pos[: e.until_fall().shape[0]])
+                  for e in episodes]  # fmt: skip
+        failed = [e.name for e in episodes if not e.success]
+        env.set_termination(Termination("head", head_distance=self.config.termination_distance))
+        env.set_clips({s: self.stream.reference(s) for s in self.train_seqs})
+        return {"succ": 1.0 - len(failed) / len(episodes), "g_mpjpe": aggregate(errors)["g_mpjpe"], "failed": failed}
+
+    def train(self, progress: Callable[[dict], None] | None = None,
+              max_seconds: float | None = None) -> TrainingCheckpoint:  # fmt: skip
+        """Run until ``config.epochs`` (resuming where the run folder's checkpoint ended),
+        or until ``max_seconds`` of wall time have passed (then a checkpoint is written)."""
+        cfg = self.config
+        began = time.perf_counter()
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        (self.run_dir / "config.json").write_text(json.dumps(
+            {"method": METHOD, "student": self.student_config.to_dict(), "train": cfg.to_dict(),
+             "dataset": self.stream.identity()}, indent=1))  # fmt: skip
+        env = self._open_env()
+        try:
+            while self.epoch < cfg.epochs:
+                start = time.perf_counter()
+                data, ended = self.collect(env)
+                loss = self.update(data)
+                self.epoch += 1
+                n = data["label"].shape[0] * data["label"].shape[1]
+                self.samples += n
+                seconds = time.perf_counter() - start
+                log = asdict(EpochLog(self.epoch, self.samples, loss, n / seconds,
+                                      float(np.mean(ended)) if ended else float("nan"), seconds))  # fmt: skip
+                if cfg.eval_every and self.epoch % cfg.eval_every == 0:
+                    result = self.evaluate(env)
+                    self.sampler.update(result["failed"])
+                    log.update(train_succ=result["succ"], train_g_mpjpe=result["g_mpjpe"],
+                               failed=len(result["failed"]))  # fmt: skip
+                self.history.append(log)
+                if progress:
+                    progress(log)
+                out_of_time = max_seconds is not None and time.perf_counter() - began > max_seconds
+                if self.epoch % cfg.checkpoint_every == 0 or "train_succ" in log or self.epoch == cfg.epochs \
+                        or out_of_time:  # fmt: skip
+                    self.save()
+                if out_of_time:
+                    break
+        finally:
+            env.close()
+        return self.checkpoint()

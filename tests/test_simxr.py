@@ -1,0 +1,282 @@
+"""SimXR: the student network, the sensor stream, DAgger distillation, evaluation and the CLI.
+
+Real renders (tiny), real MuJoCo, the real tracking teacher; a few epochs only.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+from click.testing import CliRunner
+from torch import nn
+
+from simxr_bench.checkpoint import load_checkpoint, save_checkpoint
+from simxr_bench.cli import main as bench_main
+from simxr_bench.eval.method import evaluate_method
+from simxr_bench.eval.policy_rollout import run_policy
+from simxr_bench.policies.backbones import ResNet18, SiameseEncoder
+from simxr_bench.policies.registry import REGISTRY, load_policy, make_teacher
+from simxr_bench.policies.simxr.config import SimXRConfig
+from simxr_bench.policies.simxr.model import SimXRNet, parameter_count
+from simxr_bench.policies.simxr.policy import SimXRPolicy
+from simxr_bench.sensors import SensorStream
+from simxr_bench.sim.batched import BatchedEnv
+from simxr_bench.sim.reference import ReferenceMotion
+from simxr_bench.train.distill import DistillConfig, DistillTrainer
+from simxr_data.render import RenderConfig, render_dataset
+
+SMALL = SimXRConfig(backbone="small", mlp=(64, 64))
+TINY_TRAIN = DistillConfig(epochs=2, num_envs=3, horizon=6, mini_epochs=2, minibatch=8, eval_every=2,
+                           checkpoint_every=1, workers=0, replay=64)  # fmt: skip
+
+
+@pytest.fixture(scope="module")
+def quest_dir(tmp_path_factory) -> Path:
+    out = tmp_path_factory.mktemp("simxr") / "quest"
+    render_dataset(RenderConfig(out=out, sequences=3, frames_per_sequence=24, render_size=(160, 120), progress=False))
+    return out
+
+
+@pytest.fixture(scope="module")
+def stream(quest_dir) -> SensorStream:
+    return SensorStream(quest_dir)
+
+
+@pytest.fixture(scope="module")
+def trained_run(tmp_path_factory, stream) -> Path:
+    run = tmp_path_factory.mktemp("simxr") / "run"
+    DistillTrainer(stream, replace(SMALL, views=4, image_size=stream.image_shape[1:]), TINY_TRAIN, run).train()
+    return run
+
+
+# ------------------------------------------------------------------ network
+def test_resnet18_student_has_groupnorm_everywhere_and_paper_shapes():
+    net = SimXRNet(SimXRConfig())
+    assert not any(isinstance(m, nn.BatchNorm2d) for m in net.modules())
+    norms = [m for m in net.encoder.backbone.modules() if isinstance(m, nn.GroupNorm)]
+    assert len(norms) == 20 and all(m.num_groups == 32 for m in norms)  # 1 stem + 8 blocks x 2 + 3 downsample
+    assert net.encoder.backbone.conv1.in_channels == 1 and net.latent_dim == 4 * 512
+    linears = [m for m in net.trunk if isinstance(m, nn.Linear)]
+    assert [m.out_features for m in linears] == [2048, 1536, 1024, 1024, 512, 512, 75]
+    assert all(isinstance(m, nn.SiLU) for m in net.trunk if not isinstance(m, nn.Linear))
+    out, hidden = net(torch.zeros(2, 358), torch.zeros(2, 24), torch.zeros(2, 4, 120, 160, dtype=torch.uint8))
+    assert out.shape == (2, 75) and hidden is None
+    count, mb = parameter_count(net)
+    assert 2e7 < count < 3e7 and mb == pytest.approx(count * 4 / 1e6)
+
+
+def test_batch_norm_ablation_and_aria_views():
+    net = SimXRNet(SimXRConfig(norm="batch", views=2, image_size=(160, 120), residual=False, headset_feature="paper9"))
+    assert any(isinstance(m, nn.BatchNorm2d) for m in net.modules())
+    assert not any(isinstance(m, nn.GroupNorm) for m in net.modules())
+    net.eval()
+    out, _ = net(torch.zeros(3, 358), torch.zeros(3, 9), torch.zeros(3, 2, 160, 120, dtype=torch.uint8))
+    assert out.shape == (3, 69)
+
+
+def test_resnet18_matches_torchvision_layout():
+    tv = pytest.importorskip("torchvision", exc_type=ImportError)
+    ref = tv.models.resnet18(weights=None)
+    ref.conv1 = nn.Conv2d(1, 64, 7, 2, 3, bias=False)
+    ours = ResNet18(norm="batch").state_dict()
+    theirs = {k: v for k, v in ref.state_dict().items() if not k.startswith("fc.")}
+    assert {k: tuple(v.shape) for k, v in ours.items()} == {k: tuple(v.shape) for k, v in theirs.items()}
+
+
+def test_views_share_one_backbone():
+    torch.manual_seed(0)
+    enc = SiameseEncoder(ResNet18(), views=3).eval()
+    assert sum(1 for m in enc.modules() if isinstance(m, ResNet18)) == 1
+    imgs = torch.randint(0, 255, (2, 3, 64, 80), dtype=torch.uint8)
+    feats = enc(imgs).reshape(2, 3, 512)
+    swapped = enc(imgs[:, [2, 0, 1]]).reshape(2, 3, 512)
+    assert torch.allclose(swapped, feats[:, [2, 0, 1]], atol=1e-5)  # same weights for every view
+    one = enc.backbone(imgs[:, 1:2].float() / 255.0)
+    assert torch.allclose(feats[:, 1], one, atol=1e-5)
+
+
+def test_no_vision_runs_no_backbone_and_gru_keeps_state():
+    net = SimXRNet(SimXRConfig(vision=False, mlp=(32,), gru=True, gru_hidden=16))
+    assert net.encoder is None
+    out, h = net(torch.zeros(2, 358), torch.zeros(2, 24), None)
+    assert out.shape == (2, 75) and h.shape == (2, 16)
+
+
+def test_registry_names_teachers_and_methods():
+    assert {n: e.kind for n, e in REGISTRY.items()} == {"tracking": "teacher", "ppo": "teacher", "simxr": "method"}
+    assert make_teacher("tracking").name == "tracking"
+    with pytest.raises(ValueError, match="unknown teacher"):
+        make_teacher("simxr")
+
+
+# ------------------------------------------------------------------ sensor stream
+def test_reference_headset_equals_the_shards_at_every_frame(stream):
+    for name in stream.split("all"):
+        ref, sens = stream.reference(name), stream.sensors(name)
+        err = np.linalg.norm(ref.headset[:, :3, 3] - sens.headset_pose[:, :3, 3], axis=-1)
+        assert err.max() < 1e-3, name
+        assert np.abs(ref.headset[:, :3, :3] - sens.headset_pose[:, :3, :3]).max() < 1e-6
+        assert np.abs(ref.body_pos - sens.joints).max() < 1e-3
+
+
+def test_observation_is_the_incoming_frame(stream):
+    name = stream.split("all")[0]
+    ref, sens = stream.reference(name), stream.sensors(name)
+    with BatchedEnv(1, 0, rig=None) as env:
+        env.set_clips({name: ref})
+        step = env.reset([0], [name], [5])
+    obs = stream.observe([name], step.frame, step.state)
+    assert np.array_equal(obs.images[0], sens.images[6])
+    assert np.array_equal(obs.headset_pose[0], sens.headset_pose[6])
+    # at rest in the reference's own state, the simulated headset is where the recording put it
+    T_sim, _ = obs.simulated_headset()
+    assert np.linalg.norm(T_sim[0, :3, 3] - sens.headset_pose[5, :3, 3]) < 1e-6
+
+
+def test_a_method_never_reads_the_reference(stream):
+    """Perturbing everything of the reference but its start leaves the student's actions unchanged."""
+    torch.manual_seed(0)
+    v, h, w = stream.image_shape
+    policy = SimXRPolicy(SimXRNet(replace(SMALL, views=v, image_size=(h, w))))
+    name = stream.split("all")[0]
+    ref = stream.reference(name)
+    rng = np.random.default_rng(0)
+    fields = {f: getattr(ref, f).copy() for f in ("qpos", "qvel", "qacc", "plan_qpos", "body_pos", "body_linvel",
+                                                   "body_angvel")}  # fmt: skip
+    for arr in fields.values():
+        arr[1:] += rng.normal(0, 0.3, arr[1:].shape)
+    perturbed = replace(ref, **fields)
+
+    def actions(reference: ReferenceMotion) -> np.ndarray:
+        out = []
+        with BatchedEnv(1, 0, rig=None) as env:
+            env.set_clips({name: reference})
+            step = env.reset([0], [name], [0])
+            policy.reset()
+            for _ in range(8):
+                act = policy.act(stream.observe([name], step.frame, step.state))
+                out.append(act.pd_targets)
+                step = env.step(act.pd_targets, act.residual)
+        return np.stack(out)
+
+    assert np.array_equal(actions(ref), actions(perturbed))
+
+
+# ------------------------------------------------------------------ distillation
+def test_one_epoch_on_a_fixed_batch_lowers_the_loss(tmp_path, stream):
+    v, h, w = stream.image_shape
+    cfg = replace(TINY_TRAIN, mini_epochs=1, minibatch=18, replay=0)
+    trainer = DistillTrainer(stream, replace(SMALL, views=v, image_size=(h, w)), cfg, tmp_path / "run")
+    with trainer._open_env() as env:
+        data, _ = trainer.collect(env)
+    assert data["label"].shape == (6, 3, 75) and np.isfinite(data["label"]).all()
+    first = trainer.update(data)
+    for _ in range(15):
+        last = trainer.update(data)
+    assert last < 0.8 * first
+
+
+def test_resume_gives_the_same_weights_as_an_uninterrupted_run(tmp_path, stream, trained_run):
+    v, h, w = stream.image_shape
+    student = replace(SMALL, views=v, image_size=(h, w))
+    part = tmp_path / "part"
+    DistillTrainer(stream, student, replace(TINY_TRAIN, epochs=1), part).train()
+    assert load_checkpoint(part).epoch == 1
+    with pytest.raises(Exception, match="other settings"):
+        DistillTrainer(stream, student, replace(TINY_TRAIN, lr=1e-3), part)
+    resumed = DistillTrainer(stream, student, TINY_TRAIN, part)
+    assert resumed.epoch == 1
+    resumed.train()
+    a, b = load_checkpoint(part), load_checkpoint(trained_run)
+    assert a.epoch == b.epoch == 2 and a.samples == b.samples
+    for key in b.model:
+        assert torch.equal(a.model[key], b.model[key]), key
+    assert [h["loss"] for h in a.history] == [h["loss"] for h in b.history]
+
+
+def test_run_folder_holds_checkpoint_log_and_curve(trained_run):
+    assert {p.name for p in trained_run.iterdir()} >= {"checkpoint.pt", "config.json", "log.jsonl", "curve.png"}
+    log = [json.loads(line) for line in (trained_run / "log.jsonl").read_text().splitlines()]
+    assert [e["epoch"] for e in log] == [1, 2] and "train_succ" in log[1]
+    ckpt = load_checkpoint(trained_run, "simxr")
+    assert ckpt.rig == "quest2" and ckpt.dataset["config_hash"] and ckpt.optimizer and ckpt.sampler["failures"]
+    assert ckpt.replay["size"] == 36
+
+
+# ------------------------------------------------------------------ evaluation
+def test_eval_produces_every_column(stream, trained_run):
+    policy, _ = load_policy(trained_run)
+    table = evaluate_method(stream, policy, stream.split("all"), envs=2, workers=0, progress=False).to_dict()
+    labels = {(r["label"], r["scoring"], r["joints"]) for r in table["rows"]}
+    assert labels == {("all", "until fall", 11), ("all", "PHC", 11), ("successful", "until fall", 11),
+                      ("all", "until fall", 24), ("all", "PHC", 24)}  # fmt: skip
+    all_phc = next(r for r in table["rows"] if r["scoring"] == "PHC" and r["joints"] == 11)
+    assert all_phc["frames"] == sum(e["frames"] - 1 for e in table["episodes"])  # every frame, first dropped
+    for key in ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe", "acc", "vel"):
+        assert np.isfinite(all_phc[key])
+    assert list(table["per_joint_pa_mpjpe"]) == ["Head", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist",
+                                                 "R_Wrist", "L_Knee", "R_Knee", "L_Ankle", "R_Ankle"]  # fmt: skip
+    assert {"in_frame", "visible", "pa_in_frame", "pa_out_of_frame", "pa_visible", "pa_occluded"} <= set(table["in_frame"][0])
+    assert table["speed"]["steps_per_second"] > 0
+
+
+def test_run_policy_scores_falls_both_ways(stream, trained_run):
+    policy, _ = load_policy(trained_run)
+    names = stream.split("all")
+    with BatchedEnv(2, 0, rig=None) as env:
+        cont, _ = run_policy(env, stream, policy, names, continue_after_fall=True)
+        stop, _ = run_policy(env, stream, policy, names, continue_after_fall=False)
+    for c, s in zip(cont, stop):
+        assert c.positions.shape[0] == c.frames and c.fall_frame == s.fall_frame
+        assert s.positions.shape[0] == (c.frames if s.success else s.fall_frame + 1)
+        assert np.allclose(c.until_fall(), s.positions)
+
+
+# ------------------------------------------------------------------ CLI and bad input
+def test_cli_train_and_eval(tmp_path, quest_dir):
+    runner = CliRunner()
+    run = tmp_path / "cli_run"
+    args = ["train", "simxr", "--dataset", str(quest_dir), "--out", str(run), "--backbone", "small", "--no-vision",
+            "--epochs", "1", "--envs", "2", "--horizon", "4", "--minibatch", "8", "--workers", "0", "--quiet"]  # fmt: skip
+    res = runner.invoke(bench_main, args)
+    assert res.exit_code == 0, res.output
+    assert "parameters" in res.output and json.loads((run / "config.json").read_text())["student"]["vision"] is False
+    out = tmp_path / "table.json"
+    res = runner.invoke(bench_main, ["eval", "simxr", "--checkpoint", str(run), "--dataset", str(quest_dir),
+                                     "--split", "all", "--workers", "0", "--out", str(out), "--quiet"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "| all | PHC | 11 |" in res.output and json.loads(out.read_text())["format"] == "simxr-eval"
+
+
+def _fails(args) -> str:
+    res = CliRunner().invoke(bench_main, args)
+    assert res.exit_code == 2, res.output
+    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
+    assert len(lines) == 1
+    return lines[0]
+
+
+def test_eval_bad_inputs(tmp_path, quest_dir, trained_run):
+    bad = tmp_path / "bad.pt"
+    bad.write_bytes(b"not a checkpoint")
+    base = ["eval", "simxr", "--dataset", str(quest_dir), "--workers", "0", "--quiet"]
+    assert "not a readable checkpoint" in _fails([*base, "--checkpoint", str(bad)])
+    assert "not found" in _fails([*base, "--checkpoint", str(tmp_path / "nothing")])
+    aria = tmp_path / "aria"
+    render_dataset(RenderConfig(out=aria, rig="aria", sequences=1, frames_per_sequence=4, render_size=(160, 120),
+                                progress=False))  # fmt: skip
+    line = _fails(["eval", "simxr", "--checkpoint", str(trained_run), "--dataset", str(aria), "--workers", "0"])
+    assert "quest2" in line and "aria" in line
+    ckpt = load_checkpoint(trained_run)
+    ckpt.rig = "aria"
+    save_checkpoint(tmp_path / "aria_run", ckpt)
+    split = SensorStream(aria).split("test")
+    empty = "train" if split else "test"
+    line = _fails(["eval", "simxr", "--checkpoint", str(tmp_path / "aria_run"), "--dataset", str(aria),
+                   "--split", empty, "--workers", "0"])  # fmt: skip
+    assert "images" in line or "split" in line
