@@ -9,7 +9,8 @@ configuration, a dict); ``train_config`` (the trainer's); ``model`` (state
 dict: weights and the running normalisers, which are buffers);
 ``optimizer`` (state dict); ``rng`` (torch's CPU generator state);
 ``sampler`` (the sequence sampler's state: hard-negative counts); ``replay``
-(the trainer's aggregated samples, where it keeps any);
+(the trainer's aggregated samples, where it keeps any); ``extra`` (modules
+trained beside the model, such as an RL critic);
 ``dataset`` (identity of the training data: folder, rig, cameras, config hash,
 counts); ``rig``; ``epoch``, ``samples``; ``history`` (one dict per logged
 epoch or evaluation).
@@ -46,6 +47,7 @@ class TrainingCheckpoint:
     rng: Any = None
     sampler: dict = field(default_factory=dict)
     replay: dict = field(default_factory=dict)
+    extra: dict = field(default_factory=dict)
     dataset: dict = field(default_factory=dict)
     rig: str = ""
     epoch: int = 0

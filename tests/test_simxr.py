@@ -280,3 +280,28 @@ def test_eval_bad_inputs(tmp_path, quest_dir, trained_run):
     line = _fails(["eval", "simxr", "--checkpoint", str(tmp_path / "aria_run"), "--dataset", str(aria),
                    "--split", empty, "--workers", "0"])  # fmt: skip
     assert "images" in line or "split" in line
+
+
+def test_no_distill_trains_the_same_network_with_ppo(tmp_path, stream):
+    from simxr_bench.train.ppo_student import RLConfig, StudentPPOTrainer
+
+    v, h, w = stream.image_shape
+    student = replace(SMALL, views=v, image_size=(h, w), residual=False)
+    cfg = RLConfig(epochs=2, num_envs=2, horizon=6, mini_epochs=2, minibatch=6, eval_every=2, workers=0)
+    with pytest.raises(ValueError, match="residual"):
+        StudentPPOTrainer(stream, replace(student, residual=True), cfg, tmp_path / "x")
+    before = {k: t.clone() for k, t in SimXRNet(student).state_dict().items()}
+    StudentPPOTrainer(stream, student, cfg, tmp_path / "rl").train()
+    policy, ckpt = load_policy(tmp_path / "rl")
+    assert ckpt.epoch == 2 and "critic.net.0.weight" in ckpt.extra
+    assert json.loads((tmp_path / "rl" / "config.json").read_text())["objective"] == "ppo"
+    assert any(not torch.equal(before[k], ckpt.model[k]) for k in before if "norm" not in k)
+    act = policy.act(stream.observe([stream.split("all")[0]], np.array([0]), _reset_state(stream)))
+    assert act.pd_targets.shape == (1, 69) and act.residual is None
+
+
+def _reset_state(stream):
+    name = stream.split("all")[0]
+    with BatchedEnv(1, 0, rig=None) as env:
+        env.set_clips({name: stream.reference(name)})
+        return env.reset([0], [name], [0]).state

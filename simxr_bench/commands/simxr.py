@@ -36,8 +36,9 @@ def train_simxr_options(f):
         click.option("--headset-feature", type=click.Choice(["code24", "paper9"]), default="code24",
                      show_default=True, help="code24: SimXR's code (24-d); paper9: the paper's 9-d form."),
         click.option("--gru", is_flag=True, help="A 512-unit GRU after the MLP (Table A.4)."),
-        click.option("--no-distill", is_flag=True, help="Ablation: train with PPO and the imitation reward instead "
-                                                          "(planned, not available yet)."),
+        click.option("--no-distill", is_flag=True,
+                     help="Ablation: no teacher; PPO with PHC's imitation reward trains the same network (PD "
+                          "targets only; --lr 3e-4 unless given)."),
         click.option("--no-hard-negatives", is_flag=True, help="Uniform sequence sampling throughout."),
         click.option("--epochs", default=100, show_default=True, type=click.IntRange(1),
                      help="Epochs (each: envs x horizon samples)."),
@@ -48,7 +49,8 @@ def train_simxr_options(f):
         click.option("--replay", default=0, show_default=True, type=click.IntRange(0),
                      help="Samples of DAgger's aggregated data to train on (0: the latest epoch only, as SimXR); "
                           "at CPU scale a few 10,000 learn far faster."),
-        click.option("--lr", default=5e-4, show_default=True, type=click.FloatRange(0.0, min_open=True), help="Adam learning rate."),
+        click.option("--lr", type=click.FloatRange(0.0, min_open=True),
+                     help="Adam learning rate [distillation: 5e-4 (SimXR); --no-distill: 3e-4]."),
         click.option("--eval-every", default=10, show_default=True, type=click.IntRange(0),
                      help="Epochs between evaluations of every training sequence (hard negatives; 0: never)."),
         click.option("--checkpoint-every", default=5, show_default=True, type=click.IntRange(1), help="Epochs between checkpoints."),
@@ -88,23 +90,29 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
     from ..policies.simxr.model import parameter_count
     from ..train.distill import DistillConfig, DistillTrainer
 
-    if no_distill:
-        raise click.UsageError("--no-distill (PPO from scratch with the student network) is planned, not available yet")
     stream = _stream(dataset)
+    lr = DistillConfig.lr if lr is None and not no_distill else lr
     views, h, w = stream.image_shape
     student = SimXRConfig(views=views, image_size=(h, w), backbone=backbone, norm=norm, vision=not no_vision,
                           headset=not no_headset, headset_feature=headset_feature, gru=gru,
-                          residual=teacher_residual > 0)  # fmt: skip
-    cfg = DistillConfig(epochs=epochs, num_envs=envs, horizon=horizon, mini_epochs=mini_epochs, minibatch=minibatch, replay=replay,
+                          residual=teacher_residual > 0 and not no_distill)  # fmt: skip
+    config_type, trainer_type = DistillConfig, DistillTrainer
+    if no_distill:
+        from ..train.ppo_student import RLConfig, StudentPPOTrainer
+
+        config_type, trainer_type = RLConfig, StudentPPOTrainer
+        if lr is None:
+            lr = RLConfig.lr
+    cfg = config_type(epochs=epochs, num_envs=envs, horizon=horizon, mini_epochs=mini_epochs, minibatch=minibatch, replay=replay,
                         lr=lr, eval_every=eval_every, checkpoint_every=checkpoint_every,
                         hard_negatives=not no_hard_negatives, teacher=teacher, teacher_residual=teacher_residual,
                         workers=workers, threads=threads, seed=seed)  # fmt: skip
-    trainer = DistillTrainer(stream, student, cfg, out)
+    trainer = trainer_type(stream, student, cfg, out)
     count, mb = parameter_count(trainer.model)
     click.echo(f"SimXR student: {count:,} parameters, {mb:.1f} MB (paper: 59.7 MB); backbone {backbone}, "
                f"{views} views of {w}x{h}; {len(trainer.train_seqs)} training sequences; "
                f"starting at epoch {trainer.epoch}")  # fmt: skip
-    bar = tqdm(total=epochs, initial=trainer.epoch, desc="dagger", unit="epoch", disable=quiet)
+    bar = tqdm(total=epochs, initial=trainer.epoch, desc=trainer.training_objective, unit="epoch", disable=quiet)
     recent = {"succ": float("nan")}
 
     def show(log: dict) -> None:

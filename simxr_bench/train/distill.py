@@ -111,6 +111,11 @@ class EpochLog:
     seconds: float
 
 
+def _finite(entry: dict) -> dict:
+    """A log entry with NaN as null (JSON has no NaN)."""
+    return {k: (None if isinstance(v, float) and v != v else v) for k, v in entry.items()}
+
+
 class DistillTrainer:
     """Trains a SimXR student on a dataset into a run folder (module doc)."""
 
@@ -124,13 +129,22 @@ class DistillTrainer:
         torch.set_num_threads(config.threads)
         self.model = SimXRNet(student)
         self.policy = SimXRPolicy(self.model)
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=config.lr)
+        self.extra = self.extra_modules()
+        self.opt = torch.optim.Adam([*self.model.parameters(), *self.extra.parameters()], lr=config.lr)
         self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
         self.replay = ReplayBuffer(config.replay)
         self.epoch, self.samples, self.history = 0, 0, []
         if checkpoint_file(self.run_dir).exists():
             self._resume(load_checkpoint(self.run_dir, METHOD))
         self.env: BatchedEnv | None = None
+
+    def extra_modules(self) -> torch.nn.ModuleDict:
+        """Trained modules beside the student (none for distillation; a critic for RL)."""
+        return torch.nn.ModuleDict()
+
+    @property
+    def training_objective(self) -> str:
+        return "dagger"
 
     # ------------------------------------------------------------ state
     def _resume(self, ckpt: TrainingCheckpoint) -> None:
@@ -143,6 +157,7 @@ class DistillTrainer:
         if ckpt.dataset.get("config_hash") != self.stream.identity().get("config_hash"):
             raise InputError(path, "was trained on another dataset; use another --out")
         self.model.load_state_dict(ckpt.model)
+        self.extra.load_state_dict(ckpt.extra)
         self.opt.load_state_dict(ckpt.optimizer)
         self.sampler.load_state_dict(ckpt.sampler)
         self.replay.load_state_dict(ckpt.replay)
@@ -152,13 +167,13 @@ class DistillTrainer:
         return TrainingCheckpoint(
             method=METHOD, config=self.student_config.to_dict(), model=self.model.state_dict(),
             train_config=self.config.to_dict(), optimizer=self.opt.state_dict(), rng=torch.get_rng_state(),
-            sampler=self.sampler.state_dict(), replay=self.replay.state_dict(), dataset=self.stream.identity(), rig=self.stream.rig_name,
+            sampler=self.sampler.state_dict(), replay=self.replay.state_dict(), extra=self.extra.state_dict(), dataset=self.stream.identity(), rig=self.stream.rig_name,
             epoch=self.epoch, samples=self.samples, history=self.history,
         )  # fmt: skip
 
     def save(self) -> None:
         save_checkpoint(self.run_dir, self.checkpoint())
-        lines = "".join(json.dumps(h) + "\n" for h in self.history)
+        lines = "".join(json.dumps(_finite(h)) + "\n" for h in self.history)
         atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
         from .curves import plot_training_curve
 
@@ -305,7 +320,8 @@ class DistillTrainer:
         began = time.perf_counter()
         self.run_dir.mkdir(parents=True, exist_ok=True)
         (self.run_dir / "config.json").write_text(json.dumps(
-            {"method": METHOD, "student": self.student_config.to_dict(), "train": cfg.to_dict(),
+            {"method": METHOD, "objective": self.training_objective, "student": self.student_config.to_dict(),
+             "train": cfg.to_dict(),
              "dataset": self.stream.identity()}, indent=1))  # fmt: skip
         env = self._open_env()
         try:

@@ -69,6 +69,26 @@ def _reward(step: BatchStep) -> np.ndarray:
                             r.body_pos, r.body_rot, r.body_linvel, r.body_angvel, step.power)  # fmt: skip
 
 
+def advantages(rew: np.ndarray, val: np.ndarray, done: np.ndarray, last_val: np.ndarray, gamma: float,
+               lam: float) -> np.ndarray:  # fmt: skip
+    """GAE(gamma, lambda) advantages [S, N] of rewards, values and done flags [S, N]
+    (done[t]: the episode ended after step t) and the values after the last step [N]."""
+    adv = np.zeros_like(rew)
+    gae = np.zeros(rew.shape[1], dtype=rew.dtype)
+    for t in reversed(range(rew.shape[0])):
+        nv = last_val if t == rew.shape[0] - 1 else val[t + 1]
+        nonterm = 1.0 - done[t]
+        gae = rew[t] + gamma * nv * nonterm - val[t] + gamma * lam * nonterm * gae
+        adv[t] = gae
+    return adv
+
+
+def ppo_loss(logp: torch.Tensor, old_logp: torch.Tensor, adv: torch.Tensor, clip: float) -> torch.Tensor:
+    """PPO's clipped surrogate (to minimise)."""
+    ratio = (logp - old_logp).exp()
+    return -torch.min(ratio * adv, ratio.clamp(1 - clip, 1 + clip) * adv).mean()
+
+
 class PPOTrainer:
     """Runs the loop of the module doc; :meth:`train` returns the checkpoint."""
 
@@ -106,7 +126,7 @@ class PPOTrainer:
         return self.env.reset(ids.tolist(), names, frames)
 
     def collect(self, step: BatchStep) -> tuple[dict, BatchStep, list[int], float]:
-        cfg, n = self.config, self.config.num_envs
+        cfg = self.config
         buf = {k: [] for k in ("obs", "act", "logp", "val", "rew", "done")}
         finished: list[int] = []
         for _ in range(cfg.steps_per_env):
@@ -124,15 +144,8 @@ class PPOTrainer:
             step = nxt
         last_val = self.model.act(_obs(step))[2]
         data = {k: np.stack(v) for k, v in buf.items()}  # [S, N, ...]
-        adv = np.zeros_like(data["rew"])
-        gae = np.zeros(n, dtype=np.float32)
-        for t in reversed(range(cfg.steps_per_env)):
-            nv = last_val if t == cfg.steps_per_env - 1 else data["val"][t + 1]
-            nonterm = 1.0 - data["done"][t]
-            delta = data["rew"][t] + cfg.gamma * nv * nonterm - data["val"][t]
-            gae = delta + cfg.gamma * cfg.lam * nonterm * gae
-            adv[t] = gae
-        data["adv"], data["ret"] = adv, adv + data["val"]
+        data["adv"] = advantages(data["rew"], data["val"], data["done"], last_val, cfg.gamma, cfg.lam)
+        data["ret"] = data["adv"] + data["val"]
         return data, step, finished, float(data["rew"].mean())
 
     def update(self, data: dict) -> None:
@@ -146,9 +159,7 @@ class PPOTrainer:
             for idx in torch.randperm(count, generator=gen).split(cfg.minibatch):
                 dist = self.model.distribution(flat["obs"][idx])
                 logp = dist.log_prob(flat["act"][idx]).sum(-1)
-                ratio = (logp - flat["logp"][idx]).exp()
-                a = adv[idx]
-                pg = -torch.min(ratio * a, ratio.clamp(1 - cfg.clip, 1 + cfg.clip) * a).mean()
+                pg = ppo_loss(logp, flat["logp"][idx], adv[idx], cfg.clip)
                 vf = (self.model.value(flat["obs"][idx]) - flat["ret"][idx]).pow(2).mean()
                 loss = pg + cfg.value_coef * vf - cfg.entropy_coef * dist.entropy().sum(-1).mean()
                 self.opt.zero_grad()
