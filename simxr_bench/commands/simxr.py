@@ -56,6 +56,7 @@ def train_simxr_options(f):
         click.option("--checkpoint-every", default=5, show_default=True, type=click.IntRange(1), help="Epochs between checkpoints."),
         click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes (0: in this one)."),
         click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads for the network."),
+        click.option("--device", default="cpu", show_default=True, help="Torch device of the network (cuda on a GPU)."),
         click.option("--max-minutes", type=click.FloatRange(0.0, min_open=True),
                      help="Stop (with a checkpoint) once this much wall time has passed; re-run to go on."),
         click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw."),
@@ -70,7 +71,7 @@ def train_simxr_options(f):
 @train_simxr_options
 def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm, no_vision, no_headset,
                         headset_feature, gru, no_distill, no_hard_negatives, epochs, envs, horizon, mini_epochs,
-                        minibatch, replay, lr, eval_every, checkpoint_every, workers, threads, max_minutes, seed, quiet) -> None:  # fmt: skip
+                        minibatch, replay, lr, eval_every, checkpoint_every, workers, threads, device, max_minutes, seed, quiet) -> None:  # fmt: skip
     """Distil the SimXR student from the teacher by DAgger on a rendered dataset.
 
     The student's action drives the simulation from the first epoch; the teacher
@@ -106,7 +107,7 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
     cfg = config_type(epochs=epochs, num_envs=envs, horizon=horizon, mini_epochs=mini_epochs, minibatch=minibatch, replay=replay,
                         lr=lr, eval_every=eval_every, checkpoint_every=checkpoint_every,
                         hard_negatives=not no_hard_negatives, teacher=teacher, teacher_residual=teacher_residual,
-                        workers=workers, threads=threads, seed=seed)  # fmt: skip
+                        workers=workers, threads=threads, device=device, seed=seed)  # fmt: skip
     trainer = trainer_type(stream, student, cfg, out)
     count, mb = parameter_count(trainer.model)
     click.echo(f"SimXR student: {count:,} parameters, {mb:.1f} MB (paper: 59.7 MB); backbone {backbone}, "
@@ -138,10 +139,11 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
 @click.option("--envs", default=8, show_default=True, type=click.IntRange(1), help="Environments run at once.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
 @click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads.")
+@click.option("--device", default="cpu", show_default=True, help="Torch device of the network (cuda on a GPU).")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
               help="Write the table as JSON (simxr-eval format, what simxr-bench report reads).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def eval_simxr_command(checkpoint, dataset, split, envs, workers, threads, out, quiet) -> None:
+def eval_simxr_command(checkpoint, dataset, split, envs, workers, threads, device, out, quiet) -> None:
     """Evaluate a trained SimXR student: every sequence of the split from its first frame.
 
     Prints Succ, G-MPJPE, MPJPE, PA-MPJPE, acc and vel (failed sequences scored until
@@ -152,7 +154,7 @@ def eval_simxr_command(checkpoint, dataset, split, envs, workers, threads, out, 
     Example:
       simxr-bench eval simxr --checkpoint runs/simxr --dataset data/quest2 --out runs/simxr/test.json
     """
-    table = evaluate_checkpoint(checkpoint, dataset, split, envs, workers, threads, not quiet)
+    table = evaluate_checkpoint(checkpoint, dataset, split, envs, workers, threads, not quiet, device)
     click.echo(table.to_markdown())
     if out:
         table.save(out)
@@ -160,7 +162,7 @@ def eval_simxr_command(checkpoint, dataset, split, envs, workers, threads, out, 
 
 
 def evaluate_checkpoint(checkpoint: Path, dataset: Path, split: str, envs: int = 8, workers: int = 2,
-                        threads: int = 1, progress: bool = True):  # fmt: skip
+                        threads: int = 1, progress: bool = True, device: str = "cpu"):  # fmt: skip
     """The library function behind ``eval simxr``: load, check that checkpoint and dataset
     fit, evaluate, label the table with its sources."""
     import torch
@@ -172,6 +174,7 @@ def evaluate_checkpoint(checkpoint: Path, dataset: Path, split: str, envs: int =
 
     torch.set_num_threads(threads)
     policy, ckpt = load_policy(checkpoint, "simxr")
+    policy.model.to(device)
     stream = _stream(dataset)
     where = checkpoint_file(checkpoint)
     if ckpt.rig != stream.rig_name:

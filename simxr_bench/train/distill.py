@@ -38,6 +38,7 @@ weights on the same machine.
 from __future__ import annotations
 
 import json
+import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
@@ -66,7 +67,7 @@ from .replay import ReplayBuffer
 from .sampler import SequenceSampler
 
 METHOD = "simxr"
-FREE_ON_RESUME = ("epochs", "workers")  # may change when a run is resumed (the results do not depend on them)
+FREE_ON_RESUME = ("epochs", "workers", "device")  # may change when a run is resumed (the results do not depend on them)
 
 
 @dataclass(frozen=True)
@@ -91,6 +92,7 @@ class DistillConfig:
     teacher_residual: float = 0.1  # x body weight
     workers: int = 2
     threads: int = 1
+    device: str = "cpu"  # torch device of the network ("cuda" on a GPU machine)
     seed: int = 0
 
     def to_dict(self) -> dict:
@@ -113,7 +115,7 @@ class EpochLog:
 
 def _finite(entry: dict) -> dict:
     """A log entry with NaN as null (JSON has no NaN)."""
-    return {k: (None if isinstance(v, float) and v != v else v) for k, v in entry.items()}
+    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in entry.items()}
 
 
 class DistillTrainer:
@@ -127,9 +129,10 @@ class DistillTrainer:
             raise InputError(stream.root, "no sequences in the train split")
         torch.manual_seed(config.seed)
         torch.set_num_threads(config.threads)
-        self.model = SimXRNet(student)
+        self.device = torch.device(config.device)
+        self.model = SimXRNet(student).to(self.device)
         self.policy = SimXRPolicy(self.model)
-        self.extra = self.extra_modules()
+        self.extra = self.extra_modules().to(self.device)
         self.opt = torch.optim.Adam([*self.model.parameters(), *self.extra.parameters()], lr=config.lr)
         self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
         self.replay = ReplayBuffer(config.replay)
@@ -158,6 +161,7 @@ class DistillTrainer:
             raise InputError(path, "was trained on another dataset; use another --out")
         self.model.load_state_dict(ckpt.model)
         self.extra.load_state_dict(ckpt.extra)
+        self.model.to(self.device), self.extra.to(self.device)
         self.opt.load_state_dict(ckpt.optimizer)
         self.sampler.load_state_dict(ckpt.sampler)
         self.replay.load_state_dict(ckpt.replay)
@@ -240,8 +244,8 @@ class DistillTrainer:
     def update(self, data: dict[str, np.ndarray]) -> float:
         """Aggregate, normalisers, then Adam steps on the mean action-difference norm (module doc)."""
         cfg = self.config
-        proprio = torch.from_numpy(data["proprio"])
-        headset = torch.from_numpy(data["headset"])
+        proprio = torch.from_numpy(data["proprio"]).to(self.device)
+        headset = torch.from_numpy(data["headset"]).to(self.device)
         self.model.update_normalizers(proprio, headset if self.student_config.headset else None)
         self.model.train()
         gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + self.epoch)
@@ -259,10 +263,11 @@ class DistillTrainer:
                     batches = [torch.randint(self.replay.size, (min(cfg.minibatch, self.replay.size),), generator=gen)
                                for _ in range(steps_per_pass)]  # fmt: skip
                 for idx in batches:
-                    b = self.replay.get(idx.numpy())
-                    pred, _ = self.model(torch.from_numpy(b["proprio"]), torch.from_numpy(b["headset"]),
-                                         self._images(b))  # fmt: skip
-                    losses.append(self._step(pred, torch.from_numpy(b["label"])))
+                    b = {k: torch.from_numpy(v).to(self.device) for k, v in self.replay.get(idx.numpy()).items()
+                         if not k.startswith("image_")}  # fmt: skip
+                    images = self._images(self.replay.get(idx.numpy()))
+                    pred, _ = self.model(b["proprio"], b["headset"], images)
+                    losses.append(self._step(pred, b["label"]))
         self.model.eval()
         return float(np.mean(losses))
 
@@ -271,8 +276,9 @@ class DistillTrainer:
         if not self.student_config.vision:
             return None
         seqs = self.train_seqs
-        return torch.from_numpy(np.stack([self.stream.sensors(seqs[int(s)]).images[int(f)]
-                                          for s, f in zip(batch["image_sequence"], batch["image_frame"])]))  # fmt: skip
+        images = np.stack([self.stream.sensors(seqs[int(s)]).images[int(f)]
+                           for s, f in zip(batch["image_sequence"], batch["image_frame"])])  # fmt: skip
+        return torch.from_numpy(images).to(self.device)
 
     def _update_recurrent(self, data: dict[str, np.ndarray], gen: torch.Generator) -> list[float]:
         """GRU students: minibatches of whole environment histories, the hidden state
@@ -280,7 +286,7 @@ class DistillTrainer:
         cfg = self.config
         steps, n = data["label"].shape[:2]
         per_batch = max(1, cfg.minibatch // steps)
-        t = {k: torch.from_numpy(v) for k, v in data.items()}
+        t = {k: torch.from_numpy(v).to(self.device) for k, v in data.items()}
         losses = []
         for _ in range(cfg.mini_epochs):
             for envs in torch.randperm(n, generator=gen).split(per_batch):

@@ -106,10 +106,11 @@ class StudentPPOTrainer(DistillTrainer):
         for t in range(cfg.horizon):
             inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
             with torch.no_grad():
-                mean, value = self._heads(*as_tensors(inputs))
+                mean, value = self._heads(*as_tensors(inputs, self.device))
                 dist = self._dist(mean)
-                act = mean + dist.stddev * torch.randn(mean.shape, generator=gen)
+                act = mean + dist.stddev * torch.randn(mean.shape, generator=gen).to(self.device)
                 logp = dist.log_prob(act).sum(-1)
+            act, logp, value = act.cpu(), logp.cpu(), value.cpu()
             pd, _ = decode(act.double().numpy(), step.state, step.weight)
             nxt = env.step(pd)
             s, r = nxt.state, nxt.ref
@@ -132,7 +133,7 @@ class StudentPPOTrainer(DistillTrainer):
             step = nxt
         inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
         with torch.no_grad():
-            last_val = self._heads(*as_tensors(inputs))[1].numpy()
+            last_val = self._heads(*as_tensors(inputs, self.device))[1].cpu().numpy()
         data = {k: np.stack(v) for k, v in buf.items() if v}
         data["adv"] = advantages(data["rew"], data["val"], data["done"], last_val, cfg.gamma, cfg.lam)
         data["ret"] = data["adv"] + data["val"]
@@ -141,7 +142,8 @@ class StudentPPOTrainer(DistillTrainer):
 
     def update(self, data: dict[str, np.ndarray]) -> float:
         cfg: RLConfig = self.config
-        flat = {k: torch.from_numpy(np.ascontiguousarray(v.reshape(-1, *v.shape[2:]))) for k, v in data.items()}
+        flat = {k: torch.from_numpy(np.ascontiguousarray(v.reshape(-1, *v.shape[2:]))).to(self.device)
+                for k, v in data.items()}  # fmt: skip
         self.model.update_normalizers(flat["proprio"], flat["headset"] if self.student_config.headset else None)
         adv = (flat["adv"] - flat["adv"].mean()) / (flat["adv"].std() + 1e-8)
         gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + self.epoch)
@@ -149,7 +151,7 @@ class StudentPPOTrainer(DistillTrainer):
         self.model.train()
         losses = []
         for _ in range(cfg.mini_epochs):
-            for idx in torch.randperm(adv.shape[0], generator=gen).split(cfg.minibatch):
+            for idx in torch.randperm(adv.shape[0], generator=gen).to(self.device).split(cfg.minibatch):
                 images = flat["images"][idx] if "images" in flat else None
                 mean, value = self._heads(flat["proprio"][idx], flat["headset"][idx], images)
                 logp = self._dist(mean).log_prob(flat["act"][idx]).sum(-1)

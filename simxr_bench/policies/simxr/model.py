@@ -53,7 +53,7 @@ class SimXRNet(nn.Module):
 
     def image_latent(self, images: torch.Tensor | None, batch: int) -> torch.Tensor:
         if self.encoder is None or images is None:
-            return torch.zeros(batch, self.latent_dim)
+            return torch.zeros(batch, self.latent_dim, device=self.proprio_norm.mean.device)
         return self.encoder(images)
 
     def forward(self, proprio: torch.Tensor, headset: torch.Tensor | None, images: torch.Tensor | None,
@@ -67,7 +67,7 @@ class SimXRNet(nn.Module):
         if self.gru is None:
             return x, None
         if hidden is None:
-            hidden = torch.zeros(x.shape[0], self.config.gru_hidden)
+            hidden = torch.zeros(x.shape[0], self.config.gru_hidden, device=x.device)
         hidden = self.gru(x, hidden)
         return self.head(hidden), hidden
 

@@ -55,9 +55,11 @@ def student_inputs(config: SimXRConfig, obs: Observation) -> StudentInputs:
     return StudentInputs(proprio, head, images)
 
 
-def as_tensors(inputs: StudentInputs) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:
-    images = None if inputs.images is None else torch.from_numpy(np.ascontiguousarray(inputs.images))
-    return torch.from_numpy(inputs.proprio), torch.from_numpy(inputs.headset), images
+def as_tensors(inputs: StudentInputs, device: torch.device | str = "cpu",
+               ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor | None]:  # fmt: skip
+    """The inputs as tensors on ``device`` (images stay uint8 until the network)."""
+    images = None if inputs.images is None else torch.from_numpy(np.ascontiguousarray(inputs.images)).to(device)
+    return torch.from_numpy(inputs.proprio).to(device), torch.from_numpy(inputs.headset).to(device), images
 
 
 class SimXRPolicy(Policy):
@@ -79,11 +81,11 @@ class SimXRPolicy(Policy):
     @torch.no_grad()
     def act_vectors(self, inputs: StudentInputs) -> np.ndarray:
         """Predicted action vectors [B, 69 (+6)] (:mod:`..action_space`)."""
-        proprio, head, images = as_tensors(inputs)
+        proprio, head, images = as_tensors(inputs, self.model.proprio_norm.mean.device)
         if self._hidden is not None and self._hidden.shape[0] != proprio.shape[0]:
             self._hidden = None
         out, self._hidden = self.model(proprio, head, images, self._hidden)
-        return out.double().numpy()
+        return out.double().cpu().numpy()
 
     def act(self, observation: Observation) -> Action:
         single = not observation.batched
