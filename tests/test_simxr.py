@@ -305,3 +305,12 @@ def _reset_state(stream):
     with BatchedEnv(1, 0, rig=None) as env:
         env.set_clips({name: stream.reference(name)})
         return env.reset([0], [name], [0]).state
+
+
+def test_teacher_imitation_table_on_a_dataset(quest_dir):
+    res = CliRunner().invoke(bench_main, ["eval", "imitator", "--dataset", str(quest_dir), "--split", "all",
+                                          "--workers", "1", "--quiet"])  # fmt: skip
+    assert res.exit_code == 0, res.output
+    assert "| all | 3 | 69 |" in res.output and "PHC scoring (reset after falls)" in res.output
+    res = CliRunner().invoke(bench_main, ["eval", "imitator", "--quiet"])
+    assert res.exit_code == 2 and "--library or --dataset" in res.output

@@ -96,7 +96,9 @@ eval_group.add_command(eval_simxr_command)
 
 
 @eval_group.command("imitator")
-@click.option("--library", required=True, type=click.Path(path_type=Path), help="Motion library to imitate.")
+@click.option("--library", type=click.Path(path_type=Path), help="Motion library to imitate.")
+@click.option("--dataset", type=click.Path(path_type=Path),
+              help="Or a rendered dataset: its sequences' ground truth, as the methods' evaluation follows it.")
 @click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Sequences to evaluate.")
 @click.option("--imitator", "kind", type=click.Choice(["tracking", "ppo"]), default="tracking", show_default=True,
               help="tracking: the inverse-dynamics teacher; ppo: a trained checkpoint.")
@@ -110,10 +112,13 @@ eval_group.add_command(eval_simxr_command)
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the table and episodes (JSON).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def eval_imitator_command(library, split, kind, checkpoint, residual, gains, rig, workers, out, quiet) -> None:
+def eval_imitator_command(library, dataset, split, kind, checkpoint, residual, gains, rig, workers, out,
+                          quiet) -> None:  # fmt: skip
     """Imitation table: Succ, G-MPJPE, MPJPE, PA-MPJPE, acc, vel, residual force."""
     from ..eval.imitation import ImitatorSpec, evaluate_imitator
 
+    if (library is None) == (dataset is None):
+        raise click.UsageError("give one of --library or --dataset")
     if kind == "ppo" and checkpoint is None:
         raise click.UsageError("--imitator ppo needs --checkpoint")
     if checkpoint is not None and not checkpoint.exists():
@@ -121,7 +126,17 @@ def eval_imitator_command(library, split, kind, checkpoint, residual, gains, rig
     from ..teachers.tracking import TrackingGains
 
     spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None, TrackingGains.preset(gains))
-    table = evaluate_imitator(_clips(library, split), spec, workers, rig, f"{library} ({split})", not quiet)
+    if dataset is not None:
+        from ..sensors import SensorStream
+
+        stream = SensorStream(dataset)
+        names = stream.split(split)
+        if not names:
+            raise InputError(dataset, f"no sequences in split {split!r}")
+        items = [(n, stream.reference(n)) for n in names]
+    else:
+        items = _clips(library, split)
+    table = evaluate_imitator(items, spec, workers, rig, f"{library or dataset} ({split})", not quiet)
     click.echo(table.to_markdown())
     click.echo(f"[{table.seconds:.0f} s]")
     if out:

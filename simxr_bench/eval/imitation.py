@@ -28,6 +28,7 @@ from ..metrics import ALL_JOINTS, aggregate, sequence_errors
 from ..parallel import process_pool
 from ..sim.env import HumanoidEnv
 from ..sim.humanoid import humanoid_for
+from ..sim.reference import ReferenceMotion
 from ..teachers.base import Imitator
 from ..teachers.tracking import GAIN_PRESETS, TrackingGains
 from .rollout import EpisodeResult, rollout, rollout_reset_after_fall
@@ -161,12 +162,19 @@ def _init_worker(spec: ImitatorSpec, rig: str | None) -> None:
     humanoid = humanoid_for()
     _WORKER["env"] = HumanoidEnv(humanoid, rig)
     _WORKER["imitator"] = spec.build(humanoid)
+    _WORKER["spec"] = spec
 
 
 def _run_one(item: tuple[str, MotionClip]) -> EpisodeResult:
     name, clip = item
     env: HumanoidEnv = _WORKER["env"]
-    reference = env.reference_for(clip, name)
+    if isinstance(clip, ReferenceMotion):  # prepared already (a rendered dataset's ground truth)
+        if env.humanoid.skeleton.offsets.tobytes() != clip.skeleton.offsets.tobytes():
+            env = HumanoidEnv(humanoid_for(clip.skeleton), env.rig)
+            _WORKER["imitator"] = _WORKER["spec"].build(env.humanoid)
+        reference = clip
+    else:
+        reference = env.reference_for(clip, name)
     result = rollout(env, _WORKER["imitator"], reference)[1]
     if result.simxr_success:  # nothing fell: PHC's scoring is the same frames
         return replace(result, errors_phc=result.errors, errors_phc_all=result.errors_all)
@@ -179,7 +187,8 @@ def evaluate_imitator(
     clips: Iterable[tuple[str, MotionClip]], spec: ImitatorSpec = ImitatorSpec(), workers: int = 1,
     rig: str | None = "quest2", source: str = "", progress: bool = True,
 ) -> ImitationTable:  # fmt: skip
-    """Roll every (name, clip) and tabulate (module doc). Clips must be at 30 fps."""
+    """Roll every (name, clip) and tabulate (module doc). Clips must be at 30 fps; a
+    :class:`~simxr_bench.sim.reference.ReferenceMotion` is used as it is."""
     items = sorted(clips, key=lambda it: -it[1].num_frames)  # longest first: better load balance
     start = time.perf_counter()
     bar = tqdm(total=len(items), desc="imitating", unit="seq", disable=not progress)
