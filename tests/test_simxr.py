@@ -314,3 +314,19 @@ def test_teacher_imitation_table_on_a_dataset(quest_dir):
     assert "| all | 3 | 69 |" in res.output and "PHC scoring (reset after falls)" in res.output
     res = CliRunner().invoke(bench_main, ["eval", "imitator", "--quiet"])
     assert res.exit_code == 2 and "--library or --dataset" in res.output
+
+
+def test_gru_student_trains_on_whole_histories(tmp_path, stream):
+    v, h, w = stream.image_shape
+    student = replace(SMALL, views=v, image_size=(h, w), vision=False, gru=True, gru_hidden=16)
+    trainer = DistillTrainer(stream, student, replace(TINY_TRAIN, epochs=1, eval_every=1), tmp_path / "gru")
+    trainer.train()
+    policy, ckpt = load_policy(tmp_path / "gru")
+    assert ckpt.config["gru"] and policy.model.gru is not None
+    state = _reset_state(stream)
+    name = stream.split("all")[0]
+    a1 = policy.act(stream.observe([name], np.array([0]), state))
+    a2 = policy.act(stream.observe([name], np.array([0]), state))
+    assert not np.array_equal(a1.pd_targets, a2.pd_targets)  # the hidden state moved on
+    policy.reset()
+    assert np.array_equal(policy.act(stream.observe([name], np.array([0]), state)).pd_targets, a1.pd_targets)

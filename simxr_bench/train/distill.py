@@ -325,10 +325,9 @@ class DistillTrainer:
         cfg = self.config
         began = time.perf_counter()
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        (self.run_dir / "config.json").write_text(json.dumps(
-            {"method": METHOD, "objective": self.training_objective, "student": self.student_config.to_dict(),
-             "train": cfg.to_dict(),
-             "dataset": self.stream.identity()}, indent=1))  # fmt: skip
+        run_config = {"method": METHOD, "objective": self.training_objective, "student": self.student_config.to_dict(),
+                      "train": cfg.to_dict(), "dataset": self.stream.identity()}  # fmt: skip
+        atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
         env = self._open_env()
         try:
             while self.epoch < cfg.epochs:
