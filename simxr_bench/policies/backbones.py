@@ -10,10 +10,10 @@
   ``"batch"`` keeps BatchNorm (the paper's ablation). Random initialisation: the
   one-channel first convolution replaces ImageNet's anyway (as in SimXR's
   code), and no weights are downloaded.
-* :class:`SmallCNN`: a 5x5 stride-4 convolution then three strided 3x3 ones
-  (16-32-64-128 channels, GroupNorm(8)), 128 features per view, about 5 M
-  multiply-adds per 120x160 view (ResNet-18: about 0.6 G): a CPU-sized
-  stand-in, not the paper's.
+* :class:`SmallCNN`: a 2x2 average pool (60x80 from 120x160), then a 5x5 and
+  three 3x3 stride-2 convolutions (8-16-32-64 channels, GroupNorm(8)), 64
+  features per view, about 1.3 M multiply-adds per 120x160 view (ResNet-18:
+  about 0.6 G): a CPU-sized stand-in, not the paper's.
 
 Inputs are [N, 1, h, w] float in [0, 1] (uint8 / 255); any size that survives
 the strides (120x160 gives a 4x5 map before ResNet's pooling).
@@ -83,16 +83,16 @@ class ResNet18(nn.Module):
 
 
 class SmallCNN(nn.Module):
-    """Four strided convolutions, 128 features out (module doc)."""
+    """A 2x2 average pool, then four strided convolutions, 64 features out (module doc)."""
 
-    features = 128
+    features = 64
 
     def __init__(self, norm: str = "group"):
         super().__init__()
-        layers: list[nn.Module] = []
+        layers: list[nn.Module] = [nn.AvgPool2d(2)]
         cin = 1
-        for cout, k, stride in ((16, 5, 4), (32, 3, 2), (64, 3, 2), (128, 3, 2)):
-            layers += [nn.Conv2d(cin, cout, k, stride, k // 2, bias=False), norm_layer(norm, cout, groups=8),
+        for cout, k in ((8, 5), (16, 3), (32, 3), (64, 3)):
+            layers += [nn.Conv2d(cin, cout, k, 2, k // 2, bias=False), norm_layer(norm, cout, groups=8),
                        nn.ReLU(inplace=True)]  # fmt: skip
             cin = cout
         self.body = nn.Sequential(*layers, nn.AdaptiveAvgPool2d(1), nn.Flatten())

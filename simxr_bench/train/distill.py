@@ -197,6 +197,17 @@ class DistillTrainer:
         name = self.sampler.draw(rng)
         return name, int(rng.integers(0, max(self.stream.frames(name) - 2, 1)))
 
+    def _restart(self, env: BatchedEnv, restart: np.ndarray, t: int, names: list[str], length: np.ndarray,
+                 ended: list[int]):  # fmt: skip
+        """New episodes for environments ``restart`` after step ``t`` (``names``, ``length`` and
+        ``ended`` updated in place); returns the gathered step."""
+        ended += length[restart].tolist()
+        new = [self._draw((self.epoch, "restart", t, int(i))) for i in restart]
+        for i, (name, _) in zip(restart, new):
+            names[i] = name
+        length[restart] = 0
+        return env.reset(restart.tolist(), [d[0] for d in new], [d[1] for d in new])
+
     def collect(self, env: BatchedEnv) -> tuple[dict[str, np.ndarray], list[int]]:
         """One epoch's rollout: student inputs and teacher labels, [horizon x envs]."""
         cfg, n = self.config, self.config.num_envs
@@ -229,12 +240,7 @@ class DistillTrainer:
             restart = np.flatnonzero(nxt.done | (length >= cfg.episode_length))
             first[:] = False
             if restart.size:
-                ended += length[restart].tolist()
-                new = [self._draw((self.epoch, "restart", t, int(i))) for i in restart]
-                for i, (name, _) in zip(restart, new):
-                    names[i] = name
-                nxt = env.reset(restart.tolist(), [d[0] for d in new], [d[1] for d in new])
-                length[restart] = 0
+                nxt = self._restart(env, restart, t, names, length, ended)
                 first[restart] = True
                 self.policy.reset(first)
             step = nxt

@@ -124,12 +124,7 @@ class StudentPPOTrainer(DistillTrainer):
                     buf[k].append(v)
             restart = np.flatnonzero(done)
             if restart.size:
-                ended += length[restart].tolist()
-                new = [self._draw((self.epoch, "restart", t, int(i))) for i in restart]
-                for i, (name, _) in zip(restart, new):
-                    names[i] = name
-                nxt = env.reset(restart.tolist(), [d[0] for d in new], [d[1] for d in new])
-                length[restart] = 0
+                nxt = self._restart(env, restart, t, names, length, ended)
             step = nxt
         inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
         with torch.no_grad():

@@ -7,10 +7,10 @@ state-independent log standard deviation. Actions are in [-1, 1]-ish units;
 adds ``action_scale`` x action (rad) to the next reference frame's hinge
 angles, ``absolute`` mode is PHC's pd = pi x action.
 
-Checkpoint (``torch.save`` of a dict, format :data:`CHECKPOINT_VERSION`)::
-
-    version, config (PolicyConfig as a dict), model (state dict),
-    obs_mean, obs_var, obs_count, iteration, history (list of per-iteration dicts)
+Checkpoints are the project's one format (:mod:`simxr_bench.checkpoint`, method
+``ppo``): config (PolicyConfig as a dict), model (state dict, with the
+observation normaliser), ``epoch`` = iterations done, history (one dict per
+iteration).
 """
 
 from __future__ import annotations
@@ -22,13 +22,12 @@ import numpy as np
 import torch
 from torch import nn
 
-from simxr_data.errors import InputError
-
+from ...checkpoint import TrainingCheckpoint, load_checkpoint, save_checkpoint
 from ...layers import RunningNorm, mlp
 from ...sim.features import OBS_DIM
 from ...sim.hinges import NUM_HINGES
 
-CHECKPOINT_VERSION = 1
+METHOD = "ppo"
 
 
 @dataclass(frozen=True)
@@ -88,31 +87,17 @@ class Checkpoint:
     history: list[dict] = field(default_factory=list)
 
     def save(self, path: str | Path) -> Path:
-        path = Path(path)
-        path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = path.with_name(f".{path.name}.tmp")
-        torch.save({"version": CHECKPOINT_VERSION, "config": asdict(self.config), "model": self.model.state_dict(),
-                    "iteration": self.iteration, "history": self.history}, tmp)  # fmt: skip
-        tmp.replace(path)
-        return path
+        return save_checkpoint(path, TrainingCheckpoint(method=METHOD, config=asdict(self.config),
+                                                        model=self.model.state_dict(), epoch=self.iteration,
+                                                        history=self.history))  # fmt: skip
 
     @classmethod
     def load(cls, path: str | Path) -> Checkpoint:
-        path = Path(path)
-        if not path.exists():
-            raise InputError(path, "checkpoint not found")
-        try:
-            data = torch.load(path, map_location="cpu", weights_only=False)
-        except Exception as exc:  # noqa: BLE001 - torch.load raises many types for a bad file
-            raise InputError(path, f"cannot read checkpoint: {exc}") from None
-        if not isinstance(data, dict) or "config" not in data or "model" not in data:
-            raise InputError(path, "not a simxr PPO imitator checkpoint")
-        if int(data.get("version", 0)) > CHECKPOINT_VERSION:
-            raise InputError(path, f"checkpoint version {data['version']} is newer than this toolkit's")
-        cfg = dict(data["config"])
+        ckpt = load_checkpoint(path, METHOD)
+        cfg = dict(ckpt.config)
         cfg["hidden"] = tuple(cfg["hidden"])
         config = PolicyConfig(**cfg)
         model = ActorCritic(config)
-        model.load_state_dict(data["model"])
+        model.load_state_dict(ckpt.model)
         model.eval()
-        return cls(config, model, int(data.get("iteration", 0)), list(data.get("history", [])))
+        return cls(config, model, ckpt.epoch, list(ckpt.history))
