@@ -80,7 +80,7 @@ def run_policy(env: BatchedEnv, stream: SensorStream, policy: Policy, sequences:
     while any(s is not None for s in slot_seq):
         names = [sequences[s] if s is not None else sequences[0] for s in slot_seq]
         t0 = time.perf_counter()
-        obs = stream.observe(names, step.frame, step.state, with_images=getattr(policy, "uses_images", True))
+        obs = stream.observe(names, step.frame, step.state, with_images=policy.uses_images)
         action = policy.act(obs)
         policy_time += time.perf_counter() - t0
         idle = np.array([s is None for s in slot_seq])

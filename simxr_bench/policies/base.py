@@ -68,6 +68,7 @@ class Policy(abc.ABC):
     """
 
     name: str = "policy"
+    uses_images: bool = True  # False: observations may come without images (they are not read)
 
     def reset(self, mask: np.ndarray | None = None) -> None:
         """Forget per-episode memory (default: none)."""

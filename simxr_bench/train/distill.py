@@ -152,7 +152,8 @@ class DistillTrainer:
     # ------------------------------------------------------------ state
     def _resume(self, ckpt: TrainingCheckpoint) -> None:
         path = checkpoint_file(self.run_dir)
-        mine, theirs = self.config.to_dict(), dict(ckpt.train_config)
+        mine, theirs = self._train_config(), dict(ckpt.train_config)
+        theirs.setdefault("objective", mine["objective"])  # runs saved before the field (their keys still differ)
         for key in FREE_ON_RESUME:
             mine.pop(key), theirs.pop(key, None)
         if ckpt.config != self.student_config.to_dict() or theirs != mine:
@@ -167,10 +168,13 @@ class DistillTrainer:
         self.replay.load_state_dict(ckpt.replay)
         self.epoch, self.samples, self.history = ckpt.epoch, ckpt.samples, list(ckpt.history)
 
+    def _train_config(self) -> dict:
+        return {**self.config.to_dict(), "objective": self.training_objective}
+
     def checkpoint(self) -> TrainingCheckpoint:
         return TrainingCheckpoint(
             method=METHOD, config=self.student_config.to_dict(), model=self.model.state_dict(),
-            train_config=self.config.to_dict(), optimizer=self.opt.state_dict(), rng=torch.get_rng_state(),
+            train_config=self._train_config(), optimizer=self.opt.state_dict(), rng=torch.get_rng_state(),
             sampler=self.sampler.state_dict(), replay=self.replay.state_dict(), extra=self.extra.state_dict(), dataset=self.stream.identity(), rig=self.stream.rig_name,
             epoch=self.epoch, samples=self.samples, history=self.history,
         )  # fmt: skip

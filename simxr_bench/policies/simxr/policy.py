@@ -72,6 +72,10 @@ class SimXRPolicy(Policy):
         self.config: SimXRConfig = model.config
         self._hidden: torch.Tensor | None = None
 
+    @property
+    def uses_images(self) -> bool:
+        return self.config.vision
+
     def reset(self, mask: np.ndarray | None = None) -> None:
         if self._hidden is None or mask is None:
             self._hidden = None
