@@ -330,3 +330,52 @@ def test_gru_student_trains_on_whole_histories(tmp_path, stream):
     assert not np.array_equal(a1.pd_targets, a2.pd_targets)  # the hidden state moved on
     policy.reset()
     assert np.array_equal(policy.act(stream.observe([name], np.array([0]), state)).pd_targets, a1.pd_targets)
+
+
+def test_action_vectors_round_trip_and_ignore_the_worlds_yaw(stream):
+    from scipy.spatial.transform import Rotation
+
+    from simxr_bench.policies.action_space import decode, encode
+    from simxr_bench.sim.state import SimState
+
+    state = _reset_state(stream)
+    rng = np.random.default_rng(0)
+    pd = state.qpos[:, 7:] + rng.normal(0, 0.2, (1, 69))
+    res = rng.normal(0, 50, (1, 6))
+    vec = encode(pd, res, state, np.array([700.0]), True)
+    back_pd, back_res = decode(vec, state, np.array([700.0]))
+    assert np.allclose(back_pd, pd) and np.allclose(back_res, res)
+    # the same body turned about z: the same vector for the force turned with it
+    Rz = Rotation.from_euler("z", 1.1).as_matrix()
+    turned = SimState(state.qpos, state.qvel, state.body_pos @ Rz.T, Rz @ state.body_rot, state.body_linvel @ Rz.T,
+                      state.body_angvel @ Rz.T)  # fmt: skip
+    res_turned = np.concatenate([res[:, :3] @ Rz.T, res[:, 3:]], axis=-1)
+    assert np.allclose(encode(pd, res_turned, turned, np.array([700.0]), True), vec)
+
+
+def test_headset_feature_is_heading_invariant():
+    from scipy.spatial.transform import Rotation
+
+    from simxr_bench.sim.features import headset_tracking_feature
+
+    rng = np.random.default_rng(1)
+
+    def pose(R, p):
+        T = np.eye(4)
+        T[:3, :3], T[:3, 3] = R, p
+        return T
+
+    root_R, root_p = Rotation.random(random_state=2).as_matrix(), rng.normal(size=3)
+    sim = pose(Rotation.random(random_state=3).as_matrix(), rng.normal(size=3))
+    meas = pose(Rotation.random(random_state=4).as_matrix(), rng.normal(size=3))
+    v_sim, v_meas = rng.normal(size=6), rng.normal(size=6)
+    f = headset_tracking_feature(root_p, root_R, sim, v_sim, meas, v_meas)
+    assert f.shape == (24,)
+    Rz = Rotation.from_euler("z", 0.7).as_matrix()
+    G = pose(Rz, np.array([0.4, -1.2, 0.0]))  # a turn about z and a horizontal shift of everything
+
+    def vel(v):
+        return np.concatenate([Rz @ v[:3], Rz @ v[3:]])
+
+    g = headset_tracking_feature(Rz @ root_p + G[:3, 3], Rz @ root_R, G @ sim, vel(v_sim), G @ meas, vel(v_meas))
+    assert np.allclose(f, g)
