@@ -24,9 +24,9 @@ def train_simxr_options(f):
                           "command to resume."),
         click.option("--teacher", type=click.Choice(["tracking"]), default="tracking", show_default=True,
                      help="Privileged imitator that labels the student's states."),
-        click.option("--teacher-residual", default=0.1, show_default=True, type=click.FloatRange(0.0),
-                     help="The tracking teacher's residual force bound (x body weight); 0: none, and the "
-                          "student predicts PD targets only."),
+        click.option("--teacher-residual", default=0.3, show_default=True, type=click.FloatRange(0.0),
+                     help="The tracking teacher's residual force bound (x body weight), which the student's "
+                          "predicted residual keeps to too; 0: none, and the student predicts PD targets only."),
         click.option("--backbone", type=click.Choice(["resnet18", "small"]), default="resnet18", show_default=True,
                      help="resnet18: the paper's (GroupNorm); small: a narrow CNN for CPU work, not the paper's."),
         click.option("--norm", type=click.Choice(["group", "batch"]), default="group", show_default=True,
@@ -96,7 +96,8 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
     views, h, w = stream.image_shape
     student = SimXRConfig(views=views, image_size=(h, w), backbone=backbone, norm=norm, vision=not no_vision,
                           headset=not no_headset, headset_feature=headset_feature, gru=gru,
-                          residual=teacher_residual > 0 and not no_distill)  # fmt: skip
+                          residual=teacher_residual > 0 and not no_distill,
+                          residual_bound=teacher_residual)  # fmt: skip
     config_type, trainer_type = DistillConfig, DistillTrainer
     if no_distill:
         from ..train.ppo_student import RLConfig, StudentPPOTrainer

@@ -47,13 +47,21 @@ def encode(pd_targets: np.ndarray, residual: np.ndarray | None, state: SimState,
     return np.concatenate([offsets, force / w, res[..., 3:] / w], axis=-1)
 
 
-def decode(vector: np.ndarray, state: SimState, body_weight) -> tuple[np.ndarray, np.ndarray | None]:
-    """(pd_targets [..., 69], residual [..., 6] or None) of a predicted vector."""
+def decode(vector: np.ndarray, state: SimState, body_weight,
+           residual_bound: float | None = None) -> tuple[np.ndarray, np.ndarray | None]:  # fmt: skip
+    """(pd_targets [..., 69], residual [..., 6] or None) of a predicted vector; the residual's
+    force and torque are scaled down to ``residual_bound`` x body weight (x 1 m), the bound
+    the teacher keeps to (None: not bounded)."""
     vector = np.asarray(vector, dtype=np.float64)
     pd = state.qpos[..., HINGE_QPOS] + vector[..., :NUM_HINGES]
     if vector.shape[-1] == NUM_HINGES:
         return pd, None
     w = np.asarray(body_weight, dtype=np.float64)[..., None]
+    if residual_bound is not None:
+        vector = vector.copy()
+        for part in (slice(NUM_HINGES, NUM_HINGES + 3), slice(NUM_HINGES + 3, NUM_HINGES + 6)):
+            norm = np.linalg.norm(vector[..., part], axis=-1, keepdims=True)
+            vector[..., part] *= np.minimum(1.0, residual_bound / np.maximum(norm, 1e-12))
     Ht = np.swapaxes(heading_inverse(state.body_rot[..., 0, :, :]), -1, -2)
     force = np.einsum("...ij,...j->...i", Ht, vector[..., NUM_HINGES : NUM_HINGES + 3] * w)
     torque = vector[..., NUM_HINGES + 3 :] * w

@@ -89,7 +89,7 @@ class DistillConfig:
     hard_negatives: bool = True
     replay: int = 0  # samples kept (DAgger's aggregate); 0: the latest epoch only (SimXR)
     teacher: str = "tracking"
-    teacher_residual: float = 0.1  # x body weight
+    teacher_residual: float = 0.3  # x body weight
     workers: int = 2
     threads: int = 1
     device: str = "cpu"  # torch device of the network ("cuda" on a GPU machine)
@@ -124,6 +124,9 @@ class DistillTrainer:
     def __init__(self, stream: SensorStream, student: SimXRConfig, config: DistillConfig, run_dir: str | Path):
         self.stream, self.student_config, self.config = stream, student, config
         self.run_dir = Path(run_dir)
+        if student.residual and student.residual_bound != config.teacher_residual:
+            raise ValueError(f"the student's residual bound ({student.residual_bound}) must be the teacher's "
+                             f"({config.teacher_residual})")  # fmt: skip
         self.train_seqs = stream.split("train")
         if not self.train_seqs:
             raise InputError(stream.root, "no sequences in the train split")
@@ -229,7 +232,7 @@ class DistillTrainer:
         for t in range(cfg.horizon):
             inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
             vectors = self.policy.act_vectors(inputs)
-            pd, res = decode(vectors, step.state, step.weight)
+            pd, res = decode(vectors, step.state, step.weight, self.student_config.residual_bound)
             nxt = env.step_labelled(pd, res)
             labels = encode(nxt.actions, nxt.residuals, step.state, step.weight, self.student_config.residual)
             buf["proprio"].append(inputs.proprio)

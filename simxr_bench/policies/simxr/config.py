@@ -23,7 +23,8 @@ class SimXRConfig:
     head, 24-d) or ``paper9`` (the paper's rotation and position differences).
     ``gru``: a ``gru_hidden``-unit GRU after the MLP (Table A.4). ``residual``: the
     student also predicts the teacher's 6-d residual force (this project's
-    teacher applies one; the paper's PHC teacher does not).
+    teacher applies one; the paper's PHC teacher does not), held to ``residual_bound`` x
+    body weight as the teacher's is.
     """
 
     views: int = 4
@@ -37,6 +38,7 @@ class SimXRConfig:
     gru: bool = False
     gru_hidden: int = 512
     residual: bool = True
+    residual_bound: float = 0.3
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:

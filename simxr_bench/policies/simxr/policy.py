@@ -94,7 +94,8 @@ class SimXRPolicy(Policy):
     def act(self, observation: Observation) -> Action:
         single = not observation.batched
         obs = _batch(observation) if single else observation
-        pd, residual = decode(self.act_vectors(student_inputs(self.config, obs)), obs.state, obs.body_weight)
+        pd, residual = decode(self.act_vectors(student_inputs(self.config, obs)), obs.state, obs.body_weight,
+                              self.config.residual_bound)  # fmt: skip
         if single:
             return Action(pd[0], None if residual is None else residual[0])
         return Action(pd, residual)
