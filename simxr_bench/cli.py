@@ -15,7 +15,9 @@ def main() -> None:
 
 
 from .commands.imitator import eval_group, humanoid_command, train_group
+from .commands.report import report_command
 
 main.add_command(humanoid_command)
 main.add_command(train_group)
 main.add_command(eval_group)
+main.add_command(report_command)

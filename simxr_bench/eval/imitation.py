@@ -61,6 +61,9 @@ class ImitatorSpec:
         return f"ppo ({self.checkpoint}), no residual force"
 
 
+IMITATION_FORMAT = "simxr-imitation"
+
+
 @dataclass(frozen=True)
 class TableRow:
     """One line of the table (errors in mm, mm/frame, mm/frame^2; residual / weight)."""
@@ -86,13 +89,15 @@ class ImitationTable:
     rows: list[TableRow]
     episodes: list[dict] = field(default_factory=list)
     seconds: float = 0.0
+    rig: str = ""
 
     @property
     def failures(self) -> list[str]:
         return [e["name"] for e in self.episodes if not e["simxr_success"]]
 
     def to_dict(self) -> dict:
-        return {"imitator": self.imitator, "source": self.source, "seconds": self.seconds,
+        return {"format": IMITATION_FORMAT, "version": 1, "imitator": self.imitator, "source": self.source,
+                "rig": self.rig, "seconds": self.seconds,
                 "rows": [asdict(r) for r in self.rows], "episodes": self.episodes}  # fmt: skip
 
     def to_json(self) -> str:
@@ -205,4 +210,6 @@ def evaluate_imitator(
                 bar.update()
     bar.close()
     results.sort(key=lambda r: r.name)
-    return build_table(results, spec.describe(), source, time.perf_counter() - start)
+    table = build_table(results, spec.describe(), source, time.perf_counter() - start)
+    table.rig = rig or ""
+    return table

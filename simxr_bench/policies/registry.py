@@ -16,7 +16,9 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 
-from ..checkpoint import TrainingCheckpoint, load_checkpoint
+from simxr_data.errors import InputError
+
+from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint
 
 
 @dataclass(frozen=True)
@@ -76,4 +78,9 @@ def make_teacher(name: str, humanoid=None, **options):
 def load_policy(path: str | Path, method: str | None = None):
     """(policy, checkpoint) of a trained method's checkpoint file or run folder."""
     ckpt = load_checkpoint(path, method)
-    return entry(ckpt.method, "method").build(ckpt), ckpt
+    try:
+        return entry(ckpt.method, "method").build(ckpt), ckpt
+    except (RuntimeError, TypeError, ValueError) as exc:  # weights or config of another network
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+        raise InputError(checkpoint_file(path), f"does not fit this toolkit's {ckpt.method} network "
+                                                f"(written by another version?): {first}") from None

@@ -1,0 +1,165 @@
+"""Write the report: ``report.md``, a self-contained ``report.html`` (plots embedded as
+PNG data), one CSV per table and the plots as PNG files.
+
+Numbers appear as the evaluation files hold them, rounded in md and html (one
+decimal; acc and vel two), at full precision in the CSVs, whose ``source``
+column says ``measured`` or ``paper``.
+"""
+
+from __future__ import annotations
+
+import base64
+import csv
+import html
+import io
+import json
+import math
+from pathlib import Path
+
+from simxr_data.atomic import atomic_path, atomic_write_bytes
+
+from .tables import JOINTS, Result, Table, build_tables
+
+TWO_DECIMALS = ("acc", "vel")
+
+
+def cell(value, column: str) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "-"
+    if isinstance(value, float):
+        return f"{value:.2f}" if column in TWO_DECIMALS else f"{value:.1f}"
+    return str(value)
+
+
+def _md_table(columns: list[str], rows: list[list]) -> list[str]:
+    out = ["| " + " | ".join(columns) + " |", "|" + "---|" * len(columns)]
+    out += ["| " + " | ".join(cell(v, c) for v, c in zip(r, columns)) + " |" for r in rows]
+    return out
+
+
+def markdown(tables: list[Table], sources: list[Result], plots: dict[str, str]) -> str:
+    lines = ["# SimXR benchmark report", "", "Made from saved evaluation files only:", ""]
+    lines += [f"- `{r.path}` ({r.kind}: {r.data.get('method', r.data.get('imitator'))}"
+              f"{', ' + r.variant if r.kind == 'method' else ''})" for r in sources]  # fmt: skip
+    for t in tables:
+        lines += ["", f"## {t.title}", "", "Measured:", ""]
+        lines += _md_table(t.columns, t.rows) if t.rows else ["(no evaluation of this kind given)"]
+        lines += ["", "The paper's (published, at the paper's scale):", ""] + _md_table(t.paper_columns, t.paper_rows)
+        if t.note:
+            lines += ["", t.note]
+    if plots:
+        lines += ["", "## Plots", ""] + [f"![{name}]({file})" for name, file in plots.items()]
+    return "\n".join(lines) + "\n"
+
+
+def _html_table(columns: list[str], rows: list[list]) -> str:
+    head = "".join(f"<th>{html.escape(c)}</th>" for c in columns)
+    body = "".join("<tr>" + "".join(f"<td>{html.escape(cell(v, c))}</td>" for v, c in zip(r, columns)) + "</tr>"
+                   for r in rows)  # fmt: skip
+    return f"<table><thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>"
+
+
+def html_page(tables: list[Table], sources: list[Result], plots: dict[str, bytes]) -> str:
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>SimXR benchmark report</title>",
+             "<style>body{font-family:sans-serif;margin:2em;max-width:80em}table{border-collapse:collapse;"
+             "margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}"
+             "td:first-child,th:first-child{text-align:left}.note{color:#555}</style></head><body>",
+             "<h1>SimXR benchmark report</h1><p>Made from saved evaluation files only:</p><ul>"]  # fmt: skip
+    parts += [f"<li><code>{html.escape(str(r.path))}</code> ({r.kind})</li>" for r in sources]
+    parts.append("</ul>")
+    for t in tables:
+        parts.append(f"<section id='{t.key}'><h2>{html.escape(t.title)}</h2><h3>Measured</h3>")
+        parts.append(_html_table(t.columns, t.rows) if t.rows else "<p>(no evaluation of this kind given)</p>")
+        parts.append("<h3>The paper's (published, at the paper's scale)</h3>" + _html_table(t.paper_columns, t.paper_rows))
+        if t.note:
+            parts.append(f"<p class='note'>{html.escape(t.note)}</p>")
+        parts.append("</section>")
+    for name, png in plots.items():
+        data = base64.b64encode(png).decode()
+        parts.append(f"<h2>{html.escape(name)}</h2><img alt='{html.escape(name)}' src='data:image/png;base64,{data}'>")
+    parts.append("</body></html>")
+    return "\n".join(parts)
+
+
+def write_csv(path: Path, table: Table) -> None:
+    buf = io.StringIO()
+    w = csv.writer(buf)
+    w.writerow(["source", *table.columns])
+    for r in table.rows:
+        w.writerow(["measured", *("" if v is None else v for v in r)])
+    width = len(table.columns)
+    for r in table.paper_rows:  # the paper's columns, aligned by name
+        by_name = dict(zip(table.paper_columns, r))
+        w.writerow(["paper", *("" if by_name.get(c) is None else by_name.get(c, "") for c in table.columns[:width])])
+    atomic_write_bytes(path, buf.getvalue().encode())
+
+
+def _png(fig) -> bytes:
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=90)
+    return buf.getvalue()
+
+
+def plots(sources: list[Result]) -> dict[str, bytes]:
+    """Per-joint PA-MPJPE bars (measured and the paper's) and training curves of the runs
+    whose logs sit beside their checkpoints."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    from . import paper
+
+    out: dict[str, bytes] = {}
+    methods = [r for r in sources if r.kind == "method"]
+    if methods:
+        fig, ax = plt.subplots(figsize=(11, 3.5))
+        series = [(f"{r.data['method']} ({r.variant}, measured)", r.data["per_joint_pa_mpjpe"]) for r in methods]
+        series += [(f"{k} (paper)", v) for k, v in paper.TABLE4.items()]
+        width = 0.8 / len(series)
+        x = np.arange(len(JOINTS))
+        for i, (label, values) in enumerate(series):
+            ax.bar(x + i * width, [values.get(j) or 0.0 for j in JOINTS], width, label=label)
+        ax.set_xticks(x + 0.4 - width / 2, JOINTS, rotation=30)
+        ax.set_ylabel("PA-MPJPE (mm)")
+        ax.legend(fontsize=7)
+        fig.tight_layout()
+        out["per_joint_pa_mpjpe"] = _png(fig)
+        plt.close(fig)
+    curves = []
+    for r in methods:
+        log = Path(r.data["source"].get("checkpoint", "")).parent / "log.jsonl"
+        if log.is_file():
+            curves.append((r.variant, [json.loads(line) for line in log.read_text().splitlines() if line.strip()]))
+    if curves:
+        fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
+        for label, hist in curves:
+            evals = [h for h in hist if h.get("train_succ") is not None]
+            axes[0].plot([h["samples"] for h in evals], [100 * h["train_succ"] for h in evals], "o-", label=label)
+            axes[1].plot([h["samples"] for h in evals], [h["train_g_mpjpe"] for h in evals], "o-", label=label)
+        axes[0].set(xlabel="samples", ylabel="Succ (%), training sequences")
+        axes[1].set(xlabel="samples", ylabel="G-MPJPE (mm) until the fall")
+        axes[0].legend(fontsize=7)
+        fig.tight_layout()
+        out["training_curves"] = _png(fig)
+        plt.close(fig)
+    return out
+
+
+def write_report(sources: list[Result], out: str | Path) -> Path:
+    """Everything of the module doc into folder ``out``; returns the html's path."""
+    out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
+    tables = build_tables(sources)
+    images = plots(sources)
+    files = {}
+    for name, png in images.items():
+        with atomic_path(out / f"{name}.png") as tmp:
+            tmp.write_bytes(png)
+        files[name] = f"{name}.png"
+    for t in tables:
+        write_csv(out / f"{t.key}.csv", t)
+    atomic_write_bytes(out / "report.md", markdown(tables, sources, files).encode())
+    atomic_write_bytes(out / "report.html", html_page(tables, sources, images).encode())
+    return out / "report.html"
