@@ -21,6 +21,9 @@ from simxr_data.atomic import atomic_path, atomic_write_bytes
 from .tables import JOINTS, Result, Table, build_tables
 
 TWO_DECIMALS = ("acc", "vel")
+STYLE = ("<style>body{font-family:sans-serif;margin:2em;max-width:80em}table{border-collapse:collapse;"
+         "margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}"
+         "td:first-child,th:first-child{text-align:left}.note{color:#555}</style></head><body>")
 
 
 def cell(value, column: str) -> str:
@@ -60,10 +63,7 @@ def _html_table(columns: list[str], rows: list[list]) -> str:
 
 
 def html_page(tables: list[Table], sources: list[Result], plots: dict[str, bytes]) -> str:
-    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>SimXR benchmark report</title>",
-             "<style>body{font-family:sans-serif;margin:2em;max-width:80em}table{border-collapse:collapse;"
-             "margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}"
-             "td:first-child,th:first-child{text-align:left}.note{color:#555}</style></head><body>",
+    parts = ["<!doctype html><html><head><meta charset='utf-8'><title>SimXR benchmark report</title>", STYLE,
              "<h1>SimXR benchmark report</h1><p>Made from saved evaluation files only:</p><ul>"]  # fmt: skip
     parts += [f"<li><code>{html.escape(str(r.path))}</code> ({r.kind})</li>" for r in sources]
     parts.append("</ul>")
