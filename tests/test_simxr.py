@@ -17,6 +17,7 @@ from torch import nn
 
 from simxr_bench.checkpoint import load_checkpoint, save_checkpoint
 from simxr_bench.cli import main as bench_main
+from simxr_bench.eval.imitation import ImitatorSpec
 from simxr_bench.eval.method import evaluate_method
 from simxr_bench.eval.policy_rollout import run_policy
 from simxr_bench.policies.backbones import ResNet18, SiameseEncoder
@@ -27,6 +28,7 @@ from simxr_bench.policies.simxr.policy import SimXRPolicy
 from simxr_bench.sensors import SensorStream
 from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.reference import ReferenceMotion
+from simxr_bench.sim.success import Termination
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_data.render import RenderConfig, render_dataset
 
@@ -379,3 +381,25 @@ def test_headset_feature_is_heading_invariant():
 
     g = headset_tracking_feature(Rz @ root_p + G[:3, 3], Rz @ root_R, G @ sim, vel(v_sim), G @ meas, vel(v_meas))
     assert np.allclose(f, g)
+
+
+def test_teacher_mix_drives_with_the_teachers_labels_and_decays(stream):
+    names = stream.split("train")[:2]
+    teacher = ImitatorSpec("tracking", 0.3)
+    term = Termination("head", head_distance=0.25)
+    with BatchedEnv(2, 0, rig=None, teacher=teacher, termination=term) as a, \
+            BatchedEnv(2, 0, rig=None, teacher=teacher, termination=term) as b:  # fmt: skip
+        for env in (a, b):
+            env.set_clips({s: stream.reference(s) for s in names})
+        sa, sb = a.reset([0, 1], names, [0, 0]), b.reset([0, 1], names, [0, 0])
+        zeros = np.zeros((2, 69))
+        for _ in range(5):
+            sa = a.step_teacher()
+            sb = b.step_labelled(zeros, None, np.array([True, False]))
+        assert np.array_equal(sa.state.qpos[0], sb.state.qpos[0])  # driven by its teacher
+        assert not np.allclose(sa.state.qpos[1], sb.state.qpos[1])  # driven by the zero action
+    trainer = DistillTrainer.__new__(DistillTrainer)
+    trainer.config = replace(TINY_TRAIN, teacher_mix=0.8, teacher_mix_epochs=4)
+    assert [trainer.teacher_share(e) for e in range(6)] == pytest.approx([0.8, 0.6, 0.4, 0.2, 0.0, 0.0])
+    trainer.config = TINY_TRAIN
+    assert trainer.teacher_share(0) == 0.0

@@ -40,6 +40,11 @@ def train_simxr_options(f):
                      help="Ablation: no teacher; PPO with PHC's imitation reward trains the same network (PD "
                           "targets only; --lr 3e-4 unless given)."),
         click.option("--no-hard-negatives", is_flag=True, help="Uniform sequence sampling throughout."),
+        click.option("--teacher-mix", default=0.0, show_default=True, type=click.FloatRange(0.0, 1.0),
+                     help="DAgger's β of the first epoch: the chance that a step is driven by the teacher "
+                          "instead of the student (0: the student from the first step, as SimXR)."),
+        click.option("--teacher-mix-epochs", default=0, show_default=True, type=click.IntRange(0),
+                     help="Epochs over which β falls linearly to 0."),
         click.option("--epochs", default=100, show_default=True, type=click.IntRange(1),
                      help="Epochs (each: envs x horizon samples)."),
         click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Environments."),
@@ -70,11 +75,12 @@ def train_simxr_options(f):
 @click.command("simxr")
 @train_simxr_options
 def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm, no_vision, no_headset,
-                        headset_feature, gru, no_distill, no_hard_negatives, epochs, envs, horizon, mini_epochs,
+                        headset_feature, gru, no_distill, no_hard_negatives, teacher_mix, teacher_mix_epochs, epochs, envs, horizon, mini_epochs,
                         minibatch, replay, lr, eval_every, checkpoint_every, workers, threads, device, max_minutes, seed, quiet) -> None:  # fmt: skip
     """Distil the SimXR student from the teacher by DAgger on a rendered dataset.
 
-    The student's action drives the simulation from the first epoch; the teacher
+    The student's action drives the simulation from the first epoch (unless
+    --teacher-mix lets the teacher drive a share of the early steps); the teacher
     labels every state it visits; hard-negative mining re-weights the training
     sequences after each evaluation. Kill it at any time: the same command resumes
     from the last checkpoint.
@@ -105,13 +111,17 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
         config_type, trainer_type = RLConfig, StudentPPOTrainer
         if lr is None:
             lr = RLConfig.lr
+        if teacher_mix > 0:
+            raise click.UsageError("--teacher-mix needs a teacher; drop it with --no-distill")
     cfg = config_type(epochs=epochs, num_envs=envs, horizon=horizon, mini_epochs=mini_epochs, minibatch=minibatch, replay=replay,
                         lr=lr, eval_every=eval_every, checkpoint_every=checkpoint_every,
-                        hard_negatives=not no_hard_negatives, teacher=teacher, teacher_residual=teacher_residual,
+                        hard_negatives=not no_hard_negatives, teacher_mix=teacher_mix,
+                        teacher_mix_epochs=teacher_mix_epochs, teacher=teacher, teacher_residual=teacher_residual,
                         workers=workers, threads=threads, device=device, seed=seed)  # fmt: skip
     trainer = trainer_type(stream, student, cfg, out)
     count, mb = parameter_count(trainer.model)
-    click.echo(f"SimXR student: {count:,} parameters, {mb:.1f} MB (paper: 59.7 MB); backbone {backbone}, "
+    click.echo(f"SimXR student: {count:,} parameters, {mb:.1f} MB (paper: 59.7 MB); "
+               f"{'no backbone (--no-vision)' if no_vision else 'backbone ' + backbone}, "
                f"{views} views of {w}x{h}; {len(trainer.train_seqs)} training sequences; "
                f"starting at epoch {trainer.epoch}")  # fmt: skip
     bar = tqdm(total=epochs, initial=trainer.epoch, desc=trainer.training_objective, unit="epoch", disable=quiet)

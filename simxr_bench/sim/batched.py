@@ -108,9 +108,11 @@ class _Worker:
             self.done[i], self.terminated[i] = res.done, res.terminated
         return actions
 
-    def step_labelled(self, actions: np.ndarray, residuals: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    def step_labelled(self, actions: np.ndarray, residuals: np.ndarray | None,
+                      by_teacher: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:  # fmt: skip
         """The teachers label the current states (PD targets [n, 69], residuals [n, 6]),
-        then the environments step with ``actions``, not with the labels (DAgger)."""
+        then the environments step with ``actions``, not with the labels (DAgger), except
+        where ``by_teacher`` [n] is true: those step with their label."""
         labels, label_res = np.zeros((len(self.envs), 69)), np.zeros((len(self.envs), 6))
         for i, env in enumerate(self.envs):
             if self.done[i]:
@@ -119,7 +121,10 @@ class _Worker:
             labels[i] = act.pd_targets
             if act.residual is not None:
                 label_res[i] = act.residual
-            res = env.step(actions[i], None if residuals is None else residuals[i])
+            if by_teacher is not None and by_teacher[i]:
+                res = env.step(act.pd_targets, act.residual)
+            else:
+                res = env.step(actions[i], None if residuals is None else residuals[i])
             self.done[i], self.terminated[i] = res.done, res.terminated
         return labels, label_res
 
@@ -254,14 +259,18 @@ class BatchedEnv:
         """The rule that ends episodes from now on, in every environment."""
         self._call("set_termination", [(termination,)] * max(len(self._conns), 1))
 
-    def step_labelled(self, actions: np.ndarray, residuals: np.ndarray | None = None) -> BatchStep:
+    def step_labelled(self, actions: np.ndarray, residuals: np.ndarray | None = None,
+                      by_teacher: np.ndarray | None = None) -> BatchStep:  # fmt: skip
         """Each environment's teacher labels its current state, then every running
-        environment steps with ``actions`` [N, 69] (and ``residuals`` [N, 6]); the labels
-        come back in ``BatchStep.actions`` / ``.residuals`` (zeros where done)."""
+        environment steps with ``actions`` [N, 69] (and ``residuals`` [N, 6]), or with its
+        teacher's label where ``by_teacher`` [N] (bool) is true; the labels come back in
+        ``BatchStep.actions`` / ``.residuals`` (zeros where done)."""
         actions = np.asarray(actions, dtype=np.float64)
         if actions.shape != (self.num_envs, 69):
             raise ValueError(f"actions must be [{self.num_envs}, 69], got {actions.shape}")
-        args = [(actions[sl], None if residuals is None else np.asarray(residuals)[sl]) for sl in self._slices]
+        mask = None if by_teacher is None else np.asarray(by_teacher, dtype=bool)
+        args = [(actions[sl], None if residuals is None else np.asarray(residuals)[sl],
+                 None if mask is None else mask[sl]) for sl in self._slices]  # fmt: skip
         parts = self._call("step_labelled", args)
         labels = np.concatenate([p[0] for p in parts])
         label_res = np.concatenate([p[1] for p in parts])

@@ -5,8 +5,11 @@ One epoch:
 1. every environment starts an episode at a random frame of a training
    sequence (:class:`~.sampler.SequenceSampler`: uniform, or hard negatives);
 2. for ``horizon`` control steps the **student's** action drives the
-   simulation (β = 0 from the first epoch: no teacher-driven warm-up) while
-   the **teacher** labels every state the student visits
+   simulation while the **teacher** labels every state the student visits
+   (DAgger's mixture: at each step each environment is driven by the teacher
+   instead with probability β, which falls linearly from ``teacher_mix`` to 0
+   over the first ``teacher_mix_epochs`` epochs; SimXR's code uses β = 0
+   throughout, the default)
    (:meth:`~simxr_bench.sim.batched.BatchedEnv.step_labelled`); an episode ends
    when the simulated headset is ``termination_distance`` (0.25 m) off the
    recorded one or after ``episode_length`` steps, and the environment starts
@@ -87,6 +90,8 @@ class DistillConfig:
     eval_every: int = 10  # epochs (0: never)
     checkpoint_every: int = 5  # epochs
     hard_negatives: bool = True
+    teacher_mix: float = 0.0  # β of the first epoch: the chance a step is driven by the teacher
+    teacher_mix_epochs: int = 0  # epochs over which β falls linearly to 0
     replay: int = 0  # samples kept (DAgger's aggregate); 0: the latest epoch only (SimXR)
     teacher: str = "tracking"
     teacher_residual: float = 0.3  # x body weight
@@ -156,7 +161,8 @@ class DistillTrainer:
     def _resume(self, ckpt: TrainingCheckpoint) -> None:
         path = checkpoint_file(self.run_dir)
         mine, theirs = self._train_config(), dict(ckpt.train_config)
-        theirs.setdefault("objective", mine["objective"])  # runs saved before the field (their keys still differ)
+        for key in ("objective", "teacher_mix", "teacher_mix_epochs"):  # runs saved before these fields
+            theirs.setdefault(key, mine[key] if key == "objective" else getattr(DistillConfig, key))
         for key in FREE_ON_RESUME:
             mine.pop(key), theirs.pop(key, None)
         if ckpt.config != self.student_config.to_dict() or theirs != mine:
@@ -199,6 +205,13 @@ class DistillTrainer:
         env.set_clips({s: self.stream.reference(s) for s in self.train_seqs})
         return env
 
+    def teacher_share(self, epoch: int) -> float:
+        """β of ``epoch`` (0-based): the chance that a step is driven by the teacher."""
+        cfg = self.config
+        if cfg.teacher_mix <= 0 or epoch >= cfg.teacher_mix_epochs:
+            return 0.0
+        return cfg.teacher_mix * (1.0 - epoch / cfg.teacher_mix_epochs)
+
     def _draw(self, key: tuple) -> tuple[str, int]:
         rng = rng_for(self.config.seed, "dagger", *key)
         name = self.sampler.draw(rng)
@@ -229,11 +242,14 @@ class DistillTrainer:
         index = {name: i for i, name in enumerate(self.train_seqs)}
         first = np.ones(n, dtype=bool)
         uses_images = self.student_config.vision
+        beta = self.teacher_share(self.epoch)
+        mix_rng = rng_for(cfg.seed, "dagger", self.epoch, "teacher-mix")
         for t in range(cfg.horizon):
             inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
             vectors = self.policy.act_vectors(inputs)
             pd, res = decode(vectors, step.state, step.weight, self.student_config.residual_bound)
-            nxt = env.step_labelled(pd, res)
+            by_teacher = mix_rng.random(n) < beta if beta > 0 else None
+            nxt = env.step_labelled(pd, res, by_teacher)
             labels = encode(nxt.actions, nxt.residuals, step.state, step.weight, self.student_config.residual)
             buf["proprio"].append(inputs.proprio)
             buf["headset"].append(inputs.headset)
