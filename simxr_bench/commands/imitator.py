@@ -46,8 +46,10 @@ def train_group() -> None:
 
 
 from .simxr import train_simxr_command
+from .unrealego import eval_unrealego_command, train_unrealego_command
 
 train_group.add_command(train_simxr_command)
+train_group.add_command(train_unrealego_command)
 
 
 @train_group.command("imitator")
@@ -93,6 +95,7 @@ def eval_group() -> None:
 from .simxr import eval_simxr_command
 
 eval_group.add_command(eval_simxr_command)
+eval_group.add_command(eval_unrealego_command)
 
 
 @eval_group.command("imitator")

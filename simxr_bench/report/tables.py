@@ -120,6 +120,7 @@ def _pct(v: float | None) -> float | None:
 
 def build_tables(results: list[Result]) -> list[Table]:
     methods = [r for r in results if r.kind == "method"]
+    simxr = [r for r in methods if r.data["method"] == "simxr"]  # the ablation tables are SimXR's
     teachers = [r for r in results if r.kind == "imitation"]
     tables = []
     m6 = ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
@@ -145,7 +146,7 @@ def build_tables(results: list[Result]) -> list[Table]:
 
     t5 = Table("table5", "Table 5: ablations", ["variant", "backbone", "split", "Succ (%)", "G-MPJPE", "acc", "vel"],
                paper_columns=["variant", "Succ (%)", "G-MPJPE", "acc", "vel"])  # fmt: skip
-    for r in methods:
+    for r in simxr:
         row = r.row()
         t5.rows.append([r.variant, r.config.get("backbone", ""), r.data["source"].get("split"), _pct(row["succ"]),
                         row["g_mpjpe"], row["acc"],
@@ -158,7 +159,7 @@ def build_tables(results: list[Result]) -> list[Table]:
                  "PA occluded"], paper_columns=["joint", "in frame (%)", "PA in frame", "PA out of frame"],
                 note="in frame: the joint projects into at least one camera (the paper's approximation); visible: "
                      "in frame and not occluded (this project's labels)")  # fmt: skip
-    for r in methods:
+    for r in simxr:
         for a in r.data["in_frame"]:
             ta1.rows.append([r.variant, a["joint"], _pct(a["in_frame"]), a["pa_in_frame"], a["pa_out_of_frame"],
                              _pct(a["visible"]), a["pa_visible"], a["pa_occluded"]])  # fmt: skip
@@ -175,7 +176,7 @@ def build_tables(results: list[Result]) -> list[Table]:
     tables.append(ta3)
 
     ta4 = Table("table_a4", "Table A.4: GRU against per-frame", ["variant", *m6], paper_columns=["variant", *m6])
-    for r in methods:
+    for r in simxr:
         if r.variant in ("full", "GRU"):
             row = r.row()
             ta4.rows.append([r.variant, _pct(row["succ"]), row["g_mpjpe"], row["mpjpe"], row["pa_mpjpe"], row["acc"],

@@ -1,0 +1,388 @@
+"""Training of UnrealEgo in two stages on a rendered dataset's training frames (no simulation).
+
+1. **heatmaps**: :class:`~simxr_bench.policies.unrealego.model.HeatmapNet` learns
+   a Gaussian per view and joint at the shards' joint projections
+   (:mod:`~simxr_bench.policies.unrealego.heatmaps`); loss: mean squared error
+   over every view, joint and heatmap pixel (UnrealEgo's λ_heatmap = 1).
+2. **pose**, stage 1 frozen (eval mode, no gradients): the
+   :class:`~simxr_bench.policies.unrealego.model.PoseAutoEncoder` takes stage 1's
+   heatmaps; loss (UnrealEgo's weights and units) =
+   ``0.1 x MPJPE (cm) - 0.001 x sum over bones of cos(predicted, true bone direction)
+   + 0.001 x MSE(reconstructed heatmaps, stage 1's heatmaps)``, on all 24 joints in
+   the headset frame, batch means.
+
+Both stages: Adam, lr 1e-3, minibatches of 16 frames, each epoch one pass over
+the frames in an order drawn from :func:`simxr_data.randomness.rng_for`
+(seed, stage, epoch); with ``lr_decay`` the lr stays for the first half of a
+stage's epochs and falls linearly over the second (UnrealEgo's ``niter`` +
+``niter_decay``). The stage-2 pose head's offset (``mean_pose``) is the mean
+headset-frame pose of the training frames.
+
+The run folder holds ``checkpoint.pt`` (:mod:`simxr_bench.checkpoint`, written
+atomically every ``checkpoint_every`` steps, at each epoch's end and when
+stopped), ``config.json``, ``log.jsonl`` (one entry per epoch) and
+``curve.png``. A checkpoint holds the stage, epoch and step within it; a run
+started again with the same settings goes on from there and ends with the same
+weights as one never stopped (same machine, same thread count).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, fields
+from pathlib import Path
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+from simxr_data.atomic import atomic_path, atomic_write_bytes
+from simxr_data.errors import InputError
+from simxr_data.randomness import rng_for
+from simxr_data.skeleton import JOINT_NAMES, PARENTS
+
+from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
+from ..policies.unrealego.config import HEAD_NECK, UnrealEgoConfig
+from ..policies.unrealego.data import FrameSet, load_frames
+from ..policies.unrealego.heatmaps import gaussian_targets, seen_joints
+from ..policies.unrealego.model import UnrealEgoNet
+from ..sensors import SensorStream
+
+METHOD = "unrealego"
+STAGES = ("heatmap", "pose")
+JOINT_RULES = ("seen", "no-head-neck")
+FREE_ON_RESUME = ("heatmap_epochs", "pose_epochs", "checkpoint_every", "threads", "device")
+_CHILDREN = list(range(1, len(PARENTS)))
+_PARENTS = [PARENTS[j] for j in _CHILDREN]
+
+
+@dataclass(frozen=True)
+class UnrealEgoTrainConfig:
+    """The two stages' optimisation (module doc; UnrealEgo's code: 5 + 5 epochs per stage,
+    batch 16, Adam 1e-3)."""
+
+    heatmap_epochs: int = 10
+    pose_epochs: int = 10
+    batch: int = 16
+    lr: float = 1e-3
+    lr_decay: bool = True
+    mpjpe_weight: float = 0.1  # x MPJPE in cm
+    cosine_weight: float = 0.001  # x sum of bone cosines (subtracted)
+    reconstruction_weight: float = 0.001  # x heatmap MSE
+    frame_stride: int = 1  # every k-th training frame
+    checkpoint_every: int = 500  # steps
+    threads: int = 1
+    device: str = "cpu"
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.batch < 2 or self.frame_stride < 1 or self.checkpoint_every < 1:
+            raise ValueError("batch >= 2 (batch norm), frame_stride >= 1 and checkpoint_every >= 1 are needed")
+        if self.heatmap_epochs < 0 or self.pose_epochs < 0:
+            raise ValueError("epochs must be >= 0")
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> UnrealEgoTrainConfig:
+        return cls(**{f.name: data[f.name] for f in fields(cls) if f.name in data})
+
+
+# ------------------------------------------------------------------ losses
+def heatmap_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
+    """Stage 1: mean squared error over every view, joint and pixel."""
+    return F.mse_loss(pred, target)
+
+
+def bone_cosines(pred: torch.Tensor, gt: torch.Tensor) -> torch.Tensor:
+    """[B]: sum over the skeleton's 23 bones of cos(predicted bone, true bone), joints [B, 24, 3]."""
+    bp = pred[:, _CHILDREN] - pred[:, _PARENTS]
+    bg = gt[:, _CHILDREN] - gt[:, _PARENTS]
+    return F.cosine_similarity(bp, bg, dim=-1, eps=1e-8).sum(-1)
+
+
+@dataclass(frozen=True)
+class PoseLoss:
+    """Stage 2's loss and its parts (scalar tensors): MPJPE in cm, the bone-cosine sum,
+    the heatmap reconstruction MSE."""
+
+    total: torch.Tensor
+    mpjpe_cm: torch.Tensor
+    cosine: torch.Tensor
+    reconstruction: torch.Tensor
+
+
+def pose_loss(pred: torch.Tensor, gt: torch.Tensor, rec: torch.Tensor, heatmaps: torch.Tensor,
+              cfg: UnrealEgoTrainConfig) -> PoseLoss:  # fmt: skip
+    """Stage 2 (module doc): joints [B, 24, 3] in m, heatmaps [B, V, J, H, W]."""
+    mpjpe = torch.linalg.norm(pred - gt, dim=-1).mean() * 100.0
+    cosine = bone_cosines(pred, gt).mean()
+    recon = F.mse_loss(rec, heatmaps.detach())
+    total = cfg.mpjpe_weight * mpjpe - cfg.cosine_weight * cosine + cfg.reconstruction_weight * recon
+    return PoseLoss(total, mpjpe, cosine, recon)
+
+
+def lr_factor(epoch: int, epochs: int, decay: bool = True) -> float:
+    """The lr multiplier of ``epoch`` (0-based) of a stage of ``epochs``: 1 for the first
+    half, then a linear fall (the last epoch at 1 / (decay epochs + 1))."""
+    if not decay or epochs < 2:
+        return 1.0
+    keep = math.ceil(epochs / 2)
+    return 1.0 - max(0, epoch + 1 - keep) / (epochs - keep + 1)
+
+
+# ------------------------------------------------------------------ setup helpers
+def choose_heatmap_joints(rule: str, frames: FrameSet) -> tuple[int, ...]:
+    """``seen``: the joints in frame somewhere in the training frames; ``no-head-neck``:
+    all but Neck and Head (SimXR's rule)."""
+    if rule == "seen":
+        joints = seen_joints(frames.in_frame)
+        if not joints:
+            raise InputError(None, "no joint is in frame in any training image: nothing for stage 1 to learn")
+        return joints
+    if rule == "no-head-neck":
+        return tuple(j for j in range(len(JOINT_NAMES)) if j not in HEAD_NECK)
+    raise ValueError(f"unknown heatmap joint rule {rule!r}; choose one of {JOINT_RULES}")
+
+
+def check_fits(config: UnrealEgoConfig, stream: SensorStream, where: str | Path) -> None:
+    """InputError unless ``stream``'s images are the (V, h, w) ``config`` was built for."""
+    views, h, w = stream.image_shape
+    if (config.views, *config.image_size) != (views, h, w):
+        raise InputError(where, f"expects {config.views} images of {config.image_size[1]}x{config.image_size[0]}; "
+                                f"{stream.root} has {views} of {w}x{h} (another rig or image size)")  # fmt: skip
+
+
+def _finite(entry: dict) -> dict:
+    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in entry.items()}
+
+
+class UnrealEgoTrainer:
+    """Trains both stages into a run folder (module doc). ``frames``: the training frames
+    if already loaded (:func:`load_frames` of the train split at ``frame_stride``)."""
+
+    def __init__(self, stream: SensorStream, network: UnrealEgoConfig, config: UnrealEgoTrainConfig,
+                 run_dir: str | Path, frames: FrameSet | None = None):  # fmt: skip
+        self.stream, self.network, self.config = stream, network, config
+        self.run_dir = Path(run_dir)
+        self.train_seqs = stream.split("train")
+        if not self.train_seqs:
+            raise InputError(stream.root, "no sequences in the train split")
+        check_fits(network, stream, stream.root)
+        self.frames = frames if frames is not None else load_frames(stream, self.train_seqs, config.frame_stride)
+        if len(self.frames) < 2:
+            raise InputError(stream.root, "fewer than 2 training frames (batch norm needs 2)")
+        torch.manual_seed(config.seed)
+        torch.set_num_threads(config.threads)
+        self.device = torch.device(config.device)
+        self.model = UnrealEgoNet(network).to(self.device)
+        self.stage, self.stage_epoch, self.step_in_epoch = 0, 0, 0  # stage 0: heatmaps, 1: pose
+        self.heatmap_epochs_done = 0
+        self.steps, self.samples, self.history = 0, 0, []
+        self.running: dict[str, float] = {}
+        self.opt = self._optimizer()
+        if checkpoint_file(self.run_dir).exists():
+            self._resume(load_checkpoint(self.run_dir, METHOD))
+        self.set_stage()
+
+    # ------------------------------------------------------------ state
+    @property
+    def batch(self) -> int:
+        return min(self.config.batch, len(self.frames))
+
+    @property
+    def steps_per_epoch(self) -> int:
+        return len(self.frames) // self.batch
+
+    def _optimizer(self) -> torch.optim.Adam:
+        part = self.model.heatmap if self.stage == 0 else self.model.autoencoder
+        return torch.optim.Adam(part.parameters(), lr=self.config.lr)
+
+    def _position(self) -> dict:
+        return {"stage": self.stage, "stage_epoch": self.stage_epoch, "step_in_epoch": self.step_in_epoch,
+                "heatmap_epochs_done": self.heatmap_epochs_done, "steps": self.steps, "running": self.running}  # fmt: skip
+
+    def _train_config(self) -> dict:
+        return {**self.config.to_dict(), "objective": "two-stage supervised"}
+
+    def _resume(self, ckpt: TrainingCheckpoint) -> None:
+        path = checkpoint_file(self.run_dir)
+        mine, theirs = self._train_config(), dict(ckpt.train_config)
+        for key in FREE_ON_RESUME:
+            mine.pop(key), theirs.pop(key, None)
+        if ckpt.config != self.network.to_dict() or theirs != mine:
+            raise InputError(path, "holds a run with other settings; use another --out or the same options")
+        if ckpt.dataset.get("config_hash") != self.stream.identity().get("config_hash"):
+            raise InputError(path, "was trained on another dataset; use another --out")
+        pos = ckpt.sampler
+        if pos["stage"] == 1 and self.config.heatmap_epochs > pos["heatmap_epochs_done"]:
+            raise InputError(path, f"stage 1 ended after {pos['heatmap_epochs_done']} epochs and stage 2 has begun: "
+                                   f"--heatmap-epochs {self.config.heatmap_epochs} cannot be reached any more")  # fmt: skip
+        self.model.load_state_dict(ckpt.model)
+        self.stage, self.stage_epoch, self.step_in_epoch = pos["stage"], pos["stage_epoch"], pos["step_in_epoch"]
+        self.heatmap_epochs_done, self.steps, self.running = pos["heatmap_epochs_done"], pos["steps"], dict(pos["running"])
+        self.samples, self.history = ckpt.samples, list(ckpt.history)
+        self.set_stage()
+        self.opt = self._optimizer()
+        if ckpt.optimizer:
+            self.opt.load_state_dict(ckpt.optimizer)
+
+    def checkpoint(self) -> TrainingCheckpoint:
+        return TrainingCheckpoint(
+            method=METHOD, config=self.network.to_dict(), model=self.model.state_dict(),
+            train_config=self._train_config(), optimizer=self.opt.state_dict(), rng=torch.get_rng_state(),
+            sampler=self._position(), dataset=self.stream.identity(), rig=self.stream.rig_name,
+            epoch=len(self.history), samples=self.samples, history=self.history,
+        )  # fmt: skip
+
+    def save(self) -> None:
+        save_checkpoint(self.run_dir, self.checkpoint())
+        lines = "".join(json.dumps(_finite(h)) + "\n" for h in self.history)
+        atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
+        plot_curves(self.history, self.run_dir / "curve.png")
+
+    def set_stage(self) -> None:
+        """Train mode and gradients for the current stage; stage 1 frozen in stage 2."""
+        frozen = self.stage == 1
+        self.model.heatmap.train(not frozen)
+        self.model.heatmap.requires_grad_(not frozen)
+        self.model.autoencoder.train(frozen)
+
+    def begin_pose_stage(self) -> None:
+        self.stage, self.stage_epoch, self.step_in_epoch, self.running = 1, 0, 0, {}
+        with torch.no_grad():
+            self.model.autoencoder.mean_pose.copy_(torch.from_numpy(self.frames.joints.mean(axis=0)))
+        self.set_stage()
+        self.opt = self._optimizer()
+
+    # ------------------------------------------------------------ steps
+    def batch_indices(self, stage: int, epoch: int, step: int) -> np.ndarray:
+        """Frame indices of minibatch ``step`` of ``epoch`` (0-based) of ``stage``."""
+        order = rng_for(self.config.seed, METHOD, STAGES[stage], epoch).permutation(len(self.frames))
+        return np.sort(order[step * self.batch : (step + 1) * self.batch])
+
+    def tensors(self, idx: np.ndarray) -> dict[str, torch.Tensor]:
+        """Images (uint8), heatmap targets and headset-frame joints of frames ``idx``."""
+        f, j = self.frames, list(self.network.heatmap_joints)
+        uv = torch.from_numpy(f.uv[idx][:, :, j])
+        in_frame = torch.from_numpy(f.in_frame[idx][:, :, j])
+        targets = gaussian_targets(uv, in_frame, self.network.heatmap_size, self.network.sigma)
+        return {"images": torch.from_numpy(f.images[idx]).to(self.device), "targets": targets.to(self.device),
+                "joints": torch.from_numpy(f.joints[idx]).to(self.device)}  # fmt: skip
+
+    def heatmap_step(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+        loss = heatmap_loss(self.model.heatmap(batch["images"]), batch["targets"])
+        self.opt.zero_grad(set_to_none=True)
+        loss.backward()
+        self.opt.step()
+        return {"loss": float(loss.detach())}
+
+    def pose_step(self, batch: dict[str, torch.Tensor]) -> dict[str, float]:
+        with torch.no_grad():
+            heatmaps = self.model.heatmap(batch["images"])
+        joints, rec = self.model.autoencoder(heatmaps)
+        loss = pose_loss(joints, batch["joints"], rec, heatmaps, self.config)
+        self.opt.zero_grad(set_to_none=True)
+        loss.total.backward()
+        self.opt.step()
+        return {"loss": float(loss.total.detach()), "mpjpe_mm": 10.0 * float(loss.mpjpe_cm.detach()),
+                "cosine": float(loss.cosine.detach()), "reconstruction": float(loss.reconstruction.detach())}  # fmt: skip
+
+    def _stage_epochs(self) -> int:
+        return self.config.heatmap_epochs if self.stage == 0 else self.config.pose_epochs
+
+    def _end_epoch(self) -> dict:
+        n = max(self.running.pop("steps", 1.0), 1.0)
+        seconds = self.running.pop("seconds", 0.0)
+        parts = {k: v / n for k, v in self.running.items()}
+        self.stage_epoch += 1
+        if self.stage == 0:
+            self.heatmap_epochs_done = self.stage_epoch
+        log = {"stage": STAGES[self.stage], "epoch": self.stage_epoch, "steps": self.steps, "samples": self.samples,
+               **parts, "lr": self.opt.param_groups[0]["lr"], "seconds": seconds,
+               "frames_per_second": n * self.batch / seconds if seconds > 0 else float("nan")}  # fmt: skip
+        self.history.append(log)
+        self.step_in_epoch, self.running = 0, {}
+        return log
+
+    def done(self) -> bool:
+        return self.stage == 1 and self.stage_epoch >= self.config.pose_epochs
+
+    def train(self, progress: Callable[[dict], None] | None = None, max_seconds: float | None = None,
+              max_steps: int | None = None) -> TrainingCheckpoint:  # fmt: skip
+        """Run both stages to their epochs (resuming where the run folder's checkpoint
+        ended); stop early, with a checkpoint, after ``max_seconds`` of wall time or
+        ``max_steps`` steps in this call. ``progress`` gets a dict after every step
+        (``stage``, ``loss``, ``steps``; ``epoch_end`` with the epoch's log)."""
+        cfg = self.config
+        began, taken = time.perf_counter(), 0
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        run_config = {"method": METHOD, "network": self.network.to_dict(), "train": cfg.to_dict(),
+                      "heatmap_joint_names": [JOINT_NAMES[j] for j in self.network.heatmap_joints],
+                      "training_frames": len(self.frames), "dataset": self.stream.identity()}  # fmt: skip
+        atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
+        dirty = False
+        while True:
+            if self.stage == 0 and self.stage_epoch >= cfg.heatmap_epochs:
+                self.heatmap_epochs_done = self.stage_epoch
+                self.begin_pose_stage()
+            if self.done():
+                break
+            for group in self.opt.param_groups:
+                group["lr"] = cfg.lr * lr_factor(self.stage_epoch, self._stage_epochs(), cfg.lr_decay)
+            start = time.perf_counter()
+            batch = self.tensors(self.batch_indices(self.stage, self.stage_epoch, self.step_in_epoch))
+            values = (self.heatmap_step if self.stage == 0 else self.pose_step)(batch)
+            self.steps, self.samples, self.step_in_epoch, taken = self.steps + 1, self.samples + self.batch, \
+                self.step_in_epoch + 1, taken + 1  # fmt: skip
+            for k, v in {**values, "steps": 1.0, "seconds": time.perf_counter() - start}.items():
+                self.running[k] = self.running.get(k, 0.0) + v
+            info = {"stage": STAGES[self.stage], "steps": self.steps, **values}
+            dirty = True
+            if self.step_in_epoch >= self.steps_per_epoch:
+                info["epoch_end"] = self._end_epoch()
+                self.save()
+                dirty = False
+            elif self.steps % cfg.checkpoint_every == 0:
+                self.save()
+                dirty = False
+            if progress:
+                progress(info)
+            if (max_steps is not None and taken >= max_steps) or (
+                    max_seconds is not None and time.perf_counter() - began > max_seconds):  # fmt: skip
+                break
+        if dirty or not checkpoint_file(self.run_dir).exists():
+            self.save()
+        return self.checkpoint()
+
+    @property
+    def total_steps(self) -> int:
+        return (self.config.heatmap_epochs + self.config.pose_epochs) * self.steps_per_epoch
+
+
+def plot_curves(history: list[dict], out: str | Path) -> None:
+    """``curve.png``: stage 1's heatmap MSE and stage 2's loss and training MPJPE per epoch."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    if not history:
+        return
+    fig, axes = plt.subplots(1, 2, figsize=(9, 3.2))
+    hm = [h for h in history if h["stage"] == "heatmap"]
+    pose = [h for h in history if h["stage"] == "pose"]
+    axes[0].plot([h["samples"] for h in hm], [h["loss"] for h in hm], "o-")
+    axes[0].set(xlabel="samples", ylabel="heatmap MSE", title="stage 1: heatmaps")
+    axes[1].plot([h["samples"] for h in pose], [h.get("mpjpe_mm") for h in pose], "o-")
+    axes[1].set(xlabel="samples", ylabel="MPJPE (mm), training batches", title="stage 2: 3D pose, headset frame")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    with atomic_path(Path(out)) as tmp:
+        fig.savefig(tmp, format="png", dpi=90)
+    plt.close(fig)
