@@ -110,7 +110,8 @@ def test_no_vision_runs_no_backbone_and_gru_keeps_state():
 
 
 def test_registry_names_teachers_and_methods():
-    assert {n: e.kind for n, e in REGISTRY.items()} == {"tracking": "teacher", "ppo": "teacher", "simxr": "method"}
+    assert {n: e.kind for n, e in REGISTRY.items()} == {"tracking": "teacher", "ppo": "teacher", "simxr": "method",
+                                                        "kinpoly_v": "method"}
     assert make_teacher("tracking").name == "tracking"
     with pytest.raises(ValueError, match="unknown teacher"):
         make_teacher("simxr")

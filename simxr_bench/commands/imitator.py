@@ -45,10 +45,12 @@ def train_group() -> None:
     """Train imitators and methods."""
 
 
+from .kinpoly_v import eval_kinpoly_v_command, train_kinpoly_v_command
 from .simxr import train_simxr_command
 from .unrealego import eval_unrealego_command, train_unrealego_command
 
 train_group.add_command(train_simxr_command)
+train_group.add_command(train_kinpoly_v_command)
 train_group.add_command(train_unrealego_command)
 
 
@@ -95,6 +97,7 @@ def eval_group() -> None:
 from .simxr import eval_simxr_command
 
 eval_group.add_command(eval_simxr_command)
+eval_group.add_command(eval_kinpoly_v_command)
 eval_group.add_command(eval_unrealego_command)
 
 

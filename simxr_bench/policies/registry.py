@@ -4,7 +4,8 @@ Teachers (:class:`~simxr_bench.teachers.base.Imitator`, they read the
 reference): ``tracking`` (inverse dynamics with a bounded residual force, no
 training) and ``ppo`` (a checkpoint of ``simxr-bench train imitator``).
 Methods (:class:`~simxr_bench.policies.base.Policy`, they read only the
-headset): ``simxr`` (planned: ``kinpoly_v``, ``unrealego``). A method's folder
+headset): ``simxr`` and ``kinpoly_v`` (its predicted pose tracked by the tracking
+teacher; UnrealEgo, evaluated without simulation, is not registered). A method's folder
 under ``simxr_bench/policies/<name>/`` holds its configuration dataclass, its
 model and its policy; :func:`load_policy` rebuilds a trained one from its
 checkpoint.
@@ -53,12 +54,24 @@ def _simxr(ckpt: TrainingCheckpoint):
     return SimXRPolicy(model)
 
 
+def _kinpoly_v(ckpt: TrainingCheckpoint):
+    from .kinpoly_v.config import KinPolyVConfig
+    from .kinpoly_v.model import KinPolyNet
+    from .kinpoly_v.policy import KinPolyVPolicy
+
+    model = KinPolyNet(KinPolyVConfig.from_dict(ckpt.config))
+    model.load_state_dict(ckpt.model)
+    return KinPolyVPolicy(model)
+
+
 REGISTRY: dict[str, Entry] = {
     e.name: e
     for e in (
         Entry("tracking", "teacher", "inverse-dynamics tracking with a bounded residual force (no training)", _tracking),
         Entry("ppo", "teacher", "PPO imitator on PHC's observation (simxr-bench train imitator)", _ppo),
         Entry("simxr", "method", "SimXR: images + headset -> PD targets, distilled from a teacher by DAgger", _simxr),
+        Entry("kinpoly_v", "method", "KinPoly-v: images + headset -> next kinematic pose and velocity, tracked by "
+              "the teacher", _kinpoly_v),
     )
 }
 

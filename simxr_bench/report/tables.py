@@ -62,6 +62,11 @@ class Result:
         return self.data.get("model", {}).get("config", {})
 
     @property
+    def backbone(self) -> str:
+        """The image backbone, "none" where the images are not read (no vision)."""
+        return str(self.config.get("backbone", "")) if self.config.get("vision", True) else "none"
+
+    @property
     def variant(self) -> str:
         c, t = self.config, self.data.get("model", {}).get("train_config", {})
         parts = [name for name, on in (
@@ -131,7 +136,7 @@ def build_tables(results: list[Result]) -> list[Table]:
                     "fall; MPJPE device-relative. " + paper.PAPER_SCALE)  # fmt: skip
     for r in methods:
         row = r.row()
-        t2.rows.append([r.data["method"], r.variant, r.config.get("backbone", ""), r.data["model"].get("size_mb"),
+        t2.rows.append([r.data["method"], r.variant, r.backbone, r.data["model"].get("size_mb"),
                         "yes" if r.data["model"].get("physics", True) else "no", r.data["source"].get("split"),
                         row["sequences"], row["frames"],
                         _pct(row["succ"]), row["g_mpjpe"], row["mpjpe"], row["pa_mpjpe"], row["acc"], row["vel"]])  # fmt: skip
@@ -148,7 +153,7 @@ def build_tables(results: list[Result]) -> list[Table]:
                paper_columns=["variant", "Succ (%)", "G-MPJPE", "acc", "vel"])  # fmt: skip
     for r in simxr:
         row = r.row()
-        t5.rows.append([r.variant, r.config.get("backbone", ""), r.data["source"].get("split"), _pct(row["succ"]),
+        t5.rows.append([r.variant, r.backbone, r.data["source"].get("split"), _pct(row["succ"]),
                         row["g_mpjpe"], row["acc"],
                         row["vel"]])  # fmt: skip
     t5.paper_rows = [[k, *v] for k, v in paper.TABLE5.items()]

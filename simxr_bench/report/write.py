@@ -131,7 +131,8 @@ def plots(sources: list[Result]) -> dict[str, bytes]:
     for r in methods:
         log = Path(r.data["source"].get("checkpoint", "")).parent / "log.jsonl"
         if log.is_file():
-            curves.append((r.variant, [json.loads(line) for line in log.read_text().splitlines() if line.strip()]))
+            history = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
+            curves.append((f"{log.parent.name} ({r.variant})", history))
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
         for label, hist in curves:

@@ -7,9 +7,11 @@ from pathlib import Path
 from simxr_data.atomic import atomic_path
 
 
-def plot_training_curve(history: list[dict], out: str | Path, title: str) -> None:
+def plot_training_curve(history: list[dict], out: str | Path, title: str,
+                        loss_label: str = "action loss (mean L2)", loss_title: str = "distillation loss") -> None:  # fmt: skip
     """Write ``out`` (PNG) from a run's history (one dict per epoch; evaluations carry
-    ``train_succ`` and ``train_g_mpjpe``)."""
+    ``train_succ`` and ``train_g_mpjpe``); ``loss_label`` and ``loss_title`` name the
+    loss panel's axis and title."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -20,7 +22,7 @@ def plot_training_curve(history: list[dict], out: str | Path, title: str) -> Non
     fig, axes = plt.subplots(1, 3, figsize=(12, 3.2))
     samples = [h["samples"] for h in history]
     axes[0].plot(samples, [h["loss"] for h in history])
-    axes[0].set(xlabel="samples", ylabel="action loss (mean L2)", title="distillation loss")
+    axes[0].set(xlabel="samples", ylabel=loss_label, title=loss_title)
     evals = [h for h in history if "train_succ" in h]
     axes[1].plot([h["samples"] for h in evals], [100 * h["train_succ"] for h in evals], "o-")
     axes[1].set(xlabel="samples", ylabel="Succ (%)", title="Succ, training sequences", ylim=(-5, 105))

@@ -1,0 +1,66 @@
+"""KinPoly-v's configuration: SimXR's inputs and network, a kinematic output, the teacher that executes it."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, fields
+
+from ..simxr.config import PAPER_MLP, SimXRConfig
+
+TEACHERS = ("tracking",)
+
+
+@dataclass(frozen=True)
+class KinPolyVConfig:
+    """The estimator and the imitator that turns its predictions into motion.
+
+    The network fields mean what they mean for SimXR
+    (:class:`~simxr_bench.policies.simxr.config.SimXRConfig`): ``views`` and
+    ``image_size`` (h, w) from the dataset, ``backbone`` (``resnet18``, the paper's,
+    or ``small``, a CPU stand-in), ``norm``, ``vision`` (False: image latent zeros),
+    ``headset`` and ``headset_feature``, ``mlp``. The output is the next frame's
+    kinematic pose and velocity (:mod:`.pose`), not an action.
+
+    ``teacher`` and ``teacher_residual`` (x body weight) name the imitator that
+    tracks each prediction, in training and at evaluation (the paper: its PHC
+    imitator; here the tracking teacher with its bounded residual force).
+    """
+
+    views: int = 4
+    image_size: tuple[int, int] = (120, 160)
+    backbone: str = "resnet18"
+    norm: str = "group"
+    vision: bool = True
+    headset: bool = True
+    headset_feature: str = "code24"
+    mlp: tuple[int, ...] = PAPER_MLP
+    teacher: str = "tracking"
+    teacher_residual: float = 0.3
+
+    def __post_init__(self) -> None:
+        self.network()  # SimXR's checks of the shared fields
+        if self.teacher not in TEACHERS:
+            raise ValueError(f"teacher must be one of {TEACHERS}, got {self.teacher!r}")
+        if self.teacher_residual < 0:
+            raise ValueError(f"teacher_residual must be >= 0, got {self.teacher_residual}")
+
+    def network(self) -> SimXRConfig:
+        """The SimXR configuration of the shared inputs and trunk (per-frame, no residual output)."""
+        return SimXRConfig(views=self.views, image_size=tuple(self.image_size), backbone=self.backbone,
+                           norm=self.norm, vision=self.vision, headset=self.headset,
+                           headset_feature=self.headset_feature, mlp=tuple(self.mlp), gru=False,
+                           residual=False)  # fmt: skip
+
+    def to_dict(self) -> dict:
+        return asdict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict) -> KinPolyVConfig:
+        known = {f.name for f in fields(cls)}
+        unknown = sorted(set(data) - known)
+        if unknown:
+            raise ValueError(f"unknown KinPoly-v config keys {unknown}")
+        kw = dict(data)
+        for key in ("image_size", "mlp"):
+            if key in kw:
+                kw[key] = tuple(kw[key])
+        return cls(**kw)

@@ -1,0 +1,296 @@
+"""Training of KinPoly-v: supervised on the reference's next frame at the states the simulation visits.
+
+One epoch (the loop of :mod:`.distill`, whose trainer this one extends):
+
+1. every environment starts an episode at a random frame of a training
+   sequence (uniform, or hard negatives after evaluations);
+2. for ``horizon`` control steps KinPoly-v itself drives the simulation: the
+   estimator predicts the next pose, the teacher tracks it
+   (:class:`~simxr_bench.policies.kinpoly_v.policy.KinPolyVPolicy`). Each step
+   stores the estimator's inputs at the visited state (the proprioception is the
+   simulated body's) and the target, the reference's next frame as the imitator
+   follows it: ``plan_qpos[t+1]`` and ``qvel[t+1]`` of the
+   :class:`~simxr_bench.sim.reference.ReferenceMotion` rebuilt from the shard's
+   ground truth (the clip with feet put on the floor and a 1-frame low-pass,
+   :mod:`simxr_bench.sim.plan`), relative to the visited state
+   (:mod:`~simxr_bench.policies.kinpoly_v.pose`). With ``teacher_mix`` β > 0 a share
+   β of the steps (falling to 0 over ``teacher_mix_epochs``) is tracked towards the
+   true next frame instead (a warm-up; 0 by default). Episodes end when the
+   simulated headset is ``termination_distance`` (0.25 m) off the recorded one or
+   after ``episode_length`` steps;
+3. ``mini_epochs`` x (samples / ``minibatch``) Adam steps (aggregate and
+   minibatches as :mod:`.distill`) minimise KinPoly's loss, per sample summed over
+   components, mean over the minibatch::
+
+       50 |Δp_root|^2 (m^2) + 50 |R_root - R*_root|_F^2 + 1 Σ_joints |R_j - R*_j|_F^2
+       + 1 |v - v*|^2 (m/s, rad/s) + 10 Σ_bodies |x_b - x*_b|^2 (m^2)
+
+   with rotations from 6D by Gram-Schmidt, v the 75 velocities (Pelvis linear in the
+   heading frame, Pelvis angular in its own frame, hinge rates), x the 24 joint
+   positions from a differentiable forward kinematics of predicted and target pose
+   over the sequence's skeleton (heading frame, relative to the simulated Pelvis).
+
+Evaluations, checkpoints (atomic; a resumed run is bit-for-bit the uninterrupted
+one), seeding (:func:`simxr_data.randomness.rng_for`) and the run folder
+(``checkpoint.pt``, ``config.json``, ``log.jsonl``, ``curve.png``) are those of
+:mod:`.distill`.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+import torch
+
+from simxr_data.atomic import atomic_write_bytes
+from simxr_data.errors import InputError
+from simxr_data.randomness import rng_for
+
+from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
+from ..policies.kinpoly_v.config import KinPolyVConfig
+from ..policies.kinpoly_v.model import KinPolyNet
+from ..policies.kinpoly_v.policy import KinPolyVPolicy
+from ..policies.kinpoly_v.pose import (
+    POSE_DIM,
+    ROOT_POS,
+    VEL,
+    current_pose,
+    forward_kinematics,
+    next_pose,
+    rotations,
+)
+from ..policies.simxr.policy import student_inputs
+from ..sensors import SensorStream
+from ..sim.batched import BatchedEnv, RefBatch
+from ..sim.reference import ReferenceFrame
+from ..sim.success import Termination
+from .curves import plot_training_curve
+from .distill import DistillConfig, DistillTrainer, EpochLog, _finite
+from .replay import FIELDS as REPLAY_FIELDS
+from .replay import ReplayBuffer
+from .sampler import SequenceSampler
+
+METHOD = "kinpoly_v"
+LABEL_DIM = 2 * POSE_DIM  # a sample's label: [target pose | the visited state's own pose], both (.pose)
+TERMS = ("root_position", "root_rotation", "joint_rotation", "velocity", "body_position")
+
+
+@dataclass(frozen=True)
+class KinPolyTrainConfig(DistillConfig):
+    """:class:`~.distill.DistillConfig` (the loop, the teacher, the optimiser) plus KinPoly's
+    loss weights (``kin_poly.yml``: w_rp = w_rr = 50, w_p = 1, w_v = 1, w_ee = 10)."""
+
+    root_position_weight: float = 50.0
+    root_rotation_weight: float = 50.0
+    joint_rotation_weight: float = 1.0
+    velocity_weight: float = 1.0
+    body_position_weight: float = 10.0
+
+    def weights(self) -> dict[str, float]:
+        return dict(zip(TERMS, (self.root_position_weight, self.root_rotation_weight, self.joint_rotation_weight,
+                                self.velocity_weight, self.body_position_weight)))  # fmt: skip
+
+
+def kinpoly_loss(change: torch.Tensor, label: torch.Tensor, offsets: torch.Tensor,
+                 weights: dict[str, float]) -> tuple[torch.Tensor, dict[str, float]]:  # fmt: skip
+    """(weighted loss, each term's batch mean) of predicted changes [B, 222] against labels
+    [B, 444] ([target | visited pose], :data:`LABEL_DIM`) with the samples' skeleton
+    offsets [B, 24, 3] (module doc)."""
+    target, pred = label[:, :POSE_DIM], label[:, POSE_DIM:] + change
+    R_pred, L_pred = rotations(pred)
+    R_true, L_true = rotations(target)
+    x_pred = forward_kinematics(pred[:, ROOT_POS], R_pred, L_pred, offsets)
+    x_true = forward_kinematics(target[:, ROOT_POS], R_true, L_true, offsets)
+    terms = {
+        "root_position": ((pred[:, ROOT_POS] - target[:, ROOT_POS]) ** 2).sum(-1),
+        "root_rotation": ((R_pred - R_true) ** 2).sum((-2, -1)),
+        "joint_rotation": ((L_pred - L_true) ** 2).sum((-3, -2, -1)),
+        "velocity": ((pred[:, VEL] - target[:, VEL]) ** 2).sum(-1),
+        "body_position": ((x_pred - x_true) ** 2).sum((-2, -1)),
+    }
+    total = sum(weights[k] * v.mean() for k, v in terms.items())
+    return total, {k: float(v.detach().mean()) for k, v in terms.items()}
+
+
+def true_frame(ref: RefBatch, i: int) -> ReferenceFrame:
+    """Environment ``i``'s reference frame of a gathered batch (``qpos`` is the plan's pose:
+    the batch carries no other); privileged, for the teacher-mix warm-up only."""
+    return ReferenceFrame(-1, ref.plan_qpos[i], ref.qvel[i], ref.qacc[i], ref.plan_qpos[i], ref.body_pos[i],
+                          ref.body_rot[i], ref.body_linvel[i], ref.body_angvel[i])  # fmt: skip
+
+
+class KinPolyVTrainer(DistillTrainer):
+    """Trains KinPoly-v on a dataset into a run folder (module doc). Sampling, episode
+    restarts, image lookup, resume checks and the training-sequence evaluation are
+    the distillation trainer's."""
+
+    def __init__(self, stream: SensorStream, network: KinPolyVConfig, config: KinPolyTrainConfig,
+                 run_dir: str | Path):  # fmt: skip
+        self.stream, self.student_config, self.config = stream, network, config
+        self.run_dir = Path(run_dir)
+        if (network.teacher, network.teacher_residual) != (config.teacher, config.teacher_residual):
+            raise ValueError(f"the network's teacher ({network.teacher}, bound {network.teacher_residual}) must be "
+                             f"the training's ({config.teacher}, bound {config.teacher_residual})")  # fmt: skip
+        self.train_seqs = stream.split("train")
+        if not self.train_seqs:
+            raise InputError(stream.root, "no sequences in the train split")
+        torch.manual_seed(config.seed)
+        torch.set_num_threads(config.threads)
+        self.device = torch.device(config.device)
+        self.model = KinPolyNet(network).to(self.device)
+        self.policy = KinPolyVPolicy(self.model)
+        self.extra = self.extra_modules().to(self.device)
+        self.opt = torch.optim.Adam(self.model.parameters(), lr=config.lr)
+        self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
+        self.replay = ReplayBuffer(config.replay)
+        self.epoch, self.samples, self.history = 0, 0, []
+        offsets = [np.asarray(stream.dataset.info(s)["skeleton_offsets"], np.float32) for s in self.train_seqs]
+        self.offsets = torch.from_numpy(np.stack(offsets)).to(self.device)  # [S, 24, 3] per training sequence
+        if checkpoint_file(self.run_dir).exists():
+            self._resume(load_checkpoint(self.run_dir, METHOD))
+        self.env: BatchedEnv | None = None
+
+    @property
+    def training_objective(self) -> str:
+        return "supervised"
+
+    def checkpoint(self) -> TrainingCheckpoint:
+        ckpt = super().checkpoint()
+        ckpt.method = METHOD
+        return ckpt
+
+    def save(self) -> None:
+        save_checkpoint(self.run_dir, self.checkpoint())
+        lines = "".join(json.dumps(_finite(h)) + "\n" for h in self.history)
+        atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
+        plot_training_curve(self.history, self.run_dir / "curve.png", "KinPoly-v",
+                            loss_label="KinPoly loss (weighted)", loss_title="supervised loss")  # fmt: skip
+
+    def _open_env(self) -> BatchedEnv:
+        cfg = self.config
+        env = BatchedEnv(cfg.num_envs, cfg.workers, rig=None,
+                         termination=Termination("head", head_distance=cfg.termination_distance))  # fmt: skip
+        env.set_clips({s: self.stream.reference(s) for s in self.train_seqs})
+        return env
+
+    # ------------------------------------------------------------ loop
+    def collect(self, env: BatchedEnv) -> tuple[dict[str, np.ndarray], list[int]]:
+        """One epoch's rollout: inputs and labels at the visited states, [horizon x envs]."""
+        cfg, n = self.config, self.config.num_envs
+        draws = [self._draw((self.epoch, "start", i)) for i in range(n)]
+        names = [d[0] for d in draws]
+        step = env.reset(range(n), names, [d[1] for d in draws])
+        self.policy.reset()
+        length = np.zeros(n, dtype=np.int64)
+        ended: list[int] = []
+        buf: dict[str, list] = {k: [] for k in REPLAY_FIELDS}
+        index = {name: i for i, name in enumerate(self.train_seqs)}
+        network = self.student_config.network()
+        beta = self.teacher_share(self.epoch)
+        mix_rng = rng_for(cfg.seed, "dagger", self.epoch, "teacher-mix")
+        for t in range(cfg.horizon):
+            obs = self.stream.observe(names, step.frame, step.state, network.vision)
+            inputs = student_inputs(network, obs)
+            frames = self.policy.reference_frames(obs, self.policy.predict(inputs, step.state))
+            if beta > 0:
+                for i in np.flatnonzero(mix_rng.random(n) < beta):
+                    frames[i] = true_frame(step.ref_next, int(i))
+            action = self.policy.track(obs, frames)
+            target = next_pose(step.state, step.ref_next.plan_qpos, step.ref_next.qvel)
+            buf["label"].append(np.concatenate([target, current_pose(step.state)], axis=-1).astype(np.float32))
+            buf["proprio"].append(inputs.proprio)
+            buf["headset"].append(inputs.headset)
+            buf["image_sequence"].append(np.array([index[nm] for nm in names]))
+            buf["image_frame"].append(np.minimum(step.frame + 1, [self.stream.frames(nm) - 1 for nm in names]))
+            nxt = env.step(action.pd_targets, action.residual)
+            length += 1
+            restart = np.flatnonzero(nxt.done | (length >= cfg.episode_length))
+            if restart.size:
+                nxt = self._restart(env, restart, t, names, length, ended)
+                self.policy.reset(np.isin(np.arange(n), restart))
+            step = nxt
+        return {k: np.stack(v) for k, v in buf.items()}, ended
+
+    def _minibatches(self, new: int, gen: torch.Generator) -> list[torch.Tensor]:
+        """One mini-epoch's sample indices (as :mod:`.distill`: a shuffled pass over the
+        latest samples, or with replay as many draws from the aggregate)."""
+        cfg = self.config
+        if cfg.replay <= 0:
+            return list(torch.randperm(self.replay.size, generator=gen).split(cfg.minibatch))
+        size = min(cfg.minibatch, self.replay.size)
+        return [torch.randint(self.replay.size, (size,), generator=gen) for _ in range(-(-new // cfg.minibatch))]
+
+    def update(self, data: dict[str, np.ndarray]) -> float:
+        """Aggregate, normalisers, then Adam steps on :func:`kinpoly_loss`; returns the mean
+        loss and keeps each term's mean in ``self.last_terms``."""
+        cfg = self.config
+        proprio = torch.from_numpy(data["proprio"]).to(self.device)
+        headset = torch.from_numpy(data["headset"]).to(self.device)
+        self.model.update_normalizers(proprio, headset if self.student_config.headset else None)
+        self.model.train()
+        gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + self.epoch)
+        self.replay.add({k: data[k].reshape(-1, *data[k].shape[2:]) for k in REPLAY_FIELDS})
+        new = data["label"].shape[0] * data["label"].shape[1]
+        weights = cfg.weights()
+        losses, terms = [], []
+        for _ in range(cfg.mini_epochs):
+            for idx in self._minibatches(new, gen):
+                batch = self.replay.get(idx.numpy())
+                b = {k: torch.from_numpy(batch[k]).to(self.device) for k in ("proprio", "headset", "label")}
+                change = self.model.predict(b["proprio"], b["headset"], self._images(batch))
+                offsets = self.offsets[torch.from_numpy(batch["image_sequence"]).to(self.device)]
+                loss, parts = kinpoly_loss(change, b["label"], offsets, weights)
+                self.opt.zero_grad()
+                loss.backward()
+                torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
+                self.opt.step()
+                losses.append(float(loss.detach()))
+                terms.append(parts)
+        self.model.eval()
+        self.last_terms = {k: float(np.mean([p[k] for p in terms])) for k in TERMS}
+        return float(np.mean(losses))
+
+    def train(self, progress: Callable[[dict], None] | None = None,
+              max_seconds: float | None = None) -> TrainingCheckpoint:  # fmt: skip
+        """Run until ``config.epochs`` (resuming where the run folder's checkpoint ended), or
+        until ``max_seconds`` of wall time have passed (then a checkpoint is written)."""
+        cfg = self.config
+        began = time.perf_counter()
+        self.run_dir.mkdir(parents=True, exist_ok=True)
+        run_config = {"method": METHOD, "objective": self.training_objective, "network": self.student_config.to_dict(),
+                      "train": cfg.to_dict(), "dataset": self.stream.identity()}  # fmt: skip
+        atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
+        env = self._open_env()
+        try:
+            while self.epoch < cfg.epochs:
+                start = time.perf_counter()
+                data, ended = self.collect(env)
+                loss = self.update(data)
+                self.epoch += 1
+                n = data["label"].shape[0] * data["label"].shape[1]
+                self.samples += n
+                seconds = time.perf_counter() - start
+                log = asdict(EpochLog(self.epoch, self.samples, loss, n / seconds,
+                                      float(np.mean(ended)) if ended else float("nan"), seconds))  # fmt: skip
+                log.update({f"loss_{k}": v for k, v in self.last_terms.items()})
+                if cfg.eval_every and self.epoch % cfg.eval_every == 0:
+                    result = self.evaluate(env)
+                    self.sampler.update(result["failed"])
+                    log.update(train_succ=result["succ"], train_g_mpjpe=result["g_mpjpe"], failed=len(result["failed"]))
+                self.history.append(log)
+                if progress:
+                    progress(log)
+                out_of_time = max_seconds is not None and time.perf_counter() - began > max_seconds
+                if self.epoch % cfg.checkpoint_every == 0 or "train_succ" in log or self.epoch == cfg.epochs \
+                        or out_of_time:  # fmt: skip
+                    self.save()
+                if out_of_time:
+                    break
+        finally:
+            env.close()
+        return self.checkpoint()
