@@ -42,13 +42,6 @@ RESIDUAL_TOL = 1e-3  # N (body weight ~700 N): teacher's residual force
 
 
 @pytest.fixture(scope="module")
-def quest_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("kinpoly") / "quest"
-    render_dataset(RenderConfig(out=out, sequences=3, frames_per_sequence=24, render_size=(160, 120), progress=False))
-    return out
-
-
-@pytest.fixture(scope="module")
 def stream(quest_dir) -> SensorStream:
     return SensorStream(quest_dir)
 

@@ -38,13 +38,6 @@ TINY_TRAIN = DistillConfig(epochs=2, num_envs=3, horizon=6, mini_epochs=2, minib
 
 
 @pytest.fixture(scope="module")
-def quest_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("simxr") / "quest"
-    render_dataset(RenderConfig(out=out, sequences=3, frames_per_sequence=24, render_size=(160, 120), progress=False))
-    return out
-
-
-@pytest.fixture(scope="module")
 def stream(quest_dir) -> SensorStream:
     return SensorStream(quest_dir)
 
@@ -248,7 +241,7 @@ def test_cli_train_and_eval(tmp_path, quest_dir):
             "--epochs", "1", "--envs", "2", "--horizon", "4", "--minibatch", "8", "--workers", "0", "--quiet"]  # fmt: skip
     res = runner.invoke(bench_main, args)
     assert res.exit_code == 0, res.output
-    assert "parameters" in res.output and json.loads((run / "config.json").read_text())["student"]["vision"] is False
+    assert "parameters" in res.output and json.loads((run / "config.json").read_text())["network"]["vision"] is False
     out = tmp_path / "table.json"
     res = runner.invoke(bench_main, ["eval", "simxr", "--checkpoint", str(run), "--dataset", str(quest_dir),
                                      "--split", "all", "--workers", "0", "--out", str(out), "--quiet"])  # fmt: skip

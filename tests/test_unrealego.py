@@ -37,18 +37,10 @@ from simxr_bench.train.unrealego import (
     choose_heatmap_joints,
 )
 from simxr_data.errors import InputError
-from simxr_data.render import RenderConfig, render_dataset
 from simxr_data.skeleton import EVAL_JOINT_NAMES, JOINT_INDEX
 
 NEVER_SEEN = ("Chest", "Neck", "Head", "L_Thorax", "L_Shoulder", "R_Thorax", "R_Shoulder")
 TINY = UnrealEgoTrainConfig(heatmap_epochs=1, pose_epochs=1, batch=8, frame_stride=2, checkpoint_every=1)
-
-
-@pytest.fixture(scope="module")
-def quest_dir(tmp_path_factory) -> Path:
-    out = tmp_path_factory.mktemp("unrealego") / "quest"
-    render_dataset(RenderConfig(out=out, sequences=3, frames_per_sequence=24, render_size=(160, 120), progress=False))
-    return out
 
 
 @pytest.fixture(scope="module")

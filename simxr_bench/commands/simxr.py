@@ -2,74 +2,29 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import click
 
-from simxr_data.errors import InputError
-
-
-def _stream(dataset: Path):
-    from ..sensors import SensorStream
-
-    return SensorStream(dataset)
+from .student import eval_options, evaluate_and_print, shared_train_options, train_with_progress
 
 
 def train_simxr_options(f):
     options = [
-        click.option("--dataset", required=True, type=click.Path(path_type=Path),
-                     help="Rendered dataset (simxr-data render); its train split is used."),
-        click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
-                     help="Run folder: checkpoint.pt, config.json, log.jsonl, curve.png. Re-run the same "
-                          "command to resume."),
-        click.option("--teacher", type=click.Choice(["tracking"]), default="tracking", show_default=True,
-                     help="Privileged imitator that labels the student's states."),
         click.option("--teacher-residual", default=0.3, show_default=True, type=click.FloatRange(0.0),
                      help="The tracking teacher's residual force bound (x body weight), which the student's "
                           "predicted residual keeps to too; 0: none, and the student predicts PD targets only."),
-        click.option("--backbone", type=click.Choice(["resnet18", "small"]), default="resnet18", show_default=True,
-                     help="resnet18: the paper's (GroupNorm); small: a narrow CNN for CPU work, not the paper's."),
-        click.option("--norm", type=click.Choice(["group", "batch"]), default="group", show_default=True,
-                     help="Backbone normalisation (batch: the paper's BN ablation)."),
-        click.option("--no-vision", is_flag=True, help="Ablation: image latent zeros, backbone not run."),
-        click.option("--no-headset", is_flag=True, help="Ablation: no headset feature."),
-        click.option("--headset-feature", type=click.Choice(["code24", "paper9"]), default="code24",
-                     show_default=True, help="code24: SimXR's code (24-d); paper9: the paper's 9-d form."),
         click.option("--gru", is_flag=True, help="A 512-unit GRU after the MLP (Table A.4)."),
         click.option("--no-distill", is_flag=True,
                      help="Ablation: no teacher; PPO with PHC's imitation reward trains the same network (PD "
                           "targets only; --lr 3e-4 unless given)."),
-        click.option("--no-hard-negatives", is_flag=True, help="Uniform sequence sampling throughout."),
         click.option("--teacher-mix", default=0.0, show_default=True, type=click.FloatRange(0.0, 1.0),
                      help="DAgger's β of the first epoch: the chance that a step is driven by the teacher "
                           "instead of the student (0: the student from the first step, as SimXR)."),
-        click.option("--teacher-mix-epochs", default=0, show_default=True, type=click.IntRange(0),
-                     help="Epochs over which β falls linearly to 0."),
-        click.option("--epochs", default=100, show_default=True, type=click.IntRange(1),
-                     help="Epochs (each: envs x horizon samples)."),
-        click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Environments."),
-        click.option("--horizon", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per epoch."),
-        click.option("--mini-epochs", default=6, show_default=True, type=click.IntRange(1), help="Passes over each epoch's samples."),
-        click.option("--minibatch", default=1024, show_default=True, type=click.IntRange(1), help="Samples per Adam step."),
-        click.option("--replay", default=0, show_default=True, type=click.IntRange(0),
-                     help="Samples of DAgger's aggregated data to train on (0: the latest epoch only, as SimXR); "
-                          "at CPU scale a few 10,000 learn far faster."),
         click.option("--lr", type=click.FloatRange(0.0, min_open=True),
                      help="Adam learning rate [distillation: 5e-4 (SimXR); --no-distill: 3e-4]."),
-        click.option("--eval-every", default=10, show_default=True, type=click.IntRange(0),
-                     help="Epochs between evaluations of every training sequence (hard negatives; 0: never)."),
-        click.option("--checkpoint-every", default=5, show_default=True, type=click.IntRange(1), help="Epochs between checkpoints."),
-        click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes (0: in this one)."),
-        click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads for the network."),
-        click.option("--device", default="cpu", show_default=True, help="Torch device of the network (cuda on a GPU)."),
-        click.option("--max-minutes", type=click.FloatRange(0.0, min_open=True),
-                     help="Stop (with a checkpoint) once this much wall time has passed; re-run to go on."),
-        click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw."),
-        click.option("--quiet", is_flag=True, help="No progress bar."),
     ]  # fmt: skip
     for option in reversed(options):
         f = option(f)
-    return f
+    return shared_train_options(f)
 
 
 @click.command("simxr")
@@ -91,13 +46,12 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
       simxr-bench train simxr --dataset data/quest2 --out runs/cpu --backbone small --envs 16 --minibatch 256
       simxr-bench train simxr --dataset data/quest2 --out runs/novis --no-vision
     """
-    from tqdm import tqdm
-
     from ..policies.simxr.config import SimXRConfig
     from ..policies.simxr.model import parameter_count
+    from ..sensors import SensorStream
     from ..train.distill import DistillConfig, DistillTrainer
 
-    stream = _stream(dataset)
+    stream = SensorStream(dataset)
     lr = DistillConfig.lr if lr is None and not no_distill else lr
     views, h, w = stream.image_shape
     student = SimXRConfig(views=views, image_size=(h, w), backbone=backbone, norm=norm, vision=not no_vision,
@@ -124,36 +78,11 @@ def train_simxr_command(dataset, out, teacher, teacher_residual, backbone, norm,
                f"{'no backbone (--no-vision)' if no_vision else 'backbone ' + backbone}, "
                f"{views} views of {w}x{h}; {len(trainer.train_seqs)} training sequences; "
                f"starting at epoch {trainer.epoch}")  # fmt: skip
-    bar = tqdm(total=epochs, initial=trainer.epoch, desc=trainer.training_objective, unit="epoch", disable=quiet)
-    recent = {"succ": float("nan")}
-
-    def show(log: dict) -> None:
-        if "train_succ" in log:
-            recent["succ"] = log["train_succ"]
-        bar.set_postfix(samples_s=f"{log['samples_per_second']:.0f}", loss=f"{log['loss']:.3f}",
-                        succ=f"{100 * recent['succ']:.0f}%")  # fmt: skip
-        bar.update()
-
-    ckpt = trainer.train(show, None if max_minutes is None else 60.0 * max_minutes)
-    bar.close()
-    evals = [h for h in ckpt.history if "train_succ" in h]
-    last = f"; last evaluation: Succ {100 * evals[-1]['train_succ']:.1f} % on the training sequences" if evals else ""
-    click.echo(f"{out}: epoch {ckpt.epoch}, {ckpt.samples:,} samples{last}")
+    train_with_progress(trainer, trainer.training_objective, epochs, max_minutes, quiet, out)
 
 
 @click.command("simxr")
-@click.option("--checkpoint", required=True, type=click.Path(path_type=Path),
-              help="Run folder (or its checkpoint.pt) of simxr-bench train simxr.")
-@click.option("--dataset", required=True, type=click.Path(path_type=Path), help="Rendered dataset to evaluate on.")
-@click.option("--split", type=click.Choice(["test", "train", "all"]), default="test", show_default=True,
-              help="Sequences to evaluate.")
-@click.option("--envs", default=8, show_default=True, type=click.IntRange(1), help="Environments run at once.")
-@click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
-@click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads.")
-@click.option("--device", default="cpu", show_default=True, help="Torch device of the network (cuda on a GPU).")
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
-              help="Write the table as JSON (simxr-eval format, what simxr-bench report reads).")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
+@eval_options("simxr")
 def eval_simxr_command(checkpoint, dataset, split, envs, workers, threads, device, out, quiet) -> None:
     """Evaluate a trained SimXR student: every sequence of the split from its first frame.
 
@@ -165,44 +94,4 @@ def eval_simxr_command(checkpoint, dataset, split, envs, workers, threads, devic
     Example:
       simxr-bench eval simxr --checkpoint runs/simxr --dataset data/quest2 --out runs/simxr/test.json
     """
-    table = evaluate_checkpoint(checkpoint, dataset, split, envs, workers, threads, not quiet, device)
-    click.echo(table.to_markdown())
-    if out:
-        table.save(out)
-        click.echo(f"wrote {out}")
-
-
-def evaluate_checkpoint(checkpoint: Path, dataset: Path, split: str, envs: int = 8, workers: int = 2,
-                        threads: int = 1, progress: bool = True, device: str = "cpu"):  # fmt: skip
-    """The library function behind ``eval simxr``: load, check that checkpoint and dataset
-    fit, evaluate, label the table with its sources."""
-    import torch
-
-    from ..checkpoint import checkpoint_file
-    from ..eval.method import evaluate_method
-    from ..policies.registry import load_policy
-    from ..policies.simxr.model import parameter_count
-
-    torch.set_num_threads(threads)
-    policy, ckpt = load_policy(checkpoint, "simxr")
-    policy.model.to(device)
-    stream = _stream(dataset)
-    where = checkpoint_file(checkpoint)
-    if ckpt.rig != stream.rig_name:
-        raise InputError(where, f"was trained on the {ckpt.rig!r} rig; {dataset} is {stream.rig_name!r}: "
-                                "evaluate on a dataset of the same rig")  # fmt: skip
-    views, h, w = stream.image_shape
-    cfg = policy.config
-    if cfg.vision and (cfg.views, *cfg.image_size) != (views, h, w):
-        raise InputError(where, f"expects {cfg.views} images of {cfg.image_size[1]}x{cfg.image_size[0]}; "
-                                f"{dataset} has {views} of {w}x{h}")  # fmt: skip
-    sequences = stream.split(split)
-    if not sequences:
-        raise InputError(dataset, f"has no sequences in the {split!r} split")
-    table = evaluate_method(stream, policy, sequences, envs, workers, progress)
-    count, mb = parameter_count(policy.model)
-    table.source = {"checkpoint": str(where), "epoch": ckpt.epoch, "samples": ckpt.samples, "split": split,
-                    "dataset": stream.identity(), "trained_on": ckpt.dataset}  # fmt: skip
-    table.model = {"parameters": count, "size_mb": mb, "physics": True, "config": ckpt.config,
-                   "train_config": ckpt.train_config}  # fmt: skip
-    return table
+    evaluate_and_print("simxr", checkpoint, dataset, split, envs, workers, threads, device, out, quiet)

@@ -126,28 +126,51 @@ def _finite(entry: dict) -> dict:
 class DistillTrainer:
     """Trains a SimXR student on a dataset into a run folder (module doc)."""
 
+    method = METHOD  # the checkpoint's and the run folder's method name
+    curve = ("simxr", "action loss (mean L2)", "distillation loss")  # curve.png: title, loss axis, loss panel
+
     def __init__(self, stream: SensorStream, student: SimXRConfig, config: DistillConfig, run_dir: str | Path):
         self.stream, self.student_config, self.config = stream, student, config
         self.run_dir = Path(run_dir)
-        if student.residual and student.residual_bound != config.teacher_residual:
-            raise ValueError(f"the student's residual bound ({student.residual_bound}) must be the teacher's "
-                             f"({config.teacher_residual})")  # fmt: skip
+        self.check_configs()
         self.train_seqs = stream.split("train")
         if not self.train_seqs:
             raise InputError(stream.root, "no sequences in the train split")
         torch.manual_seed(config.seed)
         torch.set_num_threads(config.threads)
         self.device = torch.device(config.device)
-        self.model = SimXRNet(student).to(self.device)
-        self.policy = SimXRPolicy(self.model)
+        self.model = self.make_model().to(self.device)
+        self.policy = self.make_policy()
         self.extra = self.extra_modules().to(self.device)
         self.opt = torch.optim.Adam([*self.model.parameters(), *self.extra.parameters()], lr=config.lr)
         self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
         self.replay = ReplayBuffer(config.replay)
         self.epoch, self.samples, self.history = 0, 0, []
+        self.prepare()
         if checkpoint_file(self.run_dir).exists():
-            self._resume(load_checkpoint(self.run_dir, METHOD))
+            self._resume(load_checkpoint(self.run_dir, self.method))
         self.env: BatchedEnv | None = None
+
+    # ------------------------------------------------------------ what subclasses change
+    def check_configs(self) -> None:
+        """Refuse a network configuration that does not fit the training's."""
+        student, config = self.student_config, self.config
+        if student.residual and student.residual_bound != config.teacher_residual:
+            raise ValueError(f"the student's residual bound ({student.residual_bound}) must be the teacher's "
+                             f"({config.teacher_residual})")  # fmt: skip
+
+    def make_model(self) -> torch.nn.Module:
+        return SimXRNet(self.student_config)
+
+    def make_policy(self):
+        return SimXRPolicy(self.model)
+
+    def prepare(self) -> None:
+        """Anything else built before a checkpoint is resumed (none here)."""
+
+    def epoch_terms(self) -> dict:
+        """Extra entries of an epoch's log (none here)."""
+        return {}
 
     def extra_modules(self) -> torch.nn.ModuleDict:
         """Trained modules beside the student (none for distillation; a critic for RL)."""
@@ -182,7 +205,7 @@ class DistillTrainer:
 
     def checkpoint(self) -> TrainingCheckpoint:
         return TrainingCheckpoint(
-            method=METHOD, config=self.student_config.to_dict(), model=self.model.state_dict(),
+            method=self.method, config=self.student_config.to_dict(), model=self.model.state_dict(),
             train_config=self._train_config(), optimizer=self.opt.state_dict(), rng=torch.get_rng_state(),
             sampler=self.sampler.state_dict(), replay=self.replay.state_dict(), extra=self.extra.state_dict(), dataset=self.stream.identity(), rig=self.stream.rig_name,
             epoch=self.epoch, samples=self.samples, history=self.history,
@@ -194,7 +217,8 @@ class DistillTrainer:
         atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
         from .curves import plot_training_curve
 
-        plot_training_curve(self.history, self.run_dir / "curve.png", METHOD)
+        title, loss_label, loss_title = self.curve
+        plot_training_curve(self.history, self.run_dir / "curve.png", title, loss_label, loss_title)
 
     # ------------------------------------------------------------ loop
     def _open_env(self) -> BatchedEnv:
@@ -283,15 +307,9 @@ class DistillTrainer:
         else:
             self.replay.add({k: data[k].reshape(-1, *data[k].shape[2:]) for k in REPLAY_FIELDS})
             new = data["label"].shape[0] * data["label"].shape[1]
-            steps_per_pass = -(-new // cfg.minibatch)
             losses = []
             for _ in range(cfg.mini_epochs):
-                if cfg.replay <= 0:  # SimXR: one shuffled pass over the epoch's samples
-                    batches = torch.randperm(self.replay.size, generator=gen).split(cfg.minibatch)
-                else:
-                    batches = [torch.randint(self.replay.size, (min(cfg.minibatch, self.replay.size),), generator=gen)
-                               for _ in range(steps_per_pass)]  # fmt: skip
-                for idx in batches:
+                for idx in self.minibatches(new, gen):
                     b = {k: torch.from_numpy(v).to(self.device) for k, v in self.replay.get(idx.numpy()).items()
                          if not k.startswith("image_")}  # fmt: skip
                     images = self._images(self.replay.get(idx.numpy()))
@@ -299,6 +317,15 @@ class DistillTrainer:
                     losses.append(self._step(pred, b["label"]))
         self.model.eval()
         return float(np.mean(losses))
+
+    def minibatches(self, new: int, gen: torch.Generator) -> list[torch.Tensor]:
+        """One pass's sample indices into the aggregate: with no replay SimXR's shuffled pass
+        over the epoch's ``new`` samples, with replay as many minibatches drawn from it all."""
+        cfg = self.config
+        if cfg.replay <= 0:
+            return list(torch.randperm(self.replay.size, generator=gen).split(cfg.minibatch))
+        size = min(cfg.minibatch, self.replay.size)
+        return [torch.randint(self.replay.size, (size,), generator=gen) for _ in range(-(-new // cfg.minibatch))]
 
     def _images(self, batch: dict[str, np.ndarray]) -> torch.Tensor | None:
         """The images of a minibatch, read from the sensor stream by their (sequence, frame)."""
@@ -354,7 +381,7 @@ class DistillTrainer:
         cfg = self.config
         began = time.perf_counter()
         self.run_dir.mkdir(parents=True, exist_ok=True)
-        run_config = {"method": METHOD, "objective": self.training_objective, "student": self.student_config.to_dict(),
+        run_config = {"method": self.method, "objective": self.training_objective, "network": self.student_config.to_dict(),
                       "train": cfg.to_dict(), "dataset": self.stream.identity()}  # fmt: skip
         atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
         env = self._open_env()
@@ -369,6 +396,7 @@ class DistillTrainer:
                 seconds = time.perf_counter() - start
                 log = asdict(EpochLog(self.epoch, self.samples, loss, n / seconds,
                                       float(np.mean(ended)) if ended else float("nan"), seconds))  # fmt: skip
+                log.update(self.epoch_terms())
                 if cfg.eval_every and self.epoch % cfg.eval_every == 0:
                     result = self.evaluate(env)
                     self.sampler.update(result["failed"])

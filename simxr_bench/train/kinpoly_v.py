@@ -38,21 +38,13 @@ one), seeding (:func:`simxr_data.randomness.rng_for`) and the run folder
 
 from __future__ import annotations
 
-import json
-import time
-from collections.abc import Callable
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 
 import numpy as np
 import torch
 
-from simxr_data.atomic import atomic_write_bytes
-from simxr_data.errors import InputError
 from simxr_data.randomness import rng_for
 
-from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
-from ..policies.kinpoly_v.config import KinPolyVConfig
 from ..policies.kinpoly_v.model import KinPolyNet
 from ..policies.kinpoly_v.policy import KinPolyVPolicy
 from ..policies.kinpoly_v.pose import (
@@ -65,15 +57,11 @@ from ..policies.kinpoly_v.pose import (
     rotations,
 )
 from ..policies.simxr.policy import student_inputs
-from ..sensors import SensorStream
 from ..sim.batched import BatchedEnv, RefBatch
 from ..sim.reference import ReferenceFrame
 from ..sim.success import Termination
-from .curves import plot_training_curve
-from .distill import DistillConfig, DistillTrainer, EpochLog, _finite
+from .distill import DistillConfig, DistillTrainer
 from .replay import FIELDS as REPLAY_FIELDS
-from .replay import ReplayBuffer
-from .sampler import SequenceSampler
 
 METHOD = "kinpoly_v"
 LABEL_DIM = 2 * POSE_DIM  # a sample's label: [target pose | the visited state's own pose], both (.pose)
@@ -129,47 +117,32 @@ class KinPolyVTrainer(DistillTrainer):
     restarts, image lookup, resume checks and the training-sequence evaluation are
     the distillation trainer's."""
 
-    def __init__(self, stream: SensorStream, network: KinPolyVConfig, config: KinPolyTrainConfig,
-                 run_dir: str | Path):  # fmt: skip
-        self.stream, self.student_config, self.config = stream, network, config
-        self.run_dir = Path(run_dir)
+    method = METHOD
+    curve = ("KinPoly-v", "KinPoly loss (weighted)", "supervised loss")
+
+    def check_configs(self) -> None:
+        network, config = self.student_config, self.config
         if (network.teacher, network.teacher_residual) != (config.teacher, config.teacher_residual):
             raise ValueError(f"the network's teacher ({network.teacher}, bound {network.teacher_residual}) must be "
                              f"the training's ({config.teacher}, bound {config.teacher_residual})")  # fmt: skip
-        self.train_seqs = stream.split("train")
-        if not self.train_seqs:
-            raise InputError(stream.root, "no sequences in the train split")
-        torch.manual_seed(config.seed)
-        torch.set_num_threads(config.threads)
-        self.device = torch.device(config.device)
-        self.model = KinPolyNet(network).to(self.device)
-        self.policy = KinPolyVPolicy(self.model)
-        self.extra = self.extra_modules().to(self.device)
-        self.opt = torch.optim.Adam(self.model.parameters(), lr=config.lr)
-        self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
-        self.replay = ReplayBuffer(config.replay)
-        self.epoch, self.samples, self.history = 0, 0, []
-        offsets = [np.asarray(stream.dataset.info(s)["skeleton_offsets"], np.float32) for s in self.train_seqs]
+
+    def make_model(self) -> KinPolyNet:
+        return KinPolyNet(self.student_config)
+
+    def make_policy(self) -> KinPolyVPolicy:
+        return KinPolyVPolicy(self.model)
+
+    def prepare(self) -> None:
+        offsets = [np.asarray(self.stream.dataset.info(s)["skeleton_offsets"], np.float32) for s in self.train_seqs]
         self.offsets = torch.from_numpy(np.stack(offsets)).to(self.device)  # [S, 24, 3] per training sequence
-        if checkpoint_file(self.run_dir).exists():
-            self._resume(load_checkpoint(self.run_dir, METHOD))
-        self.env: BatchedEnv | None = None
+        self.last_terms: dict[str, float] = {}
+
+    def epoch_terms(self) -> dict:
+        return {f"loss_{k}": v for k, v in self.last_terms.items()}
 
     @property
     def training_objective(self) -> str:
         return "supervised"
-
-    def checkpoint(self) -> TrainingCheckpoint:
-        ckpt = super().checkpoint()
-        ckpt.method = METHOD
-        return ckpt
-
-    def save(self) -> None:
-        save_checkpoint(self.run_dir, self.checkpoint())
-        lines = "".join(json.dumps(_finite(h)) + "\n" for h in self.history)
-        atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
-        plot_training_curve(self.history, self.run_dir / "curve.png", "KinPoly-v",
-                            loss_label="KinPoly loss (weighted)", loss_title="supervised loss")  # fmt: skip
 
     def _open_env(self) -> BatchedEnv:
         cfg = self.config
@@ -216,15 +189,6 @@ class KinPolyVTrainer(DistillTrainer):
             step = nxt
         return {k: np.stack(v) for k, v in buf.items()}, ended
 
-    def _minibatches(self, new: int, gen: torch.Generator) -> list[torch.Tensor]:
-        """One mini-epoch's sample indices (as :mod:`.distill`: a shuffled pass over the
-        latest samples, or with replay as many draws from the aggregate)."""
-        cfg = self.config
-        if cfg.replay <= 0:
-            return list(torch.randperm(self.replay.size, generator=gen).split(cfg.minibatch))
-        size = min(cfg.minibatch, self.replay.size)
-        return [torch.randint(self.replay.size, (size,), generator=gen) for _ in range(-(-new // cfg.minibatch))]
-
     def update(self, data: dict[str, np.ndarray]) -> float:
         """Aggregate, normalisers, then Adam steps on :func:`kinpoly_loss`; returns the mean
         loss and keeps each term's mean in ``self.last_terms``."""
@@ -239,7 +203,7 @@ class KinPolyVTrainer(DistillTrainer):
         weights = cfg.weights()
         losses, terms = [], []
         for _ in range(cfg.mini_epochs):
-            for idx in self._minibatches(new, gen):
+            for idx in self.minibatches(new, gen):
                 batch = self.replay.get(idx.numpy())
                 b = {k: torch.from_numpy(batch[k]).to(self.device) for k in ("proprio", "headset", "label")}
                 change = self.model.predict(b["proprio"], b["headset"], self._images(batch))
@@ -254,43 +218,3 @@ class KinPolyVTrainer(DistillTrainer):
         self.model.eval()
         self.last_terms = {k: float(np.mean([p[k] for p in terms])) for k in TERMS}
         return float(np.mean(losses))
-
-    def train(self, progress: Callable[[dict], None] | None = None,
-              max_seconds: float | None = None) -> TrainingCheckpoint:  # fmt: skip
-        """Run until ``config.epochs`` (resuming where the run folder's checkpoint ended), or
-        until ``max_seconds`` of wall time have passed (then a checkpoint is written)."""
-        cfg = self.config
-        began = time.perf_counter()
-        self.run_dir.mkdir(parents=True, exist_ok=True)
-        run_config = {"method": METHOD, "objective": self.training_objective, "network": self.student_config.to_dict(),
-                      "train": cfg.to_dict(), "dataset": self.stream.identity()}  # fmt: skip
-        atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
-        env = self._open_env()
-        try:
-            while self.epoch < cfg.epochs:
-                start = time.perf_counter()
-                data, ended = self.collect(env)
-                loss = self.update(data)
-                self.epoch += 1
-                n = data["label"].shape[0] * data["label"].shape[1]
-                self.samples += n
-                seconds = time.perf_counter() - start
-                log = asdict(EpochLog(self.epoch, self.samples, loss, n / seconds,
-                                      float(np.mean(ended)) if ended else float("nan"), seconds))  # fmt: skip
-                log.update({f"loss_{k}": v for k, v in self.last_terms.items()})
-                if cfg.eval_every and self.epoch % cfg.eval_every == 0:
-                    result = self.evaluate(env)
-                    self.sampler.update(result["failed"])
-                    log.update(train_succ=result["succ"], train_g_mpjpe=result["g_mpjpe"], failed=len(result["failed"]))
-                self.history.append(log)
-                if progress:
-                    progress(log)
-                out_of_time = max_seconds is not None and time.perf_counter() - began > max_seconds
-                if self.epoch % cfg.checkpoint_every == 0 or "train_succ" in log or self.epoch == cfg.epochs \
-                        or out_of_time:  # fmt: skip
-                    self.save()
-                if out_of_time:
-                    break
-        finally:
-            env.close()
-        return self.checkpoint()

@@ -1,0 +1,116 @@
+"""What the commands of the simulated methods share (``train``/``eval`` of ``simxr`` and
+``kinpoly-v``): their common options, the training shell with its progress bar, and the
+evaluation shell."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import click
+
+
+def shared_train_options(f):
+    """The options every simulated method's ``train`` command has, with one meaning."""
+    options = [
+        click.option("--dataset", required=True, type=click.Path(path_type=Path),
+                     help="Rendered dataset (simxr-data render); its train split is used."),
+        click.option("--out", required=True, type=click.Path(file_okay=False, path_type=Path),
+                     help="Run folder: checkpoint.pt, config.json, log.jsonl, curve.png. Re-run the same "
+                          "command to resume."),
+        click.option("--teacher", type=click.Choice(["tracking"]), default="tracking", show_default=True,
+                     help="Privileged imitator: labels the student's states (simxr) or tracks each "
+                          "predicted pose (kinpoly-v)."),
+        click.option("--backbone", type=click.Choice(["resnet18", "small"]), default="resnet18", show_default=True,
+                     help="resnet18: the paper's (GroupNorm); small: a narrow CNN for CPU work, not the paper's."),
+        click.option("--norm", type=click.Choice(["group", "batch"]), default="group", show_default=True,
+                     help="Backbone normalisation (batch: the paper's BN ablation)."),
+        click.option("--no-vision", is_flag=True, help="Ablation: image latent zeros, backbone not run."),
+        click.option("--no-headset", is_flag=True, help="Ablation: no headset feature."),
+        click.option("--headset-feature", type=click.Choice(["code24", "paper9"]), default="code24",
+                     show_default=True, help="code24: SimXR's code (24-d); paper9: the paper's 9-d form."),
+        click.option("--no-hard-negatives", is_flag=True, help="Uniform sequence sampling throughout."),
+        click.option("--teacher-mix-epochs", default=0, show_default=True, type=click.IntRange(0),
+                     help="Epochs over which --teacher-mix falls linearly to 0."),
+        click.option("--epochs", default=100, show_default=True, type=click.IntRange(1),
+                     help="Epochs (each: envs x horizon samples)."),
+        click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Environments."),
+        click.option("--horizon", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per epoch."),
+        click.option("--mini-epochs", default=6, show_default=True, type=click.IntRange(1), help="Passes over each epoch's samples."),
+        click.option("--minibatch", default=1024, show_default=True, type=click.IntRange(1), help="Samples per Adam step."),
+        click.option("--replay", default=0, show_default=True, type=click.IntRange(0),
+                     help="Samples of the aggregated data (DAgger's) to train on (0: the latest epoch only, as "
+                          "SimXR); at CPU scale a few 10,000 learn far faster."),
+        click.option("--eval-every", default=10, show_default=True, type=click.IntRange(0),
+                     help="Epochs between evaluations of every training sequence (hard negatives; 0: never)."),
+        click.option("--checkpoint-every", default=5, show_default=True, type=click.IntRange(1), help="Epochs between checkpoints."),
+        click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes (0: in this one)."),
+        click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads for the network."),
+        click.option("--device", default="cpu", show_default=True, help="Torch device of the network (cuda on a GPU)."),
+        click.option("--max-minutes", type=click.FloatRange(0.0, min_open=True),
+                     help="Stop (with a checkpoint) once this much wall time has passed; re-run to go on."),
+        click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw."),
+        click.option("--quiet", is_flag=True, help="No progress bar."),
+    ]  # fmt: skip
+    for option in reversed(options):
+        f = option(f)
+    return f
+
+
+def train_with_progress(trainer, desc: str, epochs: int, max_minutes: float | None, quiet: bool, out: Path) -> None:
+    """Run ``trainer.train`` under a progress bar (samples/s, loss, the latest training
+    Succ) and print where it ended."""
+    from tqdm import tqdm
+
+    bar = tqdm(total=epochs, initial=trainer.epoch, desc=desc, unit="epoch", disable=quiet)
+    recent = {"succ": float("nan")}
+
+    def show(log: dict) -> None:
+        if "train_succ" in log:
+            recent["succ"] = log["train_succ"]
+        bar.set_postfix(samples_s=f"{log['samples_per_second']:.0f}", loss=f"{log['loss']:.3f}",
+                        succ=f"{100 * recent['succ']:.0f}%")  # fmt: skip
+        bar.update()
+
+    ckpt = trainer.train(show, None if max_minutes is None else 60.0 * max_minutes)
+    bar.close()
+    evals = [h for h in ckpt.history if "train_succ" in h]
+    last = f"; last evaluation: Succ {100 * evals[-1]['train_succ']:.1f} % on the training sequences" if evals else ""
+    click.echo(f"{out}: epoch {ckpt.epoch}, {ckpt.samples:,} samples{last}")
+
+
+def eval_options(train_command: str):
+    """The options of a simulated method's ``eval`` command."""
+
+    def decorate(f):
+        options = [
+            click.option("--checkpoint", required=True, type=click.Path(path_type=Path),
+                         help=f"Run folder (or its checkpoint.pt) of simxr-bench train {train_command}."),
+            click.option("--dataset", required=True, type=click.Path(path_type=Path),
+                         help="Rendered dataset to evaluate on."),
+            click.option("--split", type=click.Choice(["test", "train", "all"]), default="test", show_default=True,
+                         help="Sequences to evaluate."),
+            click.option("--envs", default=8, show_default=True, type=click.IntRange(1),
+                         help="Environments run at once."),
+            click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes."),
+            click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads."),
+            click.option("--device", default="cpu", show_default=True, help="Torch device of the network (cuda on a GPU)."),
+            click.option("--out", type=click.Path(dir_okay=False, path_type=Path),
+                         help="Write the table as JSON (simxr-eval format, what simxr-bench report reads)."),
+            click.option("--quiet", is_flag=True, help="No progress bar."),
+        ]  # fmt: skip
+        for option in reversed(options):
+            f = option(f)
+        return f
+
+    return decorate
+
+
+def evaluate_and_print(method: str, checkpoint, dataset, split, envs, workers, threads, device, out, quiet) -> None:
+    """``eval <method>``: evaluate the checkpoint, print the table, write it with ``--out``."""
+    from ..eval.trained import evaluate_checkpoint
+
+    table = evaluate_checkpoint(method, checkpoint, dataset, split, envs, workers, threads, not quiet, device)
+    click.echo(table.to_markdown())
+    if out:
+        table.save(out)
+        click.echo(f"wrote {out}")

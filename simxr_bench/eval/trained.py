@@ -1,0 +1,52 @@
+"""A trained method's checkpoint evaluated on a dataset (``eval simxr``, ``eval kinpoly-v``)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from simxr_data.errors import InputError
+
+from .method import MethodTable
+
+
+def evaluate_checkpoint(method: str, checkpoint: str | Path, dataset: str | Path, split: str = "test",
+                        envs: int = 8, workers: int = 2, threads: int = 1, progress: bool = True,
+                        device: str = "cpu") -> MethodTable:  # fmt: skip
+    """Load the ``method`` policy of ``checkpoint`` (a run folder or its file), check that it
+    fits ``dataset`` (same rig, same images), run every sequence of ``split`` through
+    :func:`~.method.evaluate_method` and label the table with its sources.
+
+    Raises :class:`~simxr_data.errors.InputError` (one line) for a checkpoint of another
+    method or rig, other images, or an empty split.
+    """
+    import torch
+
+    from ..checkpoint import checkpoint_file
+    from ..policies.registry import load_policy
+    from ..policies.simxr.model import parameter_count
+    from ..sensors import SensorStream
+    from .method import evaluate_method
+
+    torch.set_num_threads(threads)
+    policy, ckpt = load_policy(checkpoint, method)
+    policy.model.to(device)
+    stream = SensorStream(dataset)
+    where = checkpoint_file(checkpoint)
+    if ckpt.rig != stream.rig_name:
+        raise InputError(where, f"was trained on the {ckpt.rig!r} rig; {dataset} is {stream.rig_name!r}: "
+                                "evaluate on a dataset of the same rig")  # fmt: skip
+    views, h, w = stream.image_shape
+    cfg = policy.config
+    if cfg.vision and (cfg.views, *cfg.image_size) != (views, h, w):
+        raise InputError(where, f"expects {cfg.views} images of {cfg.image_size[1]}x{cfg.image_size[0]}; "
+                                f"{dataset} has {views} of {w}x{h}")  # fmt: skip
+    sequences = stream.split(split)
+    if not sequences:
+        raise InputError(dataset, f"has no sequences in the {split!r} split")
+    table = evaluate_method(stream, policy, sequences, envs, workers, progress)
+    count, mb = parameter_count(policy.model)
+    table.source = {"checkpoint": str(where), "epoch": ckpt.epoch, "samples": ckpt.samples, "split": split,
+                    "dataset": stream.identity(), "trained_on": ckpt.dataset}  # fmt: skip
+    table.model = {"parameters": count, "size_mb": mb, "physics": True, "config": ckpt.config,
+                   "train_config": ckpt.train_config}  # fmt: skip
+    return table
