@@ -2,15 +2,17 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
+from ..config_io import DictConfig
 from ..simxr.config import PAPER_MLP, SimXRConfig
 
 TEACHERS = ("tracking",)
 
 
 @dataclass(frozen=True)
-class KinPolyVConfig:
+class KinPolyVConfig(DictConfig):
     """The estimator and the imitator that turns its predictions into motion.
 
     The network fields mean what they mean for SimXR
@@ -24,6 +26,8 @@ class KinPolyVConfig:
     tracks each prediction, in training and at evaluation (the paper: its PHC
     imitator; here the tracking teacher with its bounded residual force).
     """
+
+    tuple_fields: ClassVar[tuple[str, ...]] = ("image_size", "mlp")
 
     views: int = 4
     image_size: tuple[int, int] = (120, 160)
@@ -49,18 +53,3 @@ class KinPolyVConfig:
                            norm=self.norm, vision=self.vision, headset=self.headset,
                            headset_feature=self.headset_feature, mlp=tuple(self.mlp), gru=False,
                            residual=False)  # fmt: skip
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> KinPolyVConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown KinPoly-v config keys {unknown}")
-        kw = dict(data)
-        for key in ("image_size", "mlp"):
-            if key in kw:
-                kw[key] = tuple(kw[key])
-        return cls(**kw)

@@ -2,16 +2,18 @@
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 from ..backbones import BACKBONES, NORMS
+from ..config_io import DictConfig
 
 HEADSET_FEATURES = {"code24": 24, "paper9": 9}
 PAPER_MLP = (2048, 1536, 1024, 1024, 512, 512)
 
 
 @dataclass(frozen=True)
-class SimXRConfig:
+class SimXRConfig(DictConfig):
     """The student network.
 
     ``views`` and ``image_size`` (h, w) come from the dataset it trains on.
@@ -26,6 +28,8 @@ class SimXRConfig:
     teacher applies one; the paper's PHC teacher does not), held to ``residual_bound`` x
     body weight as the teacher's is.
     """
+
+    tuple_fields: ClassVar[tuple[str, ...]] = ("image_size", "mlp")
 
     views: int = 4
     image_size: tuple[int, int] = (120, 160)
@@ -53,18 +57,3 @@ class SimXRConfig:
     @property
     def headset_dim(self) -> int:
         return HEADSET_FEATURES[self.headset_feature] if self.headset else 0
-
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> SimXRConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown SimXR config keys {unknown}")
-        kw = dict(data)
-        for key in ("image_size", "mlp"):
-            if key in kw:
-                kw[key] = tuple(kw[key])
-        return cls(**kw)

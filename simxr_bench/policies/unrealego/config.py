@@ -8,11 +8,13 @@ SimXR (Luo et al., CVPR 2024) to monochrome images from four headset cameras.
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, fields
+from dataclasses import dataclass
+from typing import ClassVar
 
 from simxr_data.skeleton import JOINT_INDEX, NUM_JOINTS
 
 from ..backbones import BACKBONES, NORMS
+from ..config_io import DictConfig
 
 #: channels of the backbone's feature maps at 1/4, 1/8, 1/16 and 1/32 of the input
 PYRAMID_CHANNELS: dict[str, tuple[int, int, int, int]] = {"resnet18": (64, 128, 256, 512), "small": (8, 16, 32, 64)}
@@ -26,7 +28,7 @@ HEATMAP_STRIDE = 4  # heatmaps are at 1/4 of the padded image
 
 
 @dataclass(frozen=True)
-class UnrealEgoConfig:
+class UnrealEgoConfig(DictConfig):
     """The network (stage 1 heatmaps, stage 2 autoencoder) and its targets.
 
     ``views`` and ``image_size`` (h, w, pixels, upright as the method sees them)
@@ -42,6 +44,9 @@ class UnrealEgoConfig:
     ``pose_hidden``: stage 2 (None: per backbone, :data:`AE_CHANNELS`,
     :data:`AE_HIDDEN`; UnrealEgo's latent is 20, its pose head 32, 32).
     """
+
+    tuple_fields: ClassVar[tuple[str, ...]] = ("image_size", "heatmap_joints", "decoder", "ae_channels",
+                                               "ae_hidden", "pose_hidden")
 
     views: int = 4
     image_size: tuple[int, int] = (120, 160)
@@ -103,17 +108,3 @@ class UnrealEgoConfig:
         return tuple(self.ae_hidden or AE_HIDDEN[self.backbone])
 
     # ------------------------------------------------------------ (de)serialising
-    def to_dict(self) -> dict:
-        return asdict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict) -> UnrealEgoConfig:
-        known = {f.name for f in fields(cls)}
-        unknown = sorted(set(data) - known)
-        if unknown:
-            raise ValueError(f"unknown UnrealEgo config keys {unknown}")
-        kw = dict(data)
-        for key in ("image_size", "heatmap_joints", "decoder", "ae_channels", "ae_hidden", "pose_hidden"):
-            if kw.get(key) is not None:
-                kw[key] = tuple(kw[key])
-        return cls(**kw)
