@@ -62,6 +62,12 @@ class Result:
         return self.data.get("model", {}).get("config", {})
 
     @property
+    def run(self) -> str:
+        """The run folder the evaluated checkpoint lies in (the file's folder if none is named)."""
+        checkpoint = self.data.get("source", {}).get("checkpoint") if self.kind == "method" else None
+        return Path(checkpoint).parent.name if checkpoint else self.path.parent.name
+
+    @property
     def backbone(self) -> str:
         """The image backbone, "none" where the images are not read (no vision)."""
         return str(self.config.get("backbone", "")) if self.config.get("vision", True) else "none"
@@ -130,30 +136,30 @@ def build_tables(results: list[Result]) -> list[Table]:
     tables = []
     m6 = ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
     t2 = Table("table2", "Table 2: methods on the synthetic test split",
-               ["method", "variant", "backbone", "size (MB)", "physics", "split", "sequences", "frames", *m6],
+               ["method", "run", "variant", "backbone", "size (MB)", "physics", "split", "sequences", "frames", *m6],
                paper_columns=["method", "size (MB)", "physics", *m6],
                note="Succ: headset within 0.5 m throughout; errors on 11 joints, failed sequences scored until the "
                     "fall; MPJPE device-relative. " + paper.PAPER_SCALE)  # fmt: skip
     for r in methods:
         row = r.row()
-        t2.rows.append([r.data["method"], r.variant, r.backbone, r.data["model"].get("size_mb"),
+        t2.rows.append([r.data["method"], r.run, r.variant, r.backbone, r.data["model"].get("size_mb"),
                         "yes" if r.data["model"].get("physics", True) else "no", r.data["source"].get("split"),
                         row["sequences"], row["frames"],
                         _pct(row["succ"]), row["g_mpjpe"], row["mpjpe"], row["pa_mpjpe"], row["acc"], row["vel"]])  # fmt: skip
     t2.paper_rows = [[k, v[0], "yes" if v[1] else "no", *v[2:]] for k, v in paper.TABLE2.items()]
     tables.append(t2)
 
-    t4 = Table("table4", "Table 4: PA-MPJPE per joint (mm)", ["method", "variant", *JOINTS],
+    t4 = Table("table4", "Table 4: PA-MPJPE per joint (mm)", ["method", "run", "variant", *JOINTS],
                paper_columns=["method", *JOINTS])  # fmt: skip
-    t4.rows = [[r.data["method"], r.variant, *(r.data["per_joint_pa_mpjpe"].get(j) for j in JOINTS)] for r in methods]
+    t4.rows = [[r.data["method"], r.run, r.variant, *(r.data["per_joint_pa_mpjpe"].get(j) for j in JOINTS)] for r in methods]
     t4.paper_rows = [[k, *(v[j] for j in JOINTS)] for k, v in paper.TABLE4.items()]
     tables.append(t4)
 
-    t5 = Table("table5", "Table 5: ablations", ["variant", "backbone", "split", "Succ (%)", "G-MPJPE", "acc", "vel"],
+    t5 = Table("table5", "Table 5: ablations", ["run", "variant", "backbone", "split", "Succ (%)", "G-MPJPE", "acc", "vel"],
                paper_columns=["variant", "Succ (%)", "G-MPJPE", "acc", "vel"])  # fmt: skip
     for r in simxr:
         row = r.row()
-        t5.rows.append([r.variant, r.backbone, r.data["source"].get("split"), _pct(row["succ"]),
+        t5.rows.append([r.run, r.variant, r.backbone, r.data["source"].get("split"), _pct(row["succ"]),
                         row["g_mpjpe"], row["acc"],
                         row["vel"]])  # fmt: skip
     t5.paper_rows = [[k, *v] for k, v in paper.TABLE5.items()]

@@ -132,7 +132,8 @@ def plots(sources: list[Result]) -> dict[str, bytes]:
         log = Path(r.data["source"].get("checkpoint", "")).parent / "log.jsonl"
         if log.is_file():
             history = [json.loads(line) for line in log.read_text().splitlines() if line.strip()]
-            curves.append((f"{log.parent.name} ({r.variant})", history))
+            if any(h.get("train_succ") is not None for h in history):  # runs with closed-loop evaluations
+                curves.append((f"{log.parent.name} ({r.variant})", history))
     if curves:
         fig, axes = plt.subplots(1, 2, figsize=(11, 3.5))
         for label, hist in curves:
