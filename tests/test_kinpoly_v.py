@@ -28,10 +28,11 @@ from simxr_bench.report.tables import build_tables, load_results
 from simxr_bench.sensors import SensorStream
 from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.humanoid import humanoid_for
-from simxr_bench.sim.reference import ReferenceMotion
 from simxr_bench.sim.state import SimState
 from simxr_bench.train.kinpoly_v import KinPolyTrainConfig, KinPolyVTrainer
 from simxr_data.render import RenderConfig, render_dataset
+
+from .policy_checks import assert_never_reads_the_reference
 
 torch.set_num_threads(1)
 SMALL = KinPolyVConfig(backbone="small", mlp=(64, 64))
@@ -154,29 +155,7 @@ def test_a_perfect_prediction_gives_the_teachers_action_on_the_true_reference(st
 def test_kinpoly_v_never_reads_the_reference(stream, network):
     """Perturbing everything of the reference but its start leaves the actions unchanged."""
     torch.manual_seed(0)
-    policy = KinPolyVPolicy(KinPolyNet(network))
-    name = stream.split("all")[0]
-    ref = stream.reference(name)
-    rng = np.random.default_rng(0)
-    fields = {f: getattr(ref, f).copy() for f in ("qpos", "qvel", "qacc", "plan_qpos", "body_pos", "body_linvel",
-                                                   "body_angvel")}  # fmt: skip
-    for arr in fields.values():
-        arr[1:] += rng.normal(0, 0.3, arr[1:].shape)
-    perturbed = replace(ref, **fields)
-
-    def actions(reference: ReferenceMotion) -> np.ndarray:
-        out = []
-        with BatchedEnv(1, 0, rig=None) as env:
-            env.set_clips({name: reference})
-            step = env.reset([0], [name], [0])
-            policy.reset()
-            for _ in range(8):
-                act = policy.act(stream.observe([name], step.frame, step.state))
-                out.append(np.concatenate([act.pd_targets, act.residual], axis=-1))
-                step = env.step(act.pd_targets, act.residual)
-        return np.stack(out)
-
-    assert np.array_equal(actions(ref), actions(perturbed))
+    assert_never_reads_the_reference(stream, KinPolyVPolicy(KinPolyNet(network)))
 
 
 # ------------------------------------------------------------------ training
@@ -240,7 +219,8 @@ def test_cli_train_eval_and_report(tmp_path, quest_dir):
     for key in ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe", "acc", "vel"):
         assert np.isfinite(row[key]), key
     t2 = next(t for t in build_tables(load_results([out])) if t.key == "table2")
-    assert [r[0] for r in t2.rows] == ["kinpoly_v"] and t2.rows[0][1] == "no vision"
+    assert [dict(zip(t2.columns, r))["method"] for r in t2.rows] == ["kinpoly_v"]
+    assert dict(zip(t2.columns, t2.rows[0]))["variant"] == "no vision"
 
 
 def _fails(args) -> str:

@@ -27,10 +27,11 @@ from simxr_bench.policies.simxr.model import SimXRNet, parameter_count
 from simxr_bench.policies.simxr.policy import SimXRPolicy
 from simxr_bench.sensors import SensorStream
 from simxr_bench.sim.batched import BatchedEnv
-from simxr_bench.sim.reference import ReferenceMotion
 from simxr_bench.sim.success import Termination
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_data.render import RenderConfig, render_dataset
+
+from .policy_checks import assert_never_reads_the_reference
 
 SMALL = SimXRConfig(backbone="small", mlp=(64, 64))
 TINY_TRAIN = DistillConfig(epochs=2, num_envs=3, horizon=6, mini_epochs=2, minibatch=8, eval_every=2,
@@ -138,29 +139,7 @@ def test_a_method_never_reads_the_reference(stream):
     """Perturbing everything of the reference but its start leaves the student's actions unchanged."""
     torch.manual_seed(0)
     v, h, w = stream.image_shape
-    policy = SimXRPolicy(SimXRNet(replace(SMALL, views=v, image_size=(h, w))))
-    name = stream.split("all")[0]
-    ref = stream.reference(name)
-    rng = np.random.default_rng(0)
-    fields = {f: getattr(ref, f).copy() for f in ("qpos", "qvel", "qacc", "plan_qpos", "body_pos", "body_linvel",
-                                                   "body_angvel")}  # fmt: skip
-    for arr in fields.values():
-        arr[1:] += rng.normal(0, 0.3, arr[1:].shape)
-    perturbed = replace(ref, **fields)
-
-    def actions(reference: ReferenceMotion) -> np.ndarray:
-        out = []
-        with BatchedEnv(1, 0, rig=None) as env:
-            env.set_clips({name: reference})
-            step = env.reset([0], [name], [0])
-            policy.reset()
-            for _ in range(8):
-                act = policy.act(stream.observe([name], step.frame, step.state))
-                out.append(act.pd_targets)
-                step = env.step(act.pd_targets, act.residual)
-        return np.stack(out)
-
-    assert np.array_equal(actions(ref), actions(perturbed))
+    assert_never_reads_the_reference(stream, SimXRPolicy(SimXRNet(replace(SMALL, views=v, image_size=(h, w)))))
 
 
 # ------------------------------------------------------------------ distillation

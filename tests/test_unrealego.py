@@ -190,8 +190,9 @@ def test_cli_train_resume_eval_and_report(quest_dir, tmp_path):
     assert list(data["per_joint_pa_mpjpe"]) == list(EVAL_JOINT_NAMES) and len(data["in_frame"]) == 11
     table2 = next(t for t in build_tables(load_results([out])) if t.key == "table2")
     (measured,) = table2.rows
-    assert measured[0] == "unrealego" and measured[4] == "no" and measured[8] is None and measured[9] is None
-    assert measured[10] == pytest.approx(row["mpjpe"])
+    cell = dict(zip(table2.columns, measured))
+    assert cell["method"] == "unrealego" and cell["physics"] == "no"
+    assert cell["Succ (%)"] is None and cell["G-MPJPE"] is None and cell["MPJPE"] == pytest.approx(row["mpjpe"])
 
 
 def test_bad_input_is_one_line(quest_dir, stream, network, frames, tmp_path):
