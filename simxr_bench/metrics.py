@@ -1,4 +1,4 @@
-"""Pose metrics of the SimXR / PHC tables (../shared/reference/NOTES.md, Metrics).
+"""Pose metrics of the SimXR / PHC tables (the metric code of ZhengyiLuo/PHC and ZhengyiLuo/SimXR).
 
 Inputs are per-sequence joint positions [T, J, 3] in metres, world frame, of
 the same skeleton; outputs are millimetres (per frame: mm, mm/frame,

@@ -1,6 +1,6 @@
 """Policy inputs: PHC's proprioception and imitation goal, SimXR's headset feature.
 
-All features are heading-normalised (../shared/reference/NOTES.md): the
+All features are heading-normalised (as in ZhengyiLuo/PHC): the
 heading is the yaw of the simulated Pelvis's x axis, and every world vector
 or rotation is expressed in the frame rotated by that yaw about z ("local").
 So a rotation of the whole world about z and a horizontal translation leave

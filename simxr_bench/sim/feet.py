@@ -1,7 +1,7 @@
 """Put feet that stand on the floor flat on it.
 
 Retargeted mocap often leaves a standing foot rolled or pitched against the
-floor: in the CMU clips of ../shared the retargeted feet are rolled by
+floor: in the CMU clips (mocap.cs.cmu.edu) the retargeted feet are rolled by
 15-30 deg throughout (the BVH foot twist does not map onto SMPL's foot), so a
 simulated box foot would stand on one edge and could not balance. Rotating a
 foot about its ankle joint moves no joint but the toe, so it leaves the

@@ -1,7 +1,7 @@
 """Level a clip's floor before simulating it on the flat ground plane.
 
 Motion capture floors are not always level with the capture's "up": in the
-CMU BVH clips of ../shared the stance feet of a walk rise by 5-12 cm over a
+CMU BVH clips (mocap.cs.cmu.edu) the stance feet of a walk rise by 5-12 cm over a
 few metres (about 1 deg of tilt; it is in the BVH files themselves). A
 kinematic viewer does not mind; a simulated humanoid on the plane z = 0 cannot
 follow a reference that walks up an invisible ramp.

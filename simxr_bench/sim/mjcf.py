@@ -1,6 +1,6 @@
 """Generate the MuJoCo humanoid (MJCF text) from an SMPL-24 skeleton.
 
-The model, as PHC / SMPLSim build theirs (../shared/reference/NOTES.md):
+The model, as PHC / SMPLSim build theirs (ZhengyiLuo/PHC, ZhengyiLuo/SMPLSim):
 
 * 24 bodies named as :data:`simxr_data.skeleton.JOINT_NAMES`, each placed at
   its skeleton offset; every body frame is aligned with the world in the rest

@@ -1,7 +1,7 @@
 """The humanoid's physical parameters as plain data (no MuJoCo here).
 
 Gains and torque limits per joint group follow PHC / SMPLSim's SMPL humanoid
-(../shared/reference/NOTES.md, "PHC humanoid"); body sizes are ours, derived
+(ZhengyiLuo/PHC, its SMPL humanoid); body sizes are ours, derived
 from the skeleton (see :mod:`simxr_bench.sim.mjcf`). Units: N m / rad for
 ``kp``, N m s / rad for ``kd``, N m for torque limits, kg m^2 for armature,
 kg for mass, seconds for time.

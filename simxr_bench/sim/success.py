@@ -1,6 +1,6 @@
 """Success and termination bookkeeping for an imitation episode.
 
-Two success rules (../shared/reference/NOTES.md, Metrics):
+Two success rules (ZhengyiLuo/PHC and ZhengyiLuo/SimXR):
 
 * SimXR: at every step the simulated headset (the simulated Head through the
   rig mount) is within ``head_threshold`` (0.5 m) of the reference headset;

@@ -1,6 +1,6 @@
 """Retarget BVH motion onto the SMPL-24 skeleton.
 
-Two CMU conventions are known (see ../shared/data/mocap/cmu/SKELETONS.tsv):
+Two CMU conventions are known (the skeletons of the CMU BVH conversions, mocap.cs.cmu.edu):
 
 * ``cgspeed-MB2010`` — 31 joints (Hips, LHipJoint, LeftUpLeg, ...), offsets in
   CMU ASF units of 0.056444 m.
@@ -37,7 +37,7 @@ Method, per SMPL-24 joint ``j`` (table :data:`CONVENTIONS`):
    vertically so that its feet touch z = 0 (:func:`ground_clip`).
 
 How well this holds is tested against the BVH's own FK on every CMU clip in
-../shared (tests/test_bvh_import.py): per-bone directions scaled to SMPL
+the CMU clips (tests/test_bvh_import.py): per-bone directions scaled to SMPL
 lengths agree within 3 cm mean for hips, knees, ankles, shoulders, elbows,
 wrists, head and chest.
 """
@@ -81,7 +81,7 @@ class Convention:
     rules: dict[str, JointRule]
     # The exporters' rest feet are not flat the way SMPL's are: at stance the
     # heel stayed this much (degrees) above the toe tip. Measured as the median
-    # over the stance frames of the CMU clips in ../shared; undone at the ankles.
+    # over the stance frames of the CMU clips; undone at the ankles.
     foot_pitch_deg: float
     hips: tuple[str, str]  # BVH (left, right) hip joints, for the root placement
     knees: tuple[str, str]

@@ -1,4 +1,4 @@
-"""PHC's imitation reward (../shared/reference/NOTES.md), batched.
+"""PHC's imitation reward (ZhengyiLuo/PHC), batched.
 
 r = 0.5 exp(-100 mean_j |dp_j|^2) + 0.3 exp(-10 mean_j dtheta_j^2)
   + 0.1 exp(-0.1 mean_j |dv_j|^2) + 0.1 exp(-0.1 mean_j |dw_j|^2) - w_power P,
