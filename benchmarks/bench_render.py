@@ -40,7 +40,7 @@ import time
 from pathlib import Path
 
 from simxr_data.render import RenderConfig, render_dataset
-from simxr_data.render.timing import STAGES
+from simxr_data.timing import STAGES
 
 SETTINGS = {
     # name: (render size, output size)

@@ -19,8 +19,10 @@ from simxr_data.builtin.generator import generate_clip
 from simxr_data.cameras.fov import outline_rays, valid_pixels_and_rays
 from simxr_data.randomize import DomainRandomizer, body_surface
 from simxr_data.render.backend import PyrenderBackend
+from simxr_data.render.camera_sensors import CameraSensors
 from simxr_data.render.fisheye import assemble, camera_range, nearest_map
-from simxr_data.render.frame_renderer import FrameRenderer, build_scene, head_poses, headset_mount
+from simxr_data.render.frame_inputs import resolve_frame
+from simxr_data.render.frame_renderer import FrameRenderer, head_poses, headset_mount
 from simxr_data.render.scene import Light
 from simxr_data.render.tiles import plan_cameras
 from simxr_data.rig import EYES_IN_HEAD_M, SHIPPED_RIGS, invert, load_rig
@@ -182,6 +184,14 @@ def test_tiles_cover_every_valid_pixel_at_full_density(rig_name):
             assert step.min() > 0.98
 
 
+def render_frame(fr: FrameRenderer, body, posed, t: int, rz: DomainRandomizer, T_head, with_range=False):
+    """Frame ``t`` of sequence "s" as the worker makes it: draw, resolve, render, expose."""
+    draw = rz.draw("s", t)
+    inputs = resolve_frame(posed, t, body_surface(body, draw.outfit), draw, rz, T_head, fr.camera_poses(T_head), "s")
+    renders = fr.render(inputs.scene, posed.joints[t], body, with_range)
+    return CameraSensors(fr.rig_out).expose(renders, inputs.sensor, inputs.noise_seeds)
+
+
 @pytest.fixture(scope="module")
 def frames(body):
     """A few rendered quest2 frames of a reaching motion (arms in view), with ranges."""
@@ -194,11 +204,7 @@ def frames(body):
     plans = fr.plans
     try:
         for t in range(0, posed.num_frames, 6):
-            draw = rz.draw("s", t)
-            scene = build_scene(
-                posed, t, body_surface(body, draw.outfit), draw, rz, T_heads[t], fr.camera_poses(T_heads[t])
-            )
-            out.append((t, fr.render(scene, posed.joints[t], body, draw, rz, "s", t, with_range=True)))
+            out.append((t, render_frame(fr, body, posed, t, rz, T_heads[t], with_range=True)))
     finally:
         fr.close()
     return rig.rescaled((160, 120)), posed, T_heads, out, plans
@@ -270,12 +276,7 @@ def test_same_frame_renders_identical_bytes(body, frames):
     t, cams = rendered[1]
     fr = FrameRenderer(load_rig("quest2"), body, (320, 240), (160, 120), plans=plans)
     try:
-        rz = DomainRandomizer(0)
-        draw = rz.draw("s", t)
-        scene = build_scene(
-            posed, t, body_surface(body, draw.outfit), draw, rz, T_heads[t], fr.camera_poses(T_heads[t])
-        )
-        again = fr.render(scene, posed.joints[t], body, draw, rz, "s", t)
+        again = render_frame(fr, body, posed, t, DomainRandomizer(0), T_heads[t])
     finally:
         fr.close()
     for label, cf in cams.items():
@@ -294,11 +295,7 @@ def test_gpu_path_renders_what_the_cpu_path_does(body, frames):
     rz = DomainRandomizer(0)
     try:
         for t, cams in rendered[:3]:
-            draw = rz.draw("s", t)
-            scene = build_scene(
-                posed, t, body_surface(body, draw.outfit), draw, rz, T_heads[t], fr.camera_poses(T_heads[t])
-            )
-            gpu = fr.render(scene, posed.joints[t], body, draw, rz, "s", t)
+            gpu = render_frame(fr, body, posed, t, rz, T_heads[t])
             for label, cf in cams.items():
                 diff = np.abs(cf.image.astype(int) - gpu[label].image.astype(int))
                 assert diff.max() <= 4 and diff.mean() < 0.1, (t, label, diff.max(), diff.mean())

@@ -51,13 +51,12 @@ from scipy.spatial.transform import Rotation
 
 from ..cameras.rotate import turn_image
 from ..errors import InputError
+from ..frame_records import CameraFrame
 from ..library import assign_split
 from ..locking import folder_lock
 from ..motion import MAX_SEQUENCE_FRAMES, MotionClip
 from ..pool import run_jobs
-from ..render.frame_renderer import CameraFrame
 from ..render.labels import CameraLabels, joint_labels, project_joints
-from ..render.timing import StageTimer
 from ..rig import Rig, load_rig, resolve_rig_path, upright_rig
 from ..shards.calibration import calibration_fields
 from ..shards.frames import BodyFrame, write_frame_messages
@@ -74,6 +73,7 @@ from ..shards.resume import (
 )
 from ..shards.writer import ShardInfo, ShardWriter
 from ..skeleton import JOINT_INDEX
+from ..timing import StageTimer
 from .correspondence import CORE
 from .fit import FitConfig, fit_sequence
 from .fit_library import ADT_MIN_FRAMES, joints_at, valid_runs

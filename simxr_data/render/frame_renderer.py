@@ -1,4 +1,4 @@
-"""One frame, end to end: scene -> tiles -> exact fisheye -> monochrome sensor image + labels.
+"""One frame, end to end: scene -> tiles -> exact fisheye -> monochrome luminance + labels.
 
 :class:`FrameRenderer` owns the backend and the per-camera lookup tables of a
 rig at two sizes: the render size (what is rasterised and remapped, 640x480
@@ -23,11 +23,9 @@ import numpy as np
 from ..body.model import RiggedBody
 from ..body.posing import PosedBody
 from ..cameras.fov import valid_pixels_and_rays
-from ..randomize.sampler import DomainRandomizer, Randomization
-from ..randomize.sensor import apply_sensor
-from ..render.scene import Surface
 from ..rig import EYES_IN_HEAD_M, Rig
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
+from ..timing import StageTimer
 from .backend import PyrenderBackend
 from .fisheye import (
     assemble,
@@ -42,7 +40,6 @@ from .fisheye import (
 from .labels import CameraLabels, JointProjection, joint_labels, project_joints
 from .scene import FrameScene
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
-from .timing import StageTimer
 
 HEAD = JOINT_INDEX["Head"]
 #: mesh parts drawn (and frustum-culled) separately: joint segments grouped into 15 parts
@@ -59,26 +56,18 @@ def mesh_parts(body: RiggedBody) -> np.ndarray:
 
 
 @dataclass(frozen=True, eq=False)
-class CameraFrame:
-    """One camera's output: ``image`` [h, w] uint8, ``mask`` [h, w] uint8 (255 = body),
-    ``range`` [h, w] float32 (m along the ray, 0 = no body; output size; None unless asked
-    for), its pose and its joint labels."""
+class CameraRender:
+    """What one camera sees, at the output size, before the sensor: ``luma`` [h, w] float32
+    (linear luminance, 1 = a white surface under unit light; body over the scene around
+    it), ``mask`` [h, w] bool (the body covers at least half the pixel), ``range`` [h, w]
+    float32 (m along the ray to the body, 0 = no body; None unless asked for), the
+    camera's pose (4x4, OpenCV camera frame in the world) and its joint labels."""
 
-    image: np.ndarray
+    luma: np.ndarray
     mask: np.ndarray
     range: np.ndarray | None
     T_world_camera: np.ndarray
     labels: CameraLabels
-
-
-@dataclass(frozen=True, eq=False)
-class RenderedFrame:
-    """Everything one frame produces (poses 4x4 in the world, m)."""
-
-    index: int
-    T_world_headset: np.ndarray
-    cameras: dict[str, CameraFrame]
-    randomization: Randomization
 
 
 def rig_tile_plans(rig: Rig, render_size: tuple[int, int], output_size: tuple[int, int]) -> list[TilePlan]:
@@ -159,7 +148,7 @@ class FrameRenderer:
         self._rect_shrink = align if align > 1 and (ws * align, hs * align) == self.backend.colour_size else 0
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
-        self._out_rays, self._out_valid, self._out_valid_f, self._radius2 = [], [], [], []
+        self._out_rays, self._out_valid = [], []
         for c in self.rig_out.cameras:
             w, h = c.camera.size
             u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
@@ -167,9 +156,6 @@ class FrameRenderer:
             rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
             self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
             self._out_valid.append(valid)
-            self._out_valid_f.append(valid.astype(np.float32))
-            angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
-            self._radius2.append(np.clip((angle / c.camera.max_ray_angle) ** 2, 0.0, 1.0).astype(np.float32))
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -253,26 +239,21 @@ class FrameRenderer:
         scene: FrameScene,
         joints: np.ndarray,
         body: RiggedBody,
-        draw: Randomization,
-        randomizer: DomainRandomizer,
-        sequence_id: str,
-        frame: int,
         with_range: bool = False,
         projections: dict[str, JointProjection] | None = None,
-    ) -> dict[str, CameraFrame]:
-        """All cameras of one frame: sensor images, masks, joint labels (and output-size
-        range images if ``with_range``; else ``range`` is None). ``projections``: this
-        frame's joint projections per camera if already made (see :meth:`project_sequence`)."""
+    ) -> dict[str, CameraRender]:
+        """All cameras of one frame: luminance, body masks, joint labels (and output-size
+        range images if ``with_range``; else ``range`` is None); the sensor model is applied
+        afterwards (:class:`~.camera_sensors.CameraSensors`). ``projections``: this frame's
+        joint projections per camera if already made (see :meth:`project_sequence`)."""
         tm = self.timer
         with tm.stage("shading"):  # the lighting itself runs in the draws (see .shading)
             surface = scene.surface
             self.backend.set_body(scene.vertices, scene.normals, surface.albedo, surface.specular)
             self.backend.set_lighting(scene.lights, scene.ambient, scene.eye, surface.shininess)
-        out: dict[str, CameraFrame] = {}
+        out: dict[str, CameraRender] = {}
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
-        with tm.stage("randomising"):
-            noise_seeds = randomizer.noise_seeds(sequence_id, frame, self.labels)
         for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
             T_wc = scene.T_world_cameras[rc.label]
             plan = self.plans[i]
@@ -305,12 +286,10 @@ class FrameRenderer:
                         self._near[i] = nearest_map(plan)
                     z = self.backend.linear_depth(self._z_atlas[: len(plan.tiles) * H])
                     rng_out = _shrink_range(camera_range(plan, self._near[i], z), size)
-            with tm.stage("randomising"):
-                image = apply_sensor(lum, draw.sensor, self._radius2[i], self._out_valid_f[i], noise_seeds[rc.label])
             with tm.stage("labels"):
                 surface = self.backend.linear_depth(window) * np.where(ok, factor, 0.0)
                 labels = joint_labels(proj, surface, mask, body.joint_depth)
-            out[rc.label] = CameraFrame(image, mask.astype(np.uint8) * 255, rng_out, T_wc, labels)
+            out[rc.label] = CameraRender(lum, mask, rng_out, T_wc, labels)
         return out
 
 
@@ -359,27 +338,3 @@ def _shrink_range(rng: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     r = np.where(rng > 0, rng, np.inf).reshape(size[1], sy, size[0], sx).min(axis=(1, 3))
     return np.where(np.isfinite(r), r, 0.0).astype(np.float32)
 
-
-def build_scene(
-    posed: PosedBody,
-    t: int,
-    surface: Surface,
-    draw: Randomization,
-    randomizer: DomainRandomizer,
-    T_world_headset: np.ndarray,
-    cameras: dict[str, np.ndarray],
-) -> FrameScene:
-    """The :class:`FrameScene` of frame ``t``: lights follow the pelvis, the eye is the headset."""
-    pelvis = posed.joints[t, 0].copy()
-    pelvis[2] = 0.0
-    lights = tuple(light.moved(pelvis) for light in draw.lighting.lights)
-    return FrameScene(
-        vertices=posed.vertices[t],
-        normals=posed.normals[t],
-        surface=surface,
-        lights=lights,
-        ambient=draw.lighting.ambient,
-        background=randomizer.background(draw.background),
-        T_world_cameras=cameras,
-        eye=T_world_headset[:3, 3],
-    )

@@ -52,9 +52,9 @@ from ..shards.resume import (
     started_dataset,
 )
 from ..shards.writer import ShardInfo
+from ..timing import StageTimer
 from .dataset_plan import DatasetPlan, RenderConfig, ShardJob, make_plan
 from .frame_renderer import rig_tile_plans
-from .timing import StageTimer
 
 
 @dataclass

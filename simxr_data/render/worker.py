@@ -3,8 +3,8 @@
 Everything a sequence needs is re-made from the plan alone (motion clip,
 body shape, random draws), so any worker can render any shard and the result
 does not depend on which one did or on how many there are. Posing is batched
-per sequence; per frame: random draw -> materials -> scene -> render ->
-messages.
+per sequence; per frame: random draw -> resolved (materials, scene, sensor
+inputs) -> rendered luminance -> sensor images -> messages.
 """
 
 from __future__ import annotations
@@ -26,10 +26,12 @@ from ..shards.calibration import calibration_fields
 from ..shards.frames import write_frame
 from ..shards.messages import frame_time_ns, sequence_cameras
 from ..shards.writer import ShardInfo, ShardWriter
+from ..timing import StageTimer
+from .camera_sensors import CameraSensors
 from .dataset_plan import DatasetPlan, SequenceJob, ShardJob
-from .frame_renderer import FrameRenderer, build_scene, head_poses, headset_mount
+from .frame_inputs import resolve_frame
+from .frame_renderer import FrameRenderer, head_poses, headset_mount
 from .tiles import TilePlan
-from .timing import StageTimer
 
 Progress = Callable[[int], None]
 
@@ -64,6 +66,7 @@ class Worker:
         self.renderer = FrameRenderer(
             plan.rig, self.default_body, plan.render_size, plan.output_size, self.timer, tile_plans
         )
+        self.sensors = CameraSensors(self.renderer.rig_out)
         self.randomizer = DomainRandomizer(cfg.seed, cfg.randomize, plan.background_files)
         self.calibrations = {c.label: calibration_fields(c.camera) for c in self.renderer.rig_out.cameras}
         self._skinners: dict[int, Skinner] = {}
@@ -120,18 +123,12 @@ class Worker:
                 if surface_of is None or surface_of[0] != draw.outfit:
                     surface_of = (draw.outfit, body_surface(body, draw.outfit))
                 cams = self.renderer.camera_poses(T_heads[t])
-                scene = build_scene(posed, t, surface_of[1], draw, rz, T_heads[t], cams)
-            frames = self.renderer.render(
-                scene,
-                posed.joints[t],
-                body,
-                draw,
-                rz,
-                seq.sequence_id,
-                t,
-                cfg.depth,
-                {k: p.frame(t) for k, p in projections.items()},
+                inputs = resolve_frame(posed, t, surface_of[1], draw, rz, T_heads[t], cams, seq.sequence_id)
+            renders = self.renderer.render(
+                inputs.scene, posed.joints[t], body, cfg.depth, {k: p.frame(t) for k, p in projections.items()}
             )
+            with tm.stage("randomising"):
+                frames = self.sensors.expose(renders, inputs.sensor, inputs.noise_seeds)
             write_frame(
                 writer,
                 t_ns,

@@ -8,6 +8,8 @@ from typing import TYPE_CHECKING
 import cv2
 import numpy as np
 
+from ..frame_records import CameraFrame
+from ..timing import StageTimer
 from .messages import (
     annotations_message,
     calibration_message,
@@ -21,8 +23,6 @@ from .writer import ShardWriter
 if TYPE_CHECKING:  # the producers' types, named only: storage imports no producer (docs/ARCHITECTURE.md)
     from ..body.posing import PosedBody
     from ..randomize.sampler import Randomization
-    from ..render.frame_renderer import CameraFrame
-    from ..render.timing import StageTimer
 
 # zlib's run-length strategy at level 1 and PNG's "average" filter on every row: sensor
 # noise leaves LZ77 little to match, while the black outside the fisheye circle and the

@@ -1,0 +1,66 @@
+"""The sensor stage of a rig: rendered luminance in, each camera's 8-bit image out.
+
+:class:`CameraSensors` holds, per camera of a rig at its stored size, what the
+sensor model (:func:`~simxr_data.randomize.sensor.apply_sensor`) needs besides
+the frame's draw: the vignetting fall-off over the image (the rig's measured
+profile where it ships one, else the parametric ``(ray angle / max ray
+angle)^2``) and the valid-pixel mask. The renderer produces luminance only;
+the worker exposes it here with the frame's drawn sensor parameters and noise
+seeds.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..cameras.fov import valid_pixels_and_rays
+from ..frame_records import CameraFrame
+from ..randomize.sensor import SensorParams, apply_sensor
+from ..rig import Rig
+from .frame_renderer import CameraRender
+
+
+def pixel_rays(camera) -> tuple[np.ndarray, np.ndarray]:
+    """Unit rays [h, w, 3] of every pixel centre of ``camera`` (camera frame; the optical
+    axis where the pixel is invalid) and the valid-pixel mask [h, w] bool."""
+    w, h = camera.size
+    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
+    rays, valid = valid_pixels_and_rays(camera, np.stack([u, v], -1))
+    return np.where(valid[..., None], rays, [0.0, 0.0, 1.0]), valid
+
+
+def radial_falloff(camera) -> np.ndarray:
+    """``(ray angle / max ray angle)^2`` [h, w] float32, clipped to [0, 1]: where the
+    parametric vignetting takes its light."""
+    rays, _ = pixel_rays(camera)
+    angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
+    return np.clip((angle / camera.max_ray_angle) ** 2, 0.0, 1.0).astype(np.float32)
+
+
+class CameraSensors:
+    """Per camera of ``rig_out`` (a rig at the stored size): vignetting fall-off and valid mask."""
+
+    def __init__(self, rig_out: Rig):
+        self.labels = rig_out.labels
+        self._falloff: dict[str, np.ndarray] = {}
+        self._valid: dict[str, np.ndarray] = {}
+        for c in rig_out.cameras:
+            _, valid = pixel_rays(c.camera)
+            self._valid[c.label] = valid.astype(np.float32)
+            self._falloff[c.label] = radial_falloff(c.camera)
+
+    def expose(
+        self, renders: dict[str, CameraRender], params: SensorParams, noise_seeds: dict[str, int]
+    ) -> dict[str, CameraFrame]:
+        """Each camera's stored frame: its rendered luminance through the sensor model with
+        the frame's ``params`` and that camera's noise seed."""
+        return {
+            label: CameraFrame(
+                apply_sensor(r.luma, params, self._falloff[label], self._valid[label], noise_seeds[label]),
+                r.mask.astype(np.uint8) * 255,
+                r.range,
+                r.T_world_camera,
+                r.labels,
+            )
+            for label, r in renders.items()
+        }

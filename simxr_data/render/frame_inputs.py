@@ -1,0 +1,70 @@
+"""A frame's random draw resolved into what the renderer and the sensor take.
+
+The draw (:class:`~simxr_data.randomize.sampler.Randomization`) is a record of
+values; here it becomes a :class:`~.scene.FrameScene` (the body's material,
+the lights moved to the wearer, the background image) and the sensor's inputs
+(parameters, one noise seed per camera), before anything is drawn.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..body.posing import PosedBody
+from ..randomize.sampler import DomainRandomizer, Randomization
+from ..randomize.sensor import SensorParams
+from .scene import FrameScene, Surface
+
+
+@dataclass(frozen=True, eq=False)
+class FrameInputs:
+    """One frame, resolved: the scene to draw, the sensor's parameters and each camera's
+    noise seed (camera label -> seed)."""
+
+    scene: FrameScene
+    sensor: SensorParams
+    noise_seeds: dict[str, int]
+
+
+def build_scene(
+    posed: PosedBody,
+    t: int,
+    surface: Surface,
+    draw: Randomization,
+    randomizer: DomainRandomizer,
+    T_world_headset: np.ndarray,
+    cameras: dict[str, np.ndarray],
+) -> FrameScene:
+    """The :class:`FrameScene` of frame ``t``: lights follow the pelvis, the eye is the headset."""
+    pelvis = posed.joints[t, 0].copy()
+    pelvis[2] = 0.0
+    lights = tuple(light.moved(pelvis) for light in draw.lighting.lights)
+    return FrameScene(
+        vertices=posed.vertices[t],
+        normals=posed.normals[t],
+        surface=surface,
+        lights=lights,
+        ambient=draw.lighting.ambient,
+        background=randomizer.background(draw.background),
+        T_world_cameras=cameras,
+        eye=T_world_headset[:3, 3],
+    )
+
+
+def resolve_frame(
+    posed: PosedBody,
+    t: int,
+    surface: Surface,
+    draw: Randomization,
+    randomizer: DomainRandomizer,
+    T_world_headset: np.ndarray,
+    cameras: dict[str, np.ndarray],
+    sequence_id: str,
+) -> FrameInputs:
+    """Frame ``t`` of ``sequence_id`` resolved (``cameras``: label -> ``T_world_camera``, in
+    the rig's order, which orders the noise seeds)."""
+    scene = build_scene(posed, t, surface, draw, randomizer, T_world_headset, cameras)
+    seeds = randomizer.noise_seeds(sequence_id, t, tuple(cameras))
+    return FrameInputs(scene, draw.sensor, seeds)
