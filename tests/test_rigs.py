@@ -1,9 +1,12 @@
-"""Rig files: the shipped rigs, the Aria importer, validation errors and the CLI."""
+"""The rig package: the shipped rigs, the Aria importer (both readers), validation errors,
+the vignetting profile and the CLI."""
 
 from __future__ import annotations
 
 import copy
-import filecmp
+import fnmatch
+import hashlib
+import importlib.util
 import json
 import math
 from pathlib import Path
@@ -13,7 +16,6 @@ import pytest
 import yaml
 from click.testing import CliRunner
 
-from simxr_data.aria_calibration import CAD_T_SLAMLEFT_CPF, rig_from_aria_calibration
 from simxr_data.cameras.fov import valid_pixels_and_rays
 from simxr_data.cli.rig_cmds import rig_group
 from simxr_data.errors import InputError
@@ -24,15 +26,21 @@ from simxr_data.rig import (
     load_rig,
     make_transform,
     rig_from_dict,
+    rig_to_dict,
     save_rig,
     shipped_rig_path,
+    upright_rig,
 )
+from simxr_data.rig.aria import CAD_T_SLAMLEFT_CPF, rig_from_aria_calibration
 
 ROOT = Path(__file__).resolve().parents[1]
 REFERENCE = ROOT.parent / "shared" / "reference"
 ARIA_JSON = REFERENCE / "aria_gen1_factory_calibration_1WM103600M1292.json"
 UMETRACK_JSON = REFERENCE / "quest_like_headset_umetrack.json"
+MPS_SAMPLE = ROOT.parent / "shared" / "data" / "aria_mps_sample"
+VIGNETTING_PNG = MPS_SAMPLE / "slam_vignetting_full_reso_mask.png"
 needs_reference = pytest.mark.skipif(not ARIA_JSON.exists(), reason="../shared/reference missing")
+needs_mps_sample = pytest.mark.skipif(not VIGNETTING_PNG.exists(), reason="../shared/data/aria_mps_sample missing")
 SLAM = ("camera-slam-left", "camera-slam-right")
 
 
@@ -52,13 +60,31 @@ def transform_points(T: np.ndarray, p: np.ndarray) -> np.ndarray:
 
 
 # ------------------------------------------------------------------ shipped rigs
-@pytest.mark.parametrize("name", SHIPPED_RIGS)
-def test_packaged_copy_is_identical_to_camera_rigs(name):
-    source = ROOT / "camera_rigs" / f"{name}.yaml"
-    assert filecmp.cmp(source, shipped_rig_path(name), shallow=False), (
-        f"simxr_data/rigs_data/{name}.yaml differs from camera_rigs/{name}.yaml: copy it over"
-    )
-    assert load_rig(source).name == name
+#: sha256 of each rig's file form (rig_to_dict, as sorted JSON) from before the rig became a
+#: package: the rendered datasets' configuration hashes are made of it, so these must not move
+FILE_FORM_SHA256 = {
+    "quest2": "6563eb212b2fadfbe695a1c8f54f67d639c7306ab8a92080469010b7e4c42e4f",
+    "unrealego": "d965354d681399fe8648e1af86fdd3b29f8a1f3a0d662ec66bcbe167a5a227fb",
+}
+
+
+def test_shipped_rigs_are_package_data_in_one_copy():
+    data = ROOT / "simxr_data" / "rig" / "data"
+    assert not (ROOT / "camera_rigs").exists() and not (ROOT / "simxr_data" / "rigs_data").exists()
+    for name in SHIPPED_RIGS:
+        assert shipped_rig_path(name).resolve() == (data / f"{name}.yaml").resolve()
+        assert load_rig(name).name == name
+    tomllib = pytest.importorskip("tomllib")
+    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
+    for f in data.iterdir():  # pip install . ships every file of data/
+        assert any(fnmatch.fnmatch(f"data/{f.name}", p) for p in patterns["simxr_data.rig"]), f.name
+
+
+@pytest.mark.parametrize("name", sorted(FILE_FORM_SHA256))
+def test_rigs_without_a_measured_profile_keep_their_file_form(rigs, name):
+    form = rig_to_dict(rigs[name])
+    assert "vignetting" not in form and rigs[name].vignetting(rigs[name].labels[0], (160, 120)) is None
+    assert hashlib.sha256(json.dumps(form, sort_keys=True).encode()).hexdigest() == FILE_FORM_SHA256[name]
 
 
 @pytest.mark.parametrize("name", SHIPPED_RIGS)
@@ -153,6 +179,7 @@ def test_save_and_load_round_trip(rigs, tmp_path):
         back = load_rig(path)
         assert (back.name, back.labels, back.render) == (rig.name, rig.labels, rig.render)
         assert (back.description, back.source) == (rig.description, rig.source)
+        assert back.vignetting_profile == rig.vignetting_profile  # a shipped profile is found from anywhere
         for a, b in zip(rig.cameras, back.cameras):
             assert a.camera == b.camera  # parameters bit-exact
             np.testing.assert_allclose(a.T_headset_camera, b.T_headset_camera, atol=1e-15)
@@ -264,6 +291,155 @@ def test_aria_import_errors(tmp_path):
         rig_from_aria_calibration(path)
 
 
+def _same_rig(a, b, atol: float = 1e-9) -> float:
+    """Assert two rigs equal (camera models exactly, poses to ``atol``); the largest pose difference."""
+    assert (a.name, a.labels, a.render, a.description, a.source) == (
+        b.name,
+        b.labels,
+        b.render,
+        b.description,
+        b.source,
+    )
+    np.testing.assert_array_equal(a.T_head_headset, b.T_head_headset)
+    worst = 0.0
+    for x, y in zip(a.cameras, b.cameras):
+        assert x.camera == y.camera, x.label  # model, parameters, size, limits: bit-exact
+        worst = max(worst, float(np.abs(x.T_headset_camera - y.T_headset_camera).max()))
+    assert worst <= atol
+    return worst
+
+
+@needs_reference
+@pytest.mark.parametrize("cameras", [SLAM, (*SLAM, "camera-rgb")])
+@pytest.mark.parametrize("subtype", [None, "DVT-S"])
+def test_projectaria_and_own_readers_give_the_same_rig(cameras, subtype):
+    """projectaria_tools' device calibration reader and the own reader (with its CAD table)
+    agree on the real factory calibration: parameters bit-exact, poses to 3e-16 (measured)."""
+    pytest.importorskip("projectaria_tools.core.calibration")
+    pa = rig_from_aria_calibration(ARIA_JSON, cameras=cameras, subtype=subtype, parser="projectaria")
+    own = rig_from_aria_calibration(ARIA_JSON, cameras=cameras, subtype=subtype, parser="own")
+    assert _same_rig(pa, own, atol=1e-14) > 0.0  # two computations, not one
+    _same_rig(rig_from_aria_calibration(ARIA_JSON, cameras=cameras, subtype=subtype), pa, atol=0.0)  # auto
+
+
+@needs_mps_sample
+def test_both_readers_agree_on_a_real_online_calibration(tmp_path):
+    """The MPS sample's online calibration (no DeviceClassInfo, no OriginSpecification): both
+    readers give the same rig; an ImageSizes field (MPS 1.1 on) resizes both alike."""
+    pytest.importorskip("projectaria_tools.core.calibration")
+    path = MPS_SAMPLE / "trajectory" / "online_calibration.jsonl"
+    for record in (0, 60):
+        pa = rig_from_aria_calibration(path, record=record, parser="projectaria")
+        _same_rig(pa, rig_from_aria_calibration(path, record=record, parser="own"), atol=1e-14)
+    doc = json.loads(path.read_text().splitlines()[0])
+    doc["ImageSizes"] = [[640, 480], [640, 480], [1408, 1408]]
+    sized = tmp_path / "online_1_1.json"
+    sized.write_text(json.dumps(doc))
+    three = (*SLAM, "camera-rgb")
+    pa = rig_from_aria_calibration(sized, cameras=three, parser="projectaria")
+    _same_rig(pa, rig_from_aria_calibration(sized, cameras=three, parser="own"), atol=1e-14)
+    rgb = pa.camera("camera-rgb").camera
+    assert rgb.size == (1408, 1408) and rgb.valid_radius == pytest.approx(1415.0 * 1408 / 2880)
+
+
+def test_reader_choice_is_checked():
+    with pytest.raises(InputError, match="parser 'nope'"):
+        rig_from_aria_calibration(ARIA_JSON, parser="nope")
+
+
+# ------------------------------------------------------------------ vignetting
+def _derivation_script():
+    spec = importlib.util.spec_from_file_location(
+        "derive_aria_vignetting", ROOT / "scripts" / "derive_aria_vignetting.py"
+    )
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_aria_rig_has_the_measured_vignetting_profile(rigs):
+    rig = rigs["aria"]
+    profile = rig.vignetting_profile
+    assert rig_to_dict(rig)["vignetting"] == "aria_slam_vignetting.json" and "projectaria_tools" in profile.source
+    assert len(profile.radius) == 64 and profile.radius[0] == 0.0 and profile.radius[-1] == pytest.approx(0.8)
+    assert np.all(np.diff(profile.gain) <= 1e-3)  # falls off (to the image's quantisation)
+    assert profile.gain[0] > 0.99 and 0.5 < profile.gain[-1] < 0.55
+    for label in rig.labels:
+        for size in ((640, 480), (160, 120)):
+            g = rig.vignetting(label, size)
+            assert g.shape == size[::-1] and g.dtype == np.float32
+            assert 0.5 < g.min() and g.max() <= 1.0
+            cx, cy = rig.camera(label).rescaled(size).camera.principal_point  # the profile's centre
+            assert g[round(cy), round(cx)] == pytest.approx(profile.gain[0], abs=2e-3)
+            assert g.max() <= max(profile.gain) + 1e-6
+        # the output-size image is the full-size one averaged over 4x4 blocks, nearly
+        full, small = rig.vignetting(label, (640, 480)), rig.vignetting(label, (160, 120))
+        assert np.abs(full.reshape(120, 4, 160, 4).mean(axis=(1, 3)) - small).max() < 3e-3
+    with pytest.raises(KeyError):
+        rig.vignetting("camera-rgb", (640, 480))
+
+
+def test_vignetting_turns_with_the_upright_images(rigs):
+    upright, turns = upright_rig(rigs["aria"])
+    for label, k in turns.items():
+        before, after = rigs["aria"].vignetting(label, (640, 480)), upright.vignetting(label, (480, 640))
+        np.testing.assert_allclose(after, np.rot90(before, -k), atol=1e-6)  # clockwise quarter turns
+
+
+@needs_mps_sample
+def test_profile_describes_the_measured_image(rigs):
+    """Within the measured circle the rig's gain images are the measured mask to 1 % on average
+    (the mask is one image for both cameras; the profile sits on each camera's principal point)."""
+    import cv2
+
+    measured = cv2.imread(str(VIGNETTING_PNG), cv2.IMREAD_UNCHANGED).astype(np.float64) / 255.0
+    rig = rigs["aria"]
+    for label in rig.labels:
+        g = rig.vignetting(label, (640, 480))
+        cx, cy = rig.camera(label).camera.principal_point
+        v, u = np.mgrid[:480, :640]
+        inside = (measured > 0) & (np.hypot(u - cx, v - cy) <= 0.8 * 400)
+        err = np.abs(g - measured)[inside]
+        assert err.mean() < 0.01 and err.max() < 0.06, (label, err.mean(), err.max())
+
+
+@needs_mps_sample
+def test_derivation_script_reproduces_the_shipped_profile():
+    profile = _derivation_script().derive(VIGNETTING_PNG)
+    shipped = json.loads((ROOT / "simxr_data" / "rig" / "data" / "aria_slam_vignetting.json").read_text())
+    assert profile["radius"] == shipped["radius"] and profile["source"] == shipped["source"]
+    np.testing.assert_allclose(profile["gain"], shipped["gain"], atol=1e-5)
+
+
+def test_vignetting_key_errors_and_own_profiles(tmp_path):
+    d = _aria_dict()
+    d["vignetting"] = "nope.json"
+    with pytest.raises(InputError, match=r"x.yaml: field 'vignetting': no profile 'nope.json'"):
+        rig_from_dict(d, tmp_path / "x.yaml")
+    d["vignetting"] = 5
+    with pytest.raises(InputError, match="field 'vignetting': must be the name or path"):
+        rig_from_dict(d, tmp_path / "x.yaml")
+    mine = {"radius": [0.0, 0.5, 1.0], "gain": [1.0, 0.9, 0.4], "source": "made up"}
+    (tmp_path / "mine.json").write_text(json.dumps(mine))
+    d["vignetting"] = "mine.json"  # beside the rig file
+    rig = rig_from_dict(d, tmp_path / "x.yaml")
+    g = rig.vignetting("camera-slam-left", (640, 480))
+    assert g[0, 0] == pytest.approx(
+        np.interp(math.hypot(*rig.camera("camera-slam-left").camera.principal_point) / 400, [0, 0.5, 1], [1, 0.9, 0.4]),
+        abs=1e-6,
+    )
+    for bad, field, problem in (
+        ({"radius": [0.0, 0.5], "gain": [1.0, 1.2]}, "gain", "must lie in [0, 1]"),
+        ({"radius": [0.1, 0.5], "gain": [1.0, 0.9]}, "radius", "must start at 0 and increase"),
+        ({"radius": [0.0, 0.5], "gain": [1.0]}, "gain", "1 values for 2 radii"),
+        ({"radius": [0.0, 0.5], "gain": [1.0, 0.9], "gamma": 2}, "gamma", "unknown field"),
+    ):
+        (tmp_path / "mine.json").write_text(json.dumps(bad))
+        with pytest.raises(InputError) as err:
+            rig_from_dict(d, tmp_path / "x.yaml")
+        assert str(err.value).startswith(f"{tmp_path / 'mine.json'}: field '{field}': ") and problem in str(err.value)
+
+
 # ------------------------------------------------------------------ bad rig files
 def _aria_dict() -> dict:
     return yaml.safe_load(shipped_rig_path("aria").read_text())
@@ -354,6 +530,10 @@ def test_cli_show_check_and_import(tmp_path):
         assert load_rig(out).labels == SLAM
         result = runner.invoke(rig_group, ["check", str(out)])
         assert result.exit_code == 0
+        own = tmp_path / "own.yaml"
+        result = runner.invoke(rig_group, ["import-aria", str(ARIA_JSON), "--out", str(own), "--parser", "own"])
+        assert result.exit_code == 0, result.output
+        _same_rig(load_rig(own), load_rig(out), atol=1e-14)
         result = runner.invoke(rig_group, ["import-aria", str(ARIA_JSON), "--out", str(out), "--camera", "camera-xyz"])
         assert result.exit_code == 2 and "error:" in result.output
 
@@ -361,8 +541,6 @@ def test_cli_show_check_and_import(tmp_path):
 def test_upright_rig_turns_aria_once_and_keeps_geometry():
     """Aria's SLAM images are sideways (+u points down): one clockwise turn makes +v point
     down; the turned cameras see every point where the originals do."""
-    from simxr_data.rig import upright_rig
-
     rig = load_rig("aria")
     upright, turns = upright_rig(rig)
     assert turns == {"camera-slam-left": 1, "camera-slam-right": 1}

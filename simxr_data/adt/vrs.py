@@ -5,7 +5,7 @@ Read with projectaria_tools' VRS data provider. Streams 1201-1
 images, captured together (their device-time stamps differ by microseconds);
 frame i of the recording is image i of both streams. The factory calibration
 is the file's ``calib_json`` tag, turned into a rig by
-:func:`~simxr_data.aria_calibration.rig_from_calibration_doc` (headset frame
+:func:`~simxr_data.rig.aria.rig_from_calibration_doc` (headset frame
 = CPF); ``T_device_cpf`` is projectaria's own ``get_transform_device_cpf()``.
 Times are device time in ns, the time base of ADT's skeletons and trajectory.
 """
@@ -24,9 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from ..aria_calibration import DEFAULT_CAMERAS, rig_from_calibration_doc
 from ..errors import InputError
 from ..rig import Rig
+from ..rig.aria import DEFAULT_CAMERAS, rig_from_calibration_doc
 
 VRS_NAME = "video.vrs"
 SLAM_STREAMS: dict[str, str] = {"camera-slam-left": "1201-1", "camera-slam-right": "1201-2"}

@@ -11,7 +11,7 @@ from .base import SimxrGroup
 
 @click.group("rig", cls=SimxrGroup, short_help="Show, check and import camera rigs.")
 def rig_group() -> None:
-    """Camera rigs: the cameras of a headset and how it is worn (camera_rigs/README.md)."""
+    """Camera rigs: the cameras of a headset and how it is worn (docs/cameras.md)."""
 
 
 @rig_group.command("show", short_help="Print a rig's cameras, FOVs, baselines; draw its frusta (PNG).")
@@ -28,8 +28,8 @@ def show_command(rig: str, png: Path | None) -> None:
 
     RIG is a rig file (YAML) or a shipped rig name: quest2, aria, unrealego.
     """
-    from ..cameras.diagram import draw_rig, rig_summary
     from ..rig import load_rig
+    from ..rig.diagram import draw_rig, rig_summary
 
     loaded = load_rig(rig)
     click.echo(rig_summary(loaded))
@@ -65,6 +65,13 @@ def check_command(rig: str) -> None:
 @click.option("--subtype", default=None, help="device subtype DVT-S or DVT-L [default: from file]")
 @click.option("--record", default=0, show_default=True, help="line of an online .jsonl file")
 @click.option("--name", default=None, help="rig name [default: aria-<serial>]")
+@click.option(
+    "--parser",
+    type=click.Choice(["auto", "projectaria", "own"]),
+    default="auto",
+    show_default=True,
+    help="who reads the calibration: projectaria_tools, the own reader, or projectaria_tools where installed",
+)
 def import_aria_command(
     calibration: Path,
     out: Path,
@@ -72,12 +79,15 @@ def import_aria_command(
     subtype: str | None,
     record: int,
     name: str | None,
+    parser: str,
 ) -> None:
     """Turn an Aria device calibration (factory JSON or MPS online calibration) into a rig."""
-    from ..aria_calibration import DEFAULT_CAMERAS, rig_from_aria_calibration
     from ..rig import save_rig
+    from ..rig.aria import DEFAULT_CAMERAS, rig_from_aria_calibration
 
-    rig = rig_from_aria_calibration(calibration, cameras or DEFAULT_CAMERAS, subtype=subtype, record=record, name=name)
+    rig = rig_from_aria_calibration(
+        calibration, cameras or DEFAULT_CAMERAS, subtype=subtype, record=record, name=name, parser=parser
+    )
     save_rig(rig, out)
     click.echo(f"wrote {out}: {rig.name}, {len(rig.cameras)} cameras ({', '.join(rig.labels)})")
 

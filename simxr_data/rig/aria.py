@@ -21,6 +21,13 @@ T_device_slamleft * T_slamleft_cpf, the last from Aria Gen1's CAD extrinsics for
 the device subtype (DeviceClassInfo.BuildVersion). For a factory file the device
 frame is camera-slam-left, so this is exactly projectaria's
 ``DeviceCalibration.get_transform_device_cpf()``.
+
+Two readers give the same rig (tests/test_rigs.py compares them on a real factory
+calibration): where projectaria_tools is installed
+(https://github.com/facebookresearch/projectaria_tools) its
+``device_calibration_from_json_string`` reads the cameras and supplies the CAD CPF;
+elsewhere this module's own reader and :data:`CAD_T_SLAMLEFT_CPF` do. The own reader
+always checks the file first, for one-line errors naming the camera and the field.
 """
 
 from __future__ import annotations
@@ -32,9 +39,9 @@ from typing import Any
 
 import numpy as np
 
-from .cameras import CameraParameterError, make_camera
-from .errors import InputError
-from .rig import (
+from ..cameras import CameraModel, CameraParameterError, make_camera
+from ..errors import InputError
+from .model import (
     EYES_IN_HEAD_M,
     Q_HEAD_HEADSET_LEVEL,
     Rig,
@@ -54,6 +61,15 @@ PROJECTION_MODELS = {
     "KannalaBrandtK3": "kb4",
     "Linear": "pinhole",
 }
+
+#: projectaria_tools' CameraModelType names -> ours (for the projectaria parser)
+PROJECTARIA_MODELS = {
+    "FISHEYE624": "fisheye624",
+    "FISHEYE62": "fisheye62",
+    "KANNALA_BRANDT_K3": "kb4",
+    "LINEAR": "pinhole",
+}
+PARSERS: tuple[str, ...] = ("auto", "projectaria", "own")
 
 #: Aria Gen1 sensor specs by label: image size (px), valid radius (px), max ray angle (rad),
 #: as projectaria_tools assigns them when it parses a calibration.
@@ -139,7 +155,42 @@ def _device_transform(entry: Any, path: Path, label: str) -> np.ndarray:
     return make_transform(t, q)
 
 
-def _camera(doc: dict, index: int, path: Path) -> tuple[str, Any, np.ndarray]:
+def _image_size(
+    doc: dict, index: int, label: str, size: tuple[int, int], radius: float | None, path: Path
+) -> tuple[tuple[int, int], float | None]:
+    """(size, valid radius) with an online calibration's ``ImageSizes`` (MPS 1.1 on) applied:
+    the sensor spec's valid radius scaled to the stated width."""
+    if "ImageSizes" not in doc:
+        return size, radius
+    try:
+        new = tuple(int(v) for v in doc["ImageSizes"][index])
+    except (IndexError, TypeError, ValueError):
+        raise InputError(path, f"field 'ImageSizes': no [width, height] for {label!r}") from None
+    return new, None if radius is None else float(radius) * new[0] / size[0]
+
+
+def _make(
+    label: str,
+    model: str,
+    params: Sequence[float],
+    size: tuple[int, int],
+    angle: float,
+    radius: float | None,
+    path: Path,
+) -> CameraModel:
+    try:
+        return make_camera(model, params, size, angle, radius)
+    except CameraParameterError as err:
+        raise InputError(
+            path,
+            f"camera {label!r}: field 'Projection.Params': {err.problem}"
+            if err.field == "params"
+            else f"camera {label!r}: {err}",
+        ) from None
+
+
+def _camera(doc: dict, index: int, path: Path) -> tuple[CameraModel, np.ndarray]:
+    """The own parser: camera ``index`` of the file and its pose T_device_camera (4x4)."""
     entry = doc["CameraCalibrations"][index]
     label = str(entry.get("Label", f"CameraCalibrations[{index}]"))
     try:
@@ -166,23 +217,56 @@ def _camera(doc: dict, index: int, path: Path) -> tuple[str, Any, np.ndarray]:
         size, radius, angle = SENSOR_SPECS[label]
     else:
         raise InputError(path, f"camera {label!r}: field 'ConfigData': missing, and not an Aria Gen1 label")
-    if "ImageSizes" in doc:  # online calibrations from MPS 1.1 on give the image size
-        try:
-            new = tuple(int(v) for v in doc["ImageSizes"][index])
-        except (IndexError, TypeError, ValueError):
-            raise InputError(path, f"field 'ImageSizes': no [width, height] for {label!r}") from None
-        radius = None if radius is None else float(radius) * new[0] / size[0]
-        size = new
+    size, radius = _image_size(doc, index, label, size, radius, path)
+    return _make(label, PROJECTION_MODELS[name], params, size, angle, radius, path), _device_transform(
+        entry, path, label
+    )
+
+
+def projectaria_available() -> bool:
+    """Whether projectaria_tools (``pip install projectaria-tools``) can be imported."""
     try:
-        camera = make_camera(PROJECTION_MODELS[name], params, size, angle, radius)
-    except CameraParameterError as err:
-        raise InputError(
-            path,
-            f"camera {label!r}: field 'Projection.Params': {err.problem}"
-            if err.field == "params"
-            else f"camera {label!r}: {err}",
-        ) from None
-    return label, camera, _device_transform(entry, path, label)
+        import projectaria_tools.core.calibration  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def _projectaria_cameras(
+    doc: dict, indices: dict[str, int], subtype: str, path: Path
+) -> tuple[dict[str, tuple[CameraModel, np.ndarray]], np.ndarray]:
+    """The cameras ``indices`` names and T_device_cpf, as projectaria_tools reads them.
+
+    projectaria's ``device_calibration_from_json_string`` parses the camera entries
+    (projection, sensor config, T_Device_Camera) and knows the CAD CPF of the subtype. It is
+    given the entries with the DeviceClassInfo and OriginSpecification the own parser
+    assumes (online records carry neither), so both read the same device; the own parser
+    checks the entries first, since projectaria accepts wrong parameter counts, unknown
+    models and non-unit quaternions without a word. ``ImageSizes`` is applied as by
+    :func:`_image_size` (projectaria's device parser ignores it).
+    """
+    from projectaria_tools.core import calibration
+
+    minimal = {
+        "DeviceClassInfo": {"DeviceClass": "Aria", "BuildVersion": subtype},
+        "OriginSpecification": {"Type": "Custom", "ChildLabel": ORIGIN_LABEL},
+        "CameraCalibrations": [doc["CameraCalibrations"][i] for i in indices.values()],
+    }
+    device = calibration.device_calibration_from_json_string(json.dumps(minimal))
+    if device is None:
+        raise InputError(path, "projectaria_tools could not read the calibration")
+    cameras = {}
+    for label, index in indices.items():
+        pa = device.get_camera_calib(label)
+        radius = pa.get_valid_radius()
+        size, radius = _image_size(doc, index, label, tuple(int(v) for v in pa.get_image_size()), radius, path)
+        model = PROJECTARIA_MODELS[pa.get_model_name().name]
+        camera = _make(
+            label, model, [float(v) for v in pa.get_projection_params()], size, pa.get_max_solid_angle(), radius, path
+        )
+        cameras[label] = (camera, pa.get_transform_device_camera().to_matrix())
+    # the CAD CPF is given relative to the origin camera (the device frame in CAD)
+    return cameras, cameras[ORIGIN_LABEL][1] @ device.get_transform_device_cpf().to_matrix()
 
 
 def rig_from_aria_calibration(
@@ -191,12 +275,16 @@ def rig_from_aria_calibration(
     subtype: str | None = None,
     record: int = 0,
     name: str | None = None,
+    parser: str = "auto",
 ) -> Rig:
     """A rig with the given cameras of an Aria calibration file, headset frame = CPF.
 
     ``subtype`` (DVT-S or DVT-L) overrides DeviceClassInfo.BuildVersion; online
     calibrations carry none, and DVT-S is assumed (the CPF of the two differs by
     about 2 mm). The mount puts the CPF at the eyes (:data:`EYES_IN_HEAD_M`).
+    ``parser``: ``projectaria`` (projectaria_tools reads the cameras and the CAD CPF),
+    ``own`` (this module's reader and :data:`CAD_T_SLAMLEFT_CPF`) or ``auto`` (projectaria
+    where it is installed); both give the same rig (tests/test_rigs.py).
     """
     path = Path(path)
     return rig_from_calibration_doc(
@@ -206,6 +294,7 @@ def rig_from_aria_calibration(
         subtype,
         name,
         f"{path.name} (record {record}) by simxr-data rig import-aria",
+        parser,
     )
 
 
@@ -216,11 +305,18 @@ def rig_from_calibration_doc(
     subtype: str | None = None,
     name: str | None = None,
     origin_text: str | None = None,
+    parser: str = "auto",
 ) -> Rig:
     """As :func:`rig_from_aria_calibration`, from a parsed calibration dict (e.g. the
     ``calib_json`` tag of a VRS file); ``path`` names the source in errors, ``origin_text``
     in the rig's ``source`` text."""
     path = Path(path)
+    if parser not in PARSERS:
+        raise InputError(None, f"parser {parser!r}: expected one of {', '.join(PARSERS)}")
+    if parser == "projectaria" and not projectaria_available():
+        raise InputError(
+            None, "parser 'projectaria': projectaria_tools is not installed (pip install projectaria-tools)"
+        )
     info = doc.get("DeviceClassInfo") or {}
     if info.get("DeviceClass", "Aria") != "Aria":
         raise InputError(
@@ -238,19 +334,22 @@ def rig_from_calibration_doc(
     origin = (doc.get("OriginSpecification") or {}).get("ChildLabel", ORIGIN_LABEL)
     if origin != ORIGIN_LABEL:
         raise InputError(path, f"field 'OriginSpecification.ChildLabel': {origin!r}, expected {ORIGIN_LABEL!r}")
-    parsed = {}
+    parsed, indices = {}, {}
     for i in range(len(doc["CameraCalibrations"])):
         entry = doc["CameraCalibrations"][i]
         label = str(entry.get("Label", "")) if isinstance(entry, dict) else ""
         if label in cameras or label == ORIGIN_LABEL:
-            parsed[label] = _camera(doc, i, path)
+            parsed[label], indices[label] = _camera(doc, i, path), i  # the own reader checks every entry
     missing = [c for c in (*cameras, ORIGIN_LABEL) if c not in parsed]
     if missing:
         have = [str(c.get("Label")) for c in doc["CameraCalibrations"] if isinstance(c, dict)]
         raise InputError(path, f"camera {missing[0]!r}: not in the file (cameras: {', '.join(have)})")
-    T_device_cpf = parsed[ORIGIN_LABEL][2] @ make_transform(*CAD_T_SLAMLEFT_CPF[subtype])
+    if parser == "projectaria" or (parser == "auto" and projectaria_available()):
+        parsed, T_device_cpf = _projectaria_cameras(doc, indices, subtype, path)
+    else:
+        T_device_cpf = parsed[ORIGIN_LABEL][1] @ make_transform(*CAD_T_SLAMLEFT_CPF[subtype])
     T_cpf_device = invert(T_device_cpf)
-    rig_cameras = tuple(RigCamera(label, parsed[label][1], T_cpf_device @ parsed[label][2]) for label in cameras)
+    rig_cameras = tuple(RigCamera(label, parsed[label][0], T_cpf_device @ parsed[label][1]) for label in cameras)
     serial = str(doc.get("Serial") or "unknown")
     serials = ", ".join(
         f"{c.get('Label')} {c.get('SerialNumber')}"

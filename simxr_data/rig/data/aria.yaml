@@ -1,4 +1,4 @@
-# SimXR camera rig; schema: camera_rigs/README.md
+# SimXR camera rig; schema: docs/cameras.md (simxr-rig/1)
 schema: simxr-rig/1
 name: aria
 description: >-
@@ -18,6 +18,7 @@ render:
   size: [640, 480]
   output_size: [160, 120]
   monochrome: true
+vignetting: aria_slam_vignetting.json
 cameras:
 - label: camera-slam-left
   model: fisheye624

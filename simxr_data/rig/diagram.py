@@ -15,9 +15,9 @@ from pathlib import Path
 import numpy as np
 
 from ..atomic import atomic_path
-from ..rig import Rig
+from ..cameras.fov import axis_fov, outline_rays
 from ..skeleton import DEFAULT_SKELETON, JOINT_INDEX, JOINT_NAMES, PARENTS
-from .fov import axis_fov, outline_rays
+from .model import Rig
 
 FRUSTUM_LENGTH_M = 0.12
 HEAD_CENTRE_M = np.array([0.01, 0.0, 0.08])  # head ellipsoid, Head joint frame (approximate)
