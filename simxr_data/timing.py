@@ -7,7 +7,7 @@ import time
 from collections import defaultdict
 from collections.abc import Iterator
 
-STAGES = ("posing", "shading", "rasterising", "remapping", "randomising", "labels", "encoding", "writing")
+STAGES = ("posing", "shading", "rasterising", "room", "remapping", "randomising", "labels", "encoding", "writing")
 
 
 class StageTimer:

@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 
 from ..body import BODY_MODELS
-from ..randomize.sampler import RANDOMIZE_MODES
+from ..randomize.sampler import RANDOMIZE_MODES, SCENES
 from .base import ray_option
 from .base import size_option as _size
 
@@ -54,10 +54,26 @@ from .base import size_option as _size
     help="Draw clothing, lights, background and sensor per frame (as the paper) or per sequence.",
 )
 @click.option(
+    "--scene",
+    type=click.Choice(SCENES),
+    default="room",
+    show_default=True,
+    help="Around the body: a random room (floor with the body's shadow, walls, ceiling, furniture; "
+    "the background shows through open sides) or the background alone, a sphere at infinity.",
+)
+@click.option(
     "--backgrounds",
     type=click.Path(path_type=Path),
     default=None,
-    help="A folder of photos for the background sphere [default: procedural backgrounds].",
+    help="A folder of images for the environment: 2:1 images, .hdr and .exr as equirectangular panoramas, "
+    "other photos as 90-degree pinhole views [default: procedural backgrounds].",
+)
+@click.option(
+    "--textures",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="A folder of images for the room's floors and walls (each surface takes one half the time) "
+    "[default: procedural planks, tiles, carpet, concrete, paint].",
 )
 @click.option("--render-size", callback=_size, default=None, help="Render at WxH [rig default, 640x480].")
 @click.option("--output-size", callback=_size, default=None, help="Store WxH images [rig default, 160x120].")
@@ -85,7 +101,9 @@ def render_command(
     collect,
     seed,
     randomize,
+    scene,
     backgrounds,
+    textures,
     render_size,
     output_size,
     body,
@@ -119,6 +137,8 @@ def render_command(
         seed=seed,
         randomize=randomize,
         backgrounds=backgrounds,
+        scene=scene,
+        textures=textures,
         render_size=render_size,
         output_size=output_size,
         body=body,

@@ -1,16 +1,27 @@
-"""Backgrounds: equirectangular images for the skybox around the wearer.
+"""Backgrounds: cube maps of luma for the environment at infinity around the wearer.
+
+A background is six square faces of luma (:class:`~simxr_data.render.scene.Background`),
+each made by evaluating a function of the *direction* at every face pixel, so
+nothing depends on a parametrisation of the sphere and there is no singular
+point (an equirectangular image drawn in latitude and longitude pinches into a
+pinwheel at its poles). The faces carry a one-pixel border that continues the
+neighbouring faces, so bilinear sampling is seamless across face edges.
 
 * :func:`procedural_background` - no download needed: a sky/ground gradient
-  with a random horizon, a perspective floor pattern, random blocks standing
-  on the horizon (walls, furniture, buildings) and smooth noise, drawn from a
-  seed (the image is re-made from its recorded seed).
-* :class:`PhotoBackgrounds` - user photos (``--backgrounds DIR``), each
-  stretched over the sphere as an equirectangular panorama.
+  with a random horizon, a checker floor seen in perspective, random blocks on
+  the horizon and smooth 3D noise, drawn from a seed (re-made from its recorded seed).
+* :func:`load_photo` - user images (``--backgrounds DIR``): an equirectangular
+  panorama (a 2:1 image, or any ``.hdr`` / ``.exr``) is projected by longitude and
+  latitude; any other photo is taken as a pinhole picture with a 90 degree
+  horizontal field of view and put on the four side faces (every other one
+  mirrored, so neighbours meet at their edges), its top and bottom rows
+  continued over the rest of the sphere.
 
-Both give luma panoramas, [H, W] float32 in [0, 1] (ITU-R BT.601 luma of linear
-RGB; W = 2 H; see :class:`~simxr_data.render.scene.Background`): the cameras
-are monochrome, so a background is drawn (or a photo converted) in luma once,
-not in colour for every frame.
+Luma is ITU-R BT.601 of linear RGB in [0, 1] (the cameras are monochrome):
+photos' pixel values are taken as linear; high dynamic range images are scaled
+so that their 99th percentile is 1, then clipped.
+
+The cube convention is :mod:`simxr_data.render.cubemap`'s.
 """
 
 from __future__ import annotations
@@ -23,65 +34,73 @@ import numpy as np
 
 from ..errors import InputError
 from ..randomness import rng_for
+from ..render.cubemap import cube_directions, cube_lookup
 from .colour import luma, random_colour
+from .noise import value_noise_3d
 
-SIZE = (256, 128)  # (width, height) of procedural backgrounds
-PHOTO_SIZE = (1024, 512)
-PHOTO_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff")
-
-
-@functools.lru_cache(maxsize=4)
-def _grid(size: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """Latitude per row, longitude per column, cos and sin of the longitudes (float32)."""
-    W, H = size
-    lat = ((0.5 - (np.arange(H) + 0.5) / H) * np.pi).astype(np.float32)  # +pi/2 .. -pi/2
-    lon = ((np.arange(W) + 0.5) / W * 2 * np.pi - np.pi).astype(np.float32)
-    return lat, lon, np.cos(lon), np.sin(lon)
+CUBE_SIZE = 96  # face size (px) of procedural backgrounds and photos
+NOISE_CUBE_SIZE = 16  # face size of the smooth noise's cube (its cells span several of its pixels)
+PHOTO_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff", ".hdr", ".exr")
+HDR_SUFFIXES = (".hdr", ".exr")
+MAX_PHOTO_WIDTH = 2048
 
 
-def procedural_background(seed: int, size: tuple[int, int] = SIZE) -> np.ndarray:
-    """A random room-or-outdoors-like luma panorama [H, W] float32 in [0, 1] from ``seed``
-    (colours are drawn in RGB and drawn with their luma)."""
+@functools.lru_cache(maxsize=2)
+def _sphere_coords(n: int) -> tuple[np.ndarray, ...]:
+    """Latitude, longitude and the longitude's cosine and sine (float32) of every pixel of
+    :func:`cube_directions` ``(n)``."""
+    d = cube_directions(n)
+    lon = np.arctan2(d[..., 1], d[..., 0])
+    return np.arcsin(np.clip(d[..., 2], -1.0, 1.0)), lon, np.cos(lon), np.sin(lon)
+
+
+def procedural_background(seed: int, n: int = CUBE_SIZE) -> np.ndarray:
+    """A random room-or-outdoors-like luma cube map [6, n + 2, n + 2] float32 in [0, 1]
+    from ``seed`` (colours are drawn in RGB and drawn with their luma)."""
     rng = rng_for(seed, "procedural-background")
-    W, H = size
-    lat, lon, cos_lon, sin_lon = _grid((W, H))
-    sky, sky2, ground, floor2 = (np.float32(luma(random_colour(rng))) for _ in range(4))
-    horizon = float(rng.uniform(-0.25, 0.25))
-    row_h = int(np.searchsorted(-lat, -horizon))  # first row below the horizon
-    img = np.empty((H, W), np.float32)
-    up = np.clip((lat[:row_h] - horizon) / (np.pi / 2 - horizon), 0, 1)[:, None]
-    img[:row_h] = sky + up * (sky2 - sky)
-    # floor: a checker on the plane below the eye, seen in perspective, fading with distance
-    depth = 1.0 / np.tan(np.clip(horizon - lat[row_h:], 0.02, None))  # per row, eye height = 1
-    tile = float(rng.uniform(0.3, 1.5))
-    d = (depth / np.float32(tile))[:, None]
-    checker = (np.floor(d * cos_lon).astype(np.int32) + np.floor(d * sin_lon).astype(np.int32)) & 1
-    fade = (0.6 * np.exp(-depth / 8.0))[:, None] * checker
-    img[row_h:] = ground + fade * (floor2 - ground)
-    # blocks standing on the horizon: lon/lat rectangles (walls, furniture, buildings)
+    lat, lon, cos_lon, sin_lon = _sphere_coords(n)
+    f32 = np.float32
+    sky, sky2, ground, floor2 = (f32(luma(random_colour(rng))) for _ in range(4))
+    horizon = f32(rng.uniform(-0.25, 0.25))
+    above = lat >= horizon
+    up = np.clip((lat - horizon) * f32(1.0 / (np.pi / 2 - horizon)), 0, 1)
+    # floor: a checker on the plane below the eye (eye height 1), seen in perspective
+    depth = f32(1.0) / np.tan(np.clip(horizon - lat, f32(0.02), f32(np.pi / 2)))
+    tile = f32(1.0 / rng.uniform(0.3, 1.5))
+    ox, oy = (f32(v) for v in rng.uniform(0.0, 1.0, size=2))
+    d = depth * tile
+    checker = ((np.floor(d * cos_lon + ox).astype(np.int32) + np.floor(d * sin_lon + oy).astype(np.int32)) & 1).astype(
+        f32
+    )
+    floor = ground + (f32(0.6) * np.exp(-depth * f32(1 / 8.0)) * checker) * (floor2 - ground)
+    img = np.where(above, sky + up * (sky2 - sky), floor)
+    # blocks standing on the horizon: rectangles in longitude and latitude (walls, furniture, buildings)
     for _ in range(int(rng.integers(2, 9))):
         centre, width = rng.uniform(-np.pi, np.pi), rng.uniform(0.1, 1.2)
         top, bottom = horizon + rng.uniform(0.05, 1.0), horizon - rng.uniform(0.0, 0.3)
-        colour = np.float32(luma(random_colour(rng)))
-        rows = np.flatnonzero((lat < top) & (lat > bottom))
-        d = np.mod(lon - centre + np.pi, 2 * np.pi) - np.pi
-        cols = np.flatnonzero(np.abs(d) < width / 2)
-        if rows.size and cols.size:
-            shade = (0.7 + 0.3 * np.cos(d[cols] / width * np.pi))[None, :]
-            img[rows[0] : rows[-1] + 1, cols] = colour * shade
-    # smooth noise
-    grid = rng.uniform(-1, 1, size=(int(rng.integers(3, 9)), int(rng.integers(6, 17)))).astype(np.float32)
-    img += np.float32(rng.uniform(0.0, 0.25)) * _smooth(grid, (W, H))
+        colour = f32(luma(random_colour(rng)))
+        rows = (lat < top) & (lat > bottom)
+        off = np.mod(lon[rows] - f32(centre) + f32(np.pi), f32(2 * np.pi)) - f32(np.pi)
+        inside = np.abs(off) < width / 2
+        block = img[rows]
+        block[inside] = colour * (f32(0.7) + f32(0.3) * np.cos(off[inside] * f32(np.pi / width)))
+        img[rows] = block
+    # smooth noise over the sphere: 3D noise of the direction, made on a coarse cube and looked up
+    freq = f32(rng.uniform(1.5, 4.0))
+    strength = f32(rng.uniform(0.0, 0.25))
+    c = cube_directions(NOISE_CUBE_SIZE)
+    coarse = value_noise_3d(c[..., 0] * freq, c[..., 1] * freq, c[..., 2] * freq, int(rng.integers(0, 2**31 - 1)))
+    mx, my = _noise_lookup(n)
+    noise = cv2.remap(coarse.reshape(-1, NOISE_CUBE_SIZE + 2), mx, my, cv2.INTER_LINEAR).reshape(img.shape)
+    img += strength * (f32(2.0) * noise - f32(1.0))
     return np.clip(img, 0.0, 1.0, out=img)
 
 
-def _smooth(grid: np.ndarray, size: tuple[int, int]) -> np.ndarray:
-    """A few random cells [h, w] interpolated smoothly over ``size`` (width, height):
-    bicubic to a quarter of the size, then bilinear (the cells are at least 16 px wide;
-    the same look as bicubic all the way, at a tenth of the cost)."""
-    quarter = (max(size[0] // 4, grid.shape[1]), max(size[1] // 4, grid.shape[0]))
-    coarse = cv2.resize(grid, quarter, interpolation=cv2.INTER_CUBIC)
-    return cv2.resize(coarse, size, interpolation=cv2.INTER_LINEAR)
+@functools.lru_cache(maxsize=2)
+def _noise_lookup(n: int) -> tuple[np.ndarray, np.ndarray]:
+    """Where every pixel of :func:`cube_directions` ``(n)`` falls in the noise's coarse cube."""
+    rays = np.ascontiguousarray(np.moveaxis(cube_directions(n), -1, 0).reshape(3, -1, n + 2))
+    return cube_lookup(rays, NOISE_CUBE_SIZE)
 
 
 def list_photos(folder: str | Path) -> tuple[Path, ...]:
@@ -95,14 +114,100 @@ def list_photos(folder: str | Path) -> tuple[Path, ...]:
     return files
 
 
+def read_luma(path: Path) -> np.ndarray:
+    """An image file as luma [H, W] float32 in [0, 1]: 8/16-bit images scaled to [0, 1]
+    (values taken as linear), ``.hdr`` / ``.exr`` scaled so that their 99th percentile is 1."""
+    suffix = path.suffix.lower()
+    if suffix == ".exr":
+        img = _read_exr(path)
+    else:
+        img = cv2.imread(str(path), cv2.IMREAD_ANYDEPTH | cv2.IMREAD_COLOR)
+        if img is None:
+            raise InputError(path, "cannot read this image (unsupported or corrupt)")
+        if img.dtype == np.uint8:
+            img = img.astype(np.float32) * np.float32(1 / 255)
+        elif img.dtype == np.uint16:
+            img = img.astype(np.float32) * np.float32(1 / 65535)
+        img = cv2.cvtColor(img.astype(np.float32), cv2.COLOR_BGR2GRAY)
+    if not np.isfinite(img).all():
+        raise InputError(path, "the image has NaN or infinite pixels")
+    if suffix in HDR_SUFFIXES:
+        img = img / np.float32(max(float(np.percentile(img, 99)), 1e-6))
+    if img.shape[1] > MAX_PHOTO_WIDTH:
+        size = (MAX_PHOTO_WIDTH, max(1, round(img.shape[0] * MAX_PHOTO_WIDTH / img.shape[1])))
+        img = cv2.resize(img, size, interpolation=cv2.INTER_AREA)
+    return np.clip(img, 0.0, 1.0).astype(np.float32)
+
+
+def _read_exr(path: Path) -> np.ndarray:
+    """Luma of an OpenEXR file's RGB (or Y) channels, through the OpenEXR package."""
+    import OpenEXR
+
+    try:
+        with OpenEXR.File(str(path)) as f:
+            channels = f.channels()
+    except Exception as exc:  # noqa: BLE001 - OpenEXR raises plain exceptions for every kind of bad file
+        raise InputError(path, f"cannot read this OpenEXR image ({exc})") from None
+    if "RGB" in channels:
+        rgb = np.asarray(channels["RGB"].pixels, np.float32)
+        return rgb @ np.asarray([0.299, 0.587, 0.114], np.float32)
+    if "Y" in channels:
+        return np.asarray(channels["Y"].pixels, np.float32)
+    raise InputError(path, f"no RGB or Y channels in this OpenEXR image (it has {', '.join(channels)})")
+
+
+def is_panorama(path: Path, shape: tuple[int, int]) -> bool:
+    """Whether an image is an equirectangular panorama: high dynamic range, or 2:1 within 2 %."""
+    h, w = shape
+    return path.suffix.lower() in HDR_SUFFIXES or abs(w / h - 2.0) <= 0.04
+
+
 @functools.lru_cache(maxsize=64)
-def load_photo(path: Path) -> np.ndarray:
-    """A photo as an equirectangular luma background [H, W] float32 in [0, 1] (its pixel
-    values taken as linear RGB)."""
-    img = cv2.imread(str(path), cv2.IMREAD_COLOR)
-    if img is None:
-        raise InputError(path, "cannot read this image (unsupported or corrupt)")
-    img = cv2.resize(img, PHOTO_SIZE, interpolation=cv2.INTER_AREA).astype(np.float32) * np.float32(1 / 255)
-    img = cv2.cvtColor(img, cv2.COLOR_BGR2GRAY)
-    img.flags.writeable = False  # shared by every frame that draws this photo
-    return img
+def load_photo(path: Path, flip: bool = False, n: int = CUBE_SIZE) -> np.ndarray:
+    """A user image (mirrored left-right if ``flip``) as a luma cube map [6, n + 2, n + 2]
+    float32 (see module doc)."""
+    img = read_luma(path)
+    if flip:
+        img = np.ascontiguousarray(img[:, ::-1])
+    d = cube_directions(n)
+    if is_panorama(path, img.shape):
+        faces = _panorama_faces(img, d)
+    else:
+        faces = _photo_faces(img, d)
+    faces.flags.writeable = False  # shared by every frame that draws this photo
+    return faces
+
+
+def _panorama_faces(img: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """Equirectangular ``img`` [H, W] (column 0 at longitude -pi, rows from +pi/2 down)
+    looked up along directions ``d`` [..., 3]."""
+    H, W = img.shape
+    lon = np.arctan2(d[..., 1], d[..., 0])
+    lat = np.arcsin(np.clip(d[..., 2], -1.0, 1.0))
+    mx = ((lon + np.pi) / (2 * np.pi) * W - 0.5) % W
+    my = np.clip((np.pi / 2 - lat) / np.pi * H - 0.5, 0, H - 1)
+    twice = np.concatenate([img, img[:, :1]], axis=1)  # the seam column, for the last one's neighbour
+    return _remap(twice, mx, my, cv2.BORDER_CONSTANT)
+
+
+def _photo_faces(img: np.ndarray, d: np.ndarray) -> np.ndarray:
+    """A pinhole photo ``img`` [H, W] (90 degree horizontal field of view) on the four side
+    faces, looked up along directions ``d`` [..., 3] (see module doc)."""
+    H, W = img.shape
+    x, y, z = d[..., 0], d[..., 1], d[..., 2]
+    on_x = np.abs(x) >= np.abs(y)
+    major = np.where(on_x, np.abs(x), np.abs(y))
+    # the horizontal coordinate increasing counter-clockwise seen from above, in [-1, 1] on each side face
+    h = np.where(on_x, np.where(x > 0, y, -y), np.where(y > 0, -x, x)) / major
+    k = np.where(on_x, np.where(x > 0, 0, 2), np.where(y > 0, 1, 3))  # side faces in counter-clockwise order
+    col = np.where(k % 2 == 0, (1.0 - h) / 2.0, (1.0 + h) / 2.0)  # every other face mirrored
+    mx = col * W - 0.5
+    my = H / 2.0 - (z / major) * W / 2.0 - 0.5
+    return _remap(img, mx, my, cv2.BORDER_REPLICATE)
+
+
+def _remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray, border: int) -> np.ndarray:
+    """``img`` looked up bilinearly at pixel coordinates (mx, my) of any shape [..., w]."""
+    shape = mx.shape
+    mx, my = mx.reshape(-1, shape[-1]).astype(np.float32), my.reshape(-1, shape[-1]).astype(np.float32)
+    return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=border).reshape(shape)

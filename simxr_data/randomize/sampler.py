@@ -2,7 +2,9 @@
 
 ``DomainRandomizer(seed, mode).draw(sequence_id, frame)`` returns every value
 that shapes a frame's look: outfit (garments, patterns, skin, hair), lighting,
-background and sensor. In ``"frame"`` mode (the default, as the paper) each
+background, the scene around the body (a room, :mod:`.room`, or none) and
+sensor. The scene is drawn from a generator of its own, so choosing
+``--scene sphere`` or ``room`` leaves every other value as it was. In ``"frame"`` mode (the default, as the paper) each
 frame draws its own; in ``"sequence"`` mode every frame of a sequence uses the
 draw of its frame 0. Sensor *noise* is always new per frame and camera
 (:meth:`noise_seeds`); its parameters are part of the draw. ``to_dict`` is what
@@ -24,9 +26,11 @@ from ..render.scene import Background
 from .background import load_photo, procedural_background
 from .clothing import Outfit, sample_outfit
 from .lights import Lighting, sample_lighting
+from .room import RoomDraw, sample_room
 from .sensor import SensorParams, sample_sensor
 
 RANDOMIZE_MODES = ("frame", "sequence")
+SCENES = ("room", "sphere")
 
 
 @dataclass(frozen=True)
@@ -43,6 +47,15 @@ class BackgroundDraw:
 
 
 @dataclass(frozen=True)
+class SceneDraw:
+    """What surrounds the body: ``kind`` "room" (then ``room`` holds its one room) or "sphere"
+    (the background alone; ``room`` empty)."""
+
+    kind: str
+    room: tuple[RoomDraw, ...]
+
+
+@dataclass(frozen=True)
 class Randomization:
     """Every drawn value of one frame; ``drawn_for`` is the frame index they were drawn for."""
 
@@ -51,6 +64,7 @@ class Randomization:
     lighting: Lighting
     background: BackgroundDraw
     sensor: SensorParams
+    scene: SceneDraw
 
     def to_dict(self) -> dict[str, Any]:
         """Plain values, as ``dataclasses.asdict`` gives them (nested dataclasses become dicts;
@@ -67,12 +81,25 @@ def _as_dict(value: Any) -> Any:
 
 
 class DomainRandomizer:
-    """Draws :class:`Randomization` values; ``photos`` switches backgrounds to user images."""
+    """Draws :class:`Randomization` values; ``photos`` switches backgrounds to user images,
+    ``scene`` picks a room around the body or none (:data:`SCENES`), ``textures`` adds user
+    images to the rooms' floor and wall textures."""
 
-    def __init__(self, seed: int, mode: str = "frame", photos: Sequence[Path] = ()):
+    def __init__(
+        self,
+        seed: int,
+        mode: str = "frame",
+        photos: Sequence[Path] = (),
+        scene: str = "room",
+        textures: Sequence[Path] = (),
+    ):
         if mode not in RANDOMIZE_MODES:
             raise ValueError(f"randomize mode must be one of {RANDOMIZE_MODES}, got {mode!r}")
+        if scene not in SCENES:
+            raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
         self.seed, self.mode, self.photos = int(seed), mode, tuple(Path(p) for p in photos)
+        self.scene = scene
+        self.texture_files = {Path(p).name: Path(p) for p in textures}
         self._last_image: tuple[BackgroundDraw, np.ndarray] | None = None
 
     def draw(self, sequence_id: str, frame: int) -> Randomization:
@@ -101,7 +128,12 @@ class DomainRandomizer:
                 False,
             )
         sensor: SensorParams = sample_sensor(rng)
-        return Randomization(key, outfit, lighting, bg, sensor)
+        if self.scene == "room":
+            room = sample_room(rng_for(self.seed, "room", sequence_id, key), tuple(self.texture_files))
+            scene = SceneDraw("room", (room,))
+        else:
+            scene = SceneDraw("sphere", ())
+        return Randomization(key, outfit, lighting, bg, sensor, scene)
 
     def noise_seeds(self, sequence_id: str, frame: int, cameras: Sequence[str]) -> dict[str, int]:
         """Camera label -> seed (1 .. 2^31 - 1) of that camera's sensor noise in one frame
@@ -111,13 +143,12 @@ class DomainRandomizer:
         return dict(zip(cameras, (int(v) for v in rng.integers(1, 2**31, size=len(cameras)))))
 
     def background(self, draw: BackgroundDraw) -> Background:
-        """The background image of a draw (the last one is kept, for sequence mode)."""
+        """The background cube map of a draw (the last one is kept, for sequence mode)."""
         if self._last_image is None or self._last_image[0] != draw:
             if draw.source == "photo":
                 path = next(p for p in self.photos if p.name == draw.photo)
-                img = load_photo(path)
-                img = img[:, ::-1].copy() if draw.flip else img
+                faces = load_photo(path, draw.flip)
             else:
-                img = procedural_background(draw.seed)
-            self._last_image = (draw, img)
+                faces = procedural_background(draw.seed)
+            self._last_image = (draw, faces)
         return Background(self._last_image[1], draw.yaw, draw.gain)

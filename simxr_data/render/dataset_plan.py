@@ -43,6 +43,8 @@ class RenderConfig:
     seed: int = 0
     randomize: str = "frame"
     backgrounds: Path | None = None
+    scene: str = "room"
+    textures: Path | None = None
     render_size: tuple[int, int] | None = None
     output_size: tuple[int, int] | None = None
     body: str = "anny"
@@ -94,6 +96,7 @@ class DatasetPlan:
     shards: tuple[ShardJob, ...]
     config_hash: str
     background_files: tuple[Path, ...] = field(default=())
+    texture_files: tuple[Path, ...] = field(default=())
 
     @property
     def sequences(self) -> list[SequenceJob]:
@@ -167,10 +170,15 @@ def _library_sequences(cfg: RenderConfig) -> tuple[list[SequenceJob], list[str]]
 def make_plan(cfg: RenderConfig) -> DatasetPlan:
     """The plan of a run; bad arguments raise :class:`InputError` (nothing is written)."""
     from ..randomize.background import list_photos
-    from ..randomize.sampler import RANDOMIZE_MODES
+    from ..randomize.room import list_textures
+    from ..randomize.sampler import RANDOMIZE_MODES, SCENES
 
     if cfg.randomize not in RANDOMIZE_MODES:
         raise InputError(None, f"--randomize must be one of {', '.join(RANDOMIZE_MODES)}")
+    if cfg.scene not in SCENES:
+        raise InputError(None, f"--scene must be one of {', '.join(SCENES)}")
+    if cfg.textures is not None and cfg.scene != "room":
+        raise InputError(cfg.textures, "--textures dresses the room's floor and walls: it needs --scene room")
     if cfg.sequences is not None and cfg.sequences < 1:
         raise InputError(None, "--sequences must be at least 1")
     if cfg.frames_per_sequence is not None and cfg.frames_per_sequence < 1:
@@ -185,6 +193,7 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
     render_size = _check_size(cfg.render_size, rig.render.size, "--render-size")
     output_size = _check_size(cfg.output_size, rig.render.output_size, "--output-size")
     photos = list_photos(cfg.backgrounds) if cfg.backgrounds is not None else ()
+    textures = list_textures(cfg.textures) if cfg.textures is not None else ()
     if cfg.motions == "builtin":
         jobs, motion_sums = _builtin_sequences(cfg), ["builtin-generator-v1"]
     else:
@@ -199,6 +208,8 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         "seed": cfg.seed,
         "randomize": cfg.randomize,
         "backgrounds": [(p.name, hashlib.sha256(p.read_bytes()).hexdigest()) for p in photos],
+        "scene": cfg.scene,
+        "textures": [(p.name, hashlib.sha256(p.read_bytes()).hexdigest()) for p in textures],
         "render_size": render_size,
         "output_size": output_size,
         "body": cfg.body,
@@ -209,4 +220,4 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         "sequences_per_shard": k,
     }
     digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
-    return DatasetPlan(cfg, rig, render_size, output_size, shards, digest, tuple(photos))
+    return DatasetPlan(cfg, rig, render_size, output_size, shards, digest, tuple(photos), tuple(textures))

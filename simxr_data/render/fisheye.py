@@ -7,8 +7,8 @@ Stages (all per camera):
    (anti-aliased at the silhouette); :func:`camera_range`
    gives the range along each pixel's ray (m) where depth images are wanted.
 2. :func:`shrink` - area-average luma and coverage to the output size.
-3. :func:`sample_background` - the skybox's luma seen along every output pixel's ray
-   (:func:`background_luma` applies its gain once per frame).
+3. :func:`sample_background` - the environment's luma (a cube map) seen along every
+   output pixel's ray (:func:`background_luma` applies its gain once per frame).
 4. :func:`composite` - body over background in monochrome (ITU-R BT.601 luma; luma
    is linear in the colour, so blending and resampling commute with it).
 """
@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .cubemap import cube_lookup
 from .scene import Background
 from .tiles import TilePlan
 
@@ -59,24 +60,18 @@ def shrink(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
 
 
 def background_luma(background: Background) -> np.ndarray:
-    """The skybox as luma (gain applied; 1 = white), twice around: [H, 2 W] float32, so that
-    :func:`sample_background` looks up any longitude without wrapping coordinates."""
-    luma = background.image * np.float32(background.gain)
-    return np.concatenate([luma, luma], axis=1)
+    """The cube map's faces stacked into one atlas [6 (n + 2), n + 2] float32, gain applied
+    (1 = white): what :func:`sample_background` looks up."""
+    faces = background.faces
+    return (faces * np.float32(background.gain)).reshape(-1, faces.shape[-1])
 
 
-def sample_background(luma: np.ndarray, yaw: float, rays_world: np.ndarray) -> np.ndarray:
-    """Skybox luma [h, w] float32 along world rays [3, h, w] (unit; planes x, y, z) from the
-    skybox's luma twice around [H, 2 W] (see :func:`background_luma`) turned by ``yaw`` (rad)."""
-    H, W = luma.shape[0], luma.shape[1] // 2
-    x, y, z = rays_world
-    lon = cv2.phase(x, y)  # [0, 2 pi), east of the x axis (about 1e-4 rad from arctan2)
-    # column of the longitude, in [0, 2 W): inside the doubled image (OpenCV's remap is
-    # several times slower on coordinates it has to wrap)
-    offset = ((np.pi - yaw) * W / (2 * np.pi) - 0.5) % W
-    mx = lon * np.float32(W / (2 * np.pi)) + np.float32(offset)
-    my = (np.float32(np.pi / 2) - np.arcsin(np.clip(z, -1.0, 1.0))) * np.float32(H / np.pi) - np.float32(0.5)
-    return cv2.remap(luma, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
+def sample_background(atlas: np.ndarray, yaw: float, rays_world: np.ndarray) -> np.ndarray:
+    """Environment luma [h, w] float32 along world rays [3, h, w] (unit; planes x, y, z)
+    from a cube map's atlas (:func:`background_luma`) turned by ``yaw`` (rad), looked up
+    bilinearly (the faces' borders make that seamless; see :func:`cube_lookup`)."""
+    mx, my = cube_lookup(rays_world, atlas.shape[1] - 2, yaw)
+    return cv2.remap(atlas, mx, my, cv2.INTER_LINEAR, borderMode=cv2.BORDER_REPLICATE)
 
 
 def composite(body: np.ndarray, coverage: np.ndarray, background: np.ndarray) -> np.ndarray:

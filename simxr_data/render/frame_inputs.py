@@ -13,6 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..body.posing import PosedBody
+from ..randomize.room import lights_inside, resolve_room
 from ..randomize.sampler import DomainRandomizer, Randomization
 from ..randomize.sensor import SensorParams
 from .scene import FrameScene, Surface
@@ -37,10 +38,19 @@ def build_scene(
     T_world_headset: np.ndarray,
     cameras: dict[str, np.ndarray],
 ) -> FrameScene:
-    """The :class:`FrameScene` of frame ``t``: lights follow the pelvis, the eye is the headset."""
+    """The :class:`FrameScene` of frame ``t``: lights follow the pelvis, the eye is the headset;
+    a drawn room stands around the floor point under the pelvis of the frame it was drawn
+    for, with the point and spot lights moved inside it."""
     pelvis = posed.joints[t, 0].copy()
     pelvis[2] = 0.0
     lights = tuple(light.moved(pelvis) for light in draw.lighting.lights)
+    room = None
+    if draw.scene.room:
+        anchor = posed.joints[min(draw.drawn_for, posed.num_frames - 1), 0]
+        room = resolve_room(draw.scene.room[0], anchor, posed.joints[t, 0], randomizer.texture_files)
+        body = posed.joints[t, 0].copy()
+        body[2] = max(body[2] - 0.3, 0.0)  # the lights' aim: around the trunk (see randomize.lights)
+        lights = lights_inside(lights, room, body)
     return FrameScene(
         vertices=posed.vertices[t],
         normals=posed.normals[t],
@@ -50,6 +60,7 @@ def build_scene(
         background=randomizer.background(draw.background),
         T_world_cameras=cameras,
         eye=T_world_headset[:3, 3],
+        room=room,
     )
 
 

@@ -23,6 +23,7 @@ import numpy as np
 from ..body.model import RiggedBody
 from ..body.posing import PosedBody
 from ..cameras.fov import valid_pixels_and_rays
+from ..randomize.colour import LUMA_WEIGHTS
 from ..rig import EYES_IN_HEAD_M, Rig
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
 from ..timing import StageTimer
@@ -37,7 +38,15 @@ from .fisheye import (
     sample_background,
     shrink,
 )
-from .labels import CameraLabels, JointProjection, joint_labels, project_joints
+from .labels import (
+    CameraLabels,
+    JointProjection,
+    adjacent_drawn,
+    joint_labels,
+    project_joints,
+    segment_window_radius,
+)
+from .room import floor_shadow, shade_room
 from .scene import FrameScene
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
 
@@ -136,9 +145,11 @@ class FrameRenderer:
             body.num_vertices,
             (W, H),
             mesh_parts(body),
+            body.surface.group,
             resolve=_resolve_factor((W, H), (ws, hs)),
             resolve_in_gl=resolve_in_gl,
         )
+        self._segment_window = segment_window_radius(render_size[0] / output_size[0])  # (half-size, radius) px
         rows = max(len(p.tiles) for p in self.plans) * H
         self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 2), dtype=np.uint8)
         self._z_atlas = np.ones((rows, W), dtype=np.float32)
@@ -148,7 +159,7 @@ class FrameRenderer:
         self._rect_shrink = align if align > 1 and (ws * align, hs * align) == self.backend.colour_size else 0
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
-        self._out_rays, self._out_valid = [], []
+        self._out_rays, self._out_valid, self._pixel_angle = [], [], []
         for c in self.rig_out.cameras:
             w, h = c.camera.size
             u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
@@ -156,6 +167,7 @@ class FrameRenderer:
             rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
             self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
             self._out_valid.append(valid)
+            self._pixel_angle.append(_pixel_angles(rays))
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -206,14 +218,17 @@ class FrameRenderer:
 
     def _draw_tiles(
         self, i: int, T_world_camera: np.ndarray, joint_pixels: tuple, with_range: bool
-    ) -> tuple[list, np.ndarray]:
+    ) -> tuple[list, np.ndarray, np.ndarray]:
         """Draw camera ``i``'s tiles into the atlas (and the depth atlas if ``with_range``).
-        Returns each tile's rectangle (:meth:`PyrenderBackend.render_into`) and the window
+        Returns each tile's rectangle (:meth:`PyrenderBackend.render_into`), the window
         depth [24] at each joint's pixel (1 = nothing there; ``joint_pixels`` as
-        :meth:`_joint_pixels` gives them)."""
+        :meth:`_joint_pixels` gives them) and the body segments around it [24, S, S]
+        (:meth:`PyrenderBackend.read_segments`; -1 = nothing there)."""
         ok, kk, cols, rows = joint_pixels
         plan, H, hc = self.plans[i], self.plans[i].size[1], self.backend.colour_size[1]
         window = np.ones(len(ok), dtype=np.float32)
+        half = self._segment_window[0]
+        segments = np.full((len(ok), 2 * half + 1, 2 * half + 1), -1, dtype=np.int16)
         whole = not self._rect_shrink  # the rest of each tile is read too: zero it
         rects = []
         for k, t in enumerate(plan.tiles):
@@ -232,7 +247,51 @@ class FrameRenderer:
                 window[sel] = (
                     self.backend.read_depth(cols[sel], rows[sel]) if not with_range else z_view[rows[sel], cols[sel]]
                 )
-        return rects, window
+                segments[sel] = self.backend.read_segments(cols[sel], rows[sel], half)
+        return rects, window, segments
+
+    def _room_luma(self, scene: FrameScene) -> list[tuple[np.ndarray, np.ndarray]]:
+        """The room seen by every camera's valid output pixels, one ray-casting pass for all
+        cameras (:mod:`.room`): per camera the luma [h, w] and where a ray met the room."""
+        origins, rays, angles = [], [], []
+        for i, c in enumerate(self.rig_out.cameras):
+            T = scene.T_world_cameras[c.label]
+            valid = self._out_valid[i]
+            r = (T[:3, :3].astype(np.float32) @ self._out_rays[i][:, valid]).astype(np.float32)
+            rays.append(r)
+            origins.append(np.broadcast_to(T[:3, 3].astype(np.float32)[:, None], r.shape))
+            angles.append(self._pixel_angle[i][valid])
+        shadow = floor_shadow(scene.vertices, scene.lights, scene.vertices.mean(0))
+        ambient = float(np.dot(LUMA_WEIGHTS, scene.ambient))
+        luma, hit = shade_room(
+            scene.room,
+            scene.lights,
+            ambient,
+            shadow,
+            np.concatenate(origins, 1),
+            np.concatenate(rays, 1),
+            np.concatenate(angles),
+        )
+        out, start = [], 0
+        for valid in self._out_valid:
+            n = int(valid.sum())
+            img, met = np.zeros(valid.shape, np.float32), np.zeros(valid.shape, bool)
+            img[valid], met[valid] = luma[start : start + n], hit[start : start + n]
+            out.append((img, met))
+            start += n
+        return out
+
+    def _environment(
+        self, i: int, yaw: float, bg_luma: np.ndarray, rays_world: np.ndarray, room: list | None
+    ) -> np.ndarray:
+        """What camera ``i`` sees behind the body [h, w]: the room where its rays meet it,
+        the background elsewhere."""
+        if room is None:
+            return sample_background(bg_luma, yaw, rays_world)
+        lum, met = room[i]
+        if (met | ~self._out_valid[i]).all():
+            return lum
+        return np.where(met, lum, sample_background(bg_luma, yaw, rays_world))
 
     def render(
         self,
@@ -254,6 +313,8 @@ class FrameRenderer:
         out: dict[str, CameraRender] = {}
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
+        with tm.stage("room"):
+            room = self._room_luma(scene) if scene.room is not None else None
         for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
             T_wc = scene.T_world_cameras[rc.label]
             plan = self.plans[i]
@@ -266,12 +327,12 @@ class FrameRenderer:
                 )
                 ok, kk, cols, rows, factor = self._joint_pixels(i, proj)
             with tm.stage("rasterising"):
-                rects, window = self._draw_tiles(i, T_wc, (ok, kk, cols, rows), with_range)
+                rects, window, segments = self._draw_tiles(i, T_wc, (ok, kk, cols, rows), with_range)
             with tm.stage("remapping"):
                 size = oc.camera.size
                 rays = self._out_rays[i]
                 rays_world = (T_wc[:3, :3].astype(np.float32) @ rays.reshape(3, -1)).reshape(rays.shape)
-                bg = sample_background(bg_luma, scene.background.yaw, rays_world)
+                bg = self._environment(i, scene.background.yaw, bg_luma, rays_world, room)
                 if all(rect is None for rect in rects):  # no body in view: the background alone
                     lum, mask = bg, np.zeros(size[::-1], bool)
                 else:
@@ -288,9 +349,18 @@ class FrameRenderer:
                     rng_out = _shrink_range(camera_range(plan, self._near[i], z), size)
             with tm.stage("labels"):
                 surface = self.backend.linear_depth(window) * np.where(ok, factor, 0.0)
-                labels = joint_labels(proj, surface, mask, body.joint_depth)
+                adjacent = ok & adjacent_drawn(segments, self._segment_window[1])
+                labels = joint_labels(proj, surface, mask, body.joint_depth, adjacent)
             out[rc.label] = CameraRender(lum, mask, rng_out, T_wc, labels)
         return out
+
+
+def _pixel_angles(rays: np.ndarray) -> np.ndarray:
+    """The angle (rad) between each pixel's ray and its right-hand (else left-hand) neighbour's,
+    [h, w] float32 from rays [h, w, 3]: the pixel's angular size, for texture filtering."""
+    cos = np.clip(np.einsum("hwi,hwi->hw", rays[:, 1:], rays[:, :-1]), -1.0, 1.0)
+    step = np.arccos(cos).astype(np.float32)
+    return np.concatenate([step, step[:, -1:]], axis=1)
 
 
 def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:
@@ -337,4 +407,3 @@ def _shrink_range(rng: np.ndarray, size: tuple[int, int]) -> np.ndarray:
     sx, sy = w // size[0], h // size[1]
     r = np.where(rng > 0, rng, np.inf).reshape(size[1], sy, size[0], sx).min(axis=(1, 3))
     return np.where(np.isfinite(r), r, 0.0).astype(np.float32)
-

@@ -12,7 +12,9 @@ photos, library clips, the rig's tile plans) are checked before dataset.json
 (``"complete": false``) is written, and a run that fails before its first shard
 removes it again (:mod:`simxr_data.shards.resume`). index.parquet and
 dataset.json (``"complete": true``) are written last, atomically, and not
-rewritten by a re-run that finds nothing to do.
+rewritten by a re-run that finds nothing to do. dataset.json's per-joint
+in-frame and visible shares total the counts each sequence's row carries in
+its shard's metadata, kept shards' included (:func:`~simxr_data.shards.index.joint_visibility`).
 
 Workers: ``workers`` processes (:func:`simxr_data.pool.run_jobs`: spawned, one
 OpenGL context and one thread each - torch, OpenCV and llvmpipe are told so in
@@ -41,7 +43,7 @@ from ..errors import InputError
 from ..library import MotionLibrary
 from ..locking import folder_lock, os_problem
 from ..pool import report_progress, run_jobs
-from ..shards.index import INDEX_NAME, dataset_json
+from ..shards.index import INDEX_NAME, VISIBILITY_KEY, dataset_json, joint_visibility
 from ..shards.resume import (
     check_dataset_folder,
     finish_dataset,
@@ -110,14 +112,17 @@ def finished_shards(plan: DatasetPlan, out: Path) -> dict[int, ShardInfo]:
 
 def check_inputs(plan: DatasetPlan) -> None:
     """Read what the workers will need before anything is written: every background photo
-    decodes, every library clip exists and matches its checksum (InputError otherwise)."""
+    and texture decodes, every library clip exists and matches its checksum (InputError otherwise)."""
     import cv2
 
     from ..library import sha256_file
+    from ..randomize.background import read_luma
 
     for photo in plan.background_files:
-        if cv2.imread(str(photo), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
-            raise InputError(photo, "cannot read this image (unsupported or corrupt)")
+        read_luma(photo)  # an InputError naming the file if it does not decode
+    for texture in plan.texture_files:
+        if cv2.imread(str(texture), cv2.IMREAD_REDUCED_GRAYSCALE_8) is None:
+            raise InputError(texture, "cannot read this image (unsupported or corrupt)")
     if plan.config.motions == "builtin":
         return
     sums = {r["id"]: r["checksum"] for r in MotionLibrary(plan.config.motions).rows()}
@@ -291,7 +296,9 @@ def _render_locked(plan: DatasetPlan, out: Path, existing: dict | None, t0: floa
             report.steady_fps = progress.steady_fps(workers)
         report.shards_written, report.frames_rendered = len(todo), frames_todo
     rows = index_rows({i: done[i] for i in range(len(plan.shards))})
-    finish_dataset(out, rows, dataset_json(plan, True, len(rows), plan.frames, len(plan.shards)))
+    shares = joint_visibility(rows)  # the counts stay in the shards' metadata, not in the index
+    rows = [{k: v for k, v in r.items() if k != VISIBILITY_KEY} for r in rows]
+    finish_dataset(out, rows, dataset_json(plan, True, len(rows), plan.frames, len(plan.shards), shares))
     report.stage_seconds = timer.as_dict()
     if not report.seconds:
         report.seconds = time.perf_counter() - t0

@@ -1,4 +1,4 @@
-"""What one frame shows, as plain data: the body, its lights, the background, the cameras.
+"""What one frame shows, as plain data: the body, its lights, the room, the background, the cameras.
 
 Nothing here knows about pyrender; :mod:`.backend` draws it. World frame
 (Z up, metres); colours linear RGB in [0, 1].
@@ -11,6 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 LIGHT_KINDS = ("directional", "point", "spot")
+TEXTURE_KINDS = ("planks", "tiles", "carpet", "concrete", "paint", "image")
 
 
 @dataclass(frozen=True)
@@ -46,15 +47,16 @@ class Light:
 
 @dataclass(frozen=True, eq=False)
 class Background:
-    """An equirectangular image on a sphere at infinity around the wearer (a skybox).
+    """The environment at infinity around the wearer, as a cube map of luma.
 
-    ``image`` [H, W] float32, luma in [0, 1] (the cameras are monochrome): column 0
-    at longitude ``yaw`` - pi, increasing eastwards (counter-clockwise seen from
-    above, world z up); row 0 at latitude +pi/2 (straight up), the last row at
-    -pi/2. ``gain`` scales its brightness.
+    ``faces`` [6, n + 2, n + 2] float32 in [0, 1] (the cameras are monochrome): faces
+    +x, -x, +y, -y, +z, -z of the world frame, each with a one-pixel border continuing
+    its neighbours (the convention of :mod:`simxr_data.randomize.background`); turned
+    by ``yaw`` (rad, counter-clockwise seen from above, world z up) and its brightness
+    scaled by ``gain``.
     """
 
-    image: np.ndarray
+    faces: np.ndarray
     yaw: float = 0.0
     gain: float = 1.0
 
@@ -69,6 +71,72 @@ class Surface:
 
 
 @dataclass(frozen=True, eq=False)
+class Texture:
+    """A surface pattern in luma over a plane's coordinates (u, v) in metres.
+
+    Attributes:
+        kind: one of :data:`TEXTURE_KINDS`: procedural wood ``planks`` (boards
+            ``scale`` wide), ``tiles`` (``scale`` square, with grout), ``carpet`` (fine
+            noise of ``scale`` cells), ``concrete`` (blotches of ``scale``), ``paint``
+            (nearly flat), or a user ``image`` repeated every ``scale`` metres.
+        albedo: mean luma albedo in [0, 1].
+        contrast: the pattern's relative amplitude around the albedo.
+        scale: the pattern's size (m; see ``kind``).
+        angle: the pattern's turn in its plane (rad).
+        seed: the pattern's own random values.
+        image: [H, W] float32 luma of a user texture, mean 1 (kind ``image``), else None.
+    """
+
+    kind: str
+    albedo: float
+    contrast: float
+    scale: float
+    angle: float = 0.0
+    seed: int = 0
+    image: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.kind not in TEXTURE_KINDS:
+            raise ValueError(f"unknown texture kind {self.kind!r}; known: {TEXTURE_KINDS}")
+
+
+@dataclass(frozen=True, eq=False)
+class Block:
+    """A box standing on the floor (a table, a shelf, a cabinet): its centre on the floor
+    (world x, y, m), turn about z (rad), full size along its own x, y and up (m), texture."""
+
+    centre: tuple[float, float]
+    yaw: float
+    size: tuple[float, float, float]
+    texture: Texture
+
+
+@dataclass(frozen=True, eq=False)
+class Room:
+    """A room around the wearer: the floor (the plane z = 0, on which the motion stands),
+    up to four walls and a ceiling, and blocks on the floor (world frame, m).
+
+    The walls are the sides of a box turned by ``yaw`` about z around ``centre`` (world
+    x, y): in its own frame they stand at x = +``extent[0]``, x = -``extent[1]``,
+    y = +``extent[2]`` and y = -``extent[3]``, each drawn if its ``walls`` flag is set
+    (an open side shows the background); ``height`` is the walls' (and the ceiling's)
+    height. ``shadows``: whether the main light casts the body's shadow on the floor.
+    """
+
+    centre: tuple[float, float]
+    yaw: float
+    extent: tuple[float, float, float, float]
+    height: float
+    walls: tuple[bool, bool, bool, bool]
+    ceiling: bool
+    floor: Texture
+    wall: Texture
+    ceiling_texture: Texture
+    blocks: tuple[Block, ...] = ()
+    shadows: bool = True
+
+
+@dataclass(frozen=True, eq=False)
 class FrameScene:
     """One frame: posed body, material, lights, background, camera poses.
 
@@ -77,9 +145,10 @@ class FrameScene:
         surface: the body's material.
         lights: the lights (world frame).
         ambient: ambient light, linear RGB.
-        background: the skybox.
+        background: the environment at infinity (seen where no room surface is).
         T_world_cameras: camera label -> 4x4 pose (OpenCV camera frame in the world).
         eye: point the specular highlights are computed for (the headset), world.
+        room: the room around the body (None: the background alone, a sphere at infinity).
     """
 
     vertices: np.ndarray
@@ -90,3 +159,4 @@ class FrameScene:
     background: Background
     T_world_cameras: dict[str, np.ndarray] = field(default_factory=dict)
     eye: np.ndarray = field(default_factory=lambda: np.zeros(3))
+    room: Room | None = None

@@ -24,6 +24,7 @@ from ..randomize.sampler import DomainRandomizer
 from ..randomness import rng_for
 from ..shards.calibration import calibration_fields
 from ..shards.frames import write_frame
+from ..shards.index import VISIBILITY_KEY
 from ..shards.messages import frame_time_ns, sequence_cameras
 from ..shards.writer import ShardInfo, ShardWriter
 from ..timing import StageTimer
@@ -31,6 +32,7 @@ from .camera_sensors import CameraSensors
 from .dataset_plan import DatasetPlan, SequenceJob, ShardJob
 from .frame_inputs import resolve_frame
 from .frame_renderer import FrameRenderer, head_poses, headset_mount
+from .labels import VisibilityCounts
 from .tiles import TilePlan
 
 Progress = Callable[[int], None]
@@ -67,7 +69,9 @@ class Worker:
             plan.rig, self.default_body, plan.render_size, plan.output_size, self.timer, tile_plans
         )
         self.sensors = CameraSensors(self.renderer.rig_out)
-        self.randomizer = DomainRandomizer(cfg.seed, cfg.randomize, plan.background_files)
+        self.randomizer = DomainRandomizer(
+            cfg.seed, cfg.randomize, plan.background_files, cfg.scene, plan.texture_files
+        )
         self.calibrations = {c.label: calibration_fields(c.camera) for c in self.renderer.rig_out.cameras}
         self._skinners: dict[int, Skinner] = {}
 
@@ -113,9 +117,10 @@ class Worker:
             projections = self.renderer.project_sequence(posed.joints, T_heads)
         first = writer.messages
         t0 = frame_time_ns(seq.index, 0, seq.fps)
-        writer.write_json("/sequence", self._sequence_info(seq, body, posed.clip), t0)
+        writer.write_project("/sequence", self._sequence_info(seq, body, posed.clip), t0)
         T_headset_cams = {c.label: c.T_headset_camera for c in self.plan.rig.cameras}
         surface_of: tuple | None = None
+        counts = VisibilityCounts(self.renderer.labels)
         for t in range(posed.num_frames):
             t_ns = frame_time_ns(seq.index, t, seq.fps)
             with tm.stage("randomising"):
@@ -143,6 +148,7 @@ class Worker:
                 cfg.depth,
                 tm,
             )
+            counts.add({c: f.labels for c, f in frames.items()})
             progress(1)
         return {
             "sequence": seq.sequence_id,
@@ -157,6 +163,7 @@ class Worker:
             "end_time_ns": frame_time_ns(seq.index, seq.frames - 1, seq.fps),
             "messages": writer.messages - first,
             "body_shape": json.dumps(body.shape, sort_keys=True),
+            VISIBILITY_KEY: counts.as_dict(),  # per-joint counts, summed into dataset.json
         }
 
     def _sequence_info(self, seq: SequenceJob, body: RiggedBody, clip: MotionClip) -> dict:
