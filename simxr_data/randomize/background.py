@@ -145,14 +145,13 @@ def _read_exr(path: Path) -> np.ndarray:
 
     try:
         with OpenEXR.File(str(path)) as f:
-            channels = f.channels()
+            channels = {name: np.asarray(c.pixels, np.float32) for name, c in f.channels().items()}
     except Exception as exc:  # noqa: BLE001 - OpenEXR raises plain exceptions for every kind of bad file
         raise InputError(path, f"cannot read this OpenEXR image ({exc})") from None
     if "RGB" in channels:
-        rgb = np.asarray(channels["RGB"].pixels, np.float32)
-        return rgb @ np.asarray([0.299, 0.587, 0.114], np.float32)
+        return channels["RGB"][..., :3] @ np.asarray([0.299, 0.587, 0.114], np.float32)
     if "Y" in channels:
-        return np.asarray(channels["Y"].pixels, np.float32)
+        return channels["Y"]
     raise InputError(path, f"no RGB or Y channels in this OpenEXR image (it has {', '.join(channels)})")
 
 

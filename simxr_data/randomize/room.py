@@ -246,7 +246,7 @@ def lights_inside(
                 k = min(k, max(hi[axis] - b[axis], 0.0) / step)
             elif step < 0 and p[axis] < lo[axis]:
                 k = min(k, max(b[axis] - lo[axis], 0.0) / -step)
-        k = max(k, 0.2)
+        k = max(k, 1e-3)
         position = R.T @ (b + k * (p - b)) + centre
         out.append(
             Light(light.kind, light.colour, light.intensity * k * k, light.direction, tuple(position), light.cone)

@@ -2,9 +2,12 @@
 
 :class:`CameraSensors` holds, per camera of a rig at its stored size, what the
 sensor model (:func:`~simxr_data.randomize.sensor.apply_sensor`) needs besides
-the frame's draw: the vignetting fall-off over the image (the rig's measured
-profile where it ships one, else the parametric ``(ray angle / max ray
-angle)^2``) and the valid-pixel mask. The renderer produces luminance only;
+the frame's draw: the vignetting fall-off over the image and the valid-pixel
+mask. The fall-off's *shape* is the rig's measured profile where it ships one
+(:meth:`~simxr_data.rig.Rig.vignetting`: the light lost, ``1 - gain``,
+scaled to 1 at the darkest valid pixel), else the parametric ``(ray angle /
+max ray angle)^2``; its *strength* (the light lost at that darkest point) is
+the frame's drawn ``vignetting``. The renderer produces luminance only;
 the worker exposes it here with the frame's drawn sensor parameters and noise
 seeds.
 """
@@ -29,6 +32,14 @@ def pixel_rays(camera) -> tuple[np.ndarray, np.ndarray]:
     return np.where(valid[..., None], rays, [0.0, 0.0, 1.0]), valid
 
 
+def measured_falloff(gain: np.ndarray, valid: np.ndarray) -> np.ndarray:
+    """The fall-off shape of a measured gain image [h, w] (1 - gain, scaled to 1 at the
+    darkest valid pixel) float32."""
+    loss = np.clip(1.0 - gain, 0.0, 1.0)
+    worst = float(loss[valid].max()) if valid.any() else 0.0
+    return (loss / worst if worst > 0 else loss).astype(np.float32)
+
+
 def radial_falloff(camera) -> np.ndarray:
     """``(ray angle / max ray angle)^2`` [h, w] float32, clipped to [0, 1]: where the
     parametric vignetting takes its light."""
@@ -40,14 +51,17 @@ def radial_falloff(camera) -> np.ndarray:
 class CameraSensors:
     """Per camera of ``rig_out`` (a rig at the stored size): vignetting fall-off and valid mask."""
 
+    falloff: dict[str, np.ndarray]
+
     def __init__(self, rig_out: Rig):
         self.labels = rig_out.labels
-        self._falloff: dict[str, np.ndarray] = {}
+        self.falloff: dict[str, np.ndarray] = {}
         self._valid: dict[str, np.ndarray] = {}
         for c in rig_out.cameras:
             _, valid = pixel_rays(c.camera)
             self._valid[c.label] = valid.astype(np.float32)
-            self._falloff[c.label] = radial_falloff(c.camera)
+            gain = rig_out.vignetting(c.label, c.camera.size)
+            self.falloff[c.label] = radial_falloff(c.camera) if gain is None else measured_falloff(gain, valid)
 
     def expose(
         self, renders: dict[str, CameraRender], params: SensorParams, noise_seeds: dict[str, int]
@@ -56,7 +70,7 @@ class CameraSensors:
         the frame's ``params`` and that camera's noise seed."""
         return {
             label: CameraFrame(
-                apply_sensor(r.luma, params, self._falloff[label], self._valid[label], noise_seeds[label]),
+                apply_sensor(r.luma, params, self.falloff[label], self._valid[label], noise_seeds[label]),
                 r.mask.astype(np.uint8) * 255,
                 r.range,
                 r.T_world_camera,

@@ -1,0 +1,237 @@
+"""Scenes around the body: cube-map backgrounds, user panoramas and photos, rooms, shadows, textures."""
+
+from __future__ import annotations
+
+import math
+
+import cv2
+import numpy as np
+import pytest
+from click.testing import CliRunner
+
+from simxr_data.cli import main
+from simxr_data.errors import InputError
+from simxr_data.randomize.background import load_photo, procedural_background, read_luma
+from simxr_data.randomize.room import WALL_CLEARANCE_M, lights_inside, resolve_room, sample_room
+from simxr_data.randomize.sampler import DomainRandomizer
+from simxr_data.randomness import rng_for
+from simxr_data.render.camera_sensors import CameraSensors, radial_falloff
+from simxr_data.render.cubemap import cube_directions
+from simxr_data.render.fisheye import background_luma, sample_background
+from simxr_data.render.room import CEILING, FLOOR, WALL_X, floor_shadow, intersect, shade_room
+from simxr_data.render.scene import Background, Block, Light, Room, Texture
+from simxr_data.render.textures import texture_albedo
+from simxr_data.rig import load_rig
+
+
+def _unit(v) -> np.ndarray:
+    v = np.asarray(v, np.float64)
+    return v / np.linalg.norm(v, axis=0, keepdims=True)
+
+
+def _sample(faces: np.ndarray, dirs: np.ndarray, yaw: float = 0.0) -> np.ndarray:
+    """Background luma along directions [3, N]."""
+    rays = np.ascontiguousarray(dirs.astype(np.float32)).reshape(3, 1, -1)
+    return sample_background(background_luma(Background(faces)), yaw, rays).ravel()
+
+
+def test_cube_map_lookups_are_seamless():
+    """A smooth field put on the cube is read back along any direction, across face edges
+    and corners, to the bilinear error alone; at face pixel centres exactly."""
+    d = cube_directions(64)
+    field = (0.5 + 0.2 * d[..., 0] + 0.15 * d[..., 1] + 0.1 * d[..., 2]).astype(np.float32)
+    dirs = _unit(np.random.default_rng(0).normal(size=(3, 20000)))
+    err = np.abs(_sample(field, dirs) - (0.5 + 0.2 * dirs[0] + 0.15 * dirs[1] + 0.1 * dirs[2]))
+    assert err.max() < 2e-3
+    centres = d[:, 1:-1, 1:-1].reshape(-1, 3).T
+    assert np.abs(_sample(field, centres) - field[:, 1:-1, 1:-1].ravel()).max() < 1e-5
+    # turned by a quarter (counter-clockwise seen from above), what was at -y is now at +x
+    east = _sample(field, _unit([[1.0], [0.0], [0.0]]), yaw=math.pi / 2)
+    assert east[0] == pytest.approx(0.5 - 0.15, abs=2e-3)
+
+
+def _ring_roughness(faces: np.ndarray, centre: np.ndarray, radius: float = 0.01) -> float:
+    """What is left of the picture on a small circle about ``centre`` after a constant and a
+    gradient (the first harmonic) are taken out: a pinwheel is all higher harmonics."""
+    ring = np.linspace(0, 2 * np.pi, 72, endpoint=False)
+    a = np.cross(centre, [1.0, 0.0, 0.0] if abs(centre[0]) < 0.9 else [0.0, 1.0, 0.0])
+    a /= np.linalg.norm(a)
+    b = np.cross(centre, a)
+    dirs = _unit(centre[:, None] + radius * (np.outer(a, np.cos(ring)) + np.outer(b, np.sin(ring))))
+    values = _sample(faces, dirs).astype(np.float64)
+    basis = np.column_stack([np.ones_like(ring), np.cos(ring), np.sin(ring)])
+    return float(np.abs(values - basis @ np.linalg.lstsq(basis, values, rcond=None)[0]).max())
+
+
+def test_procedural_backgrounds_have_no_pole_artefacts():
+    """The zenith and the nadir are points like any other: the picture about them is no
+    rougher than about random points (an equirectangular image drawn in longitude and
+    latitude pinches into a pinwheel there)."""
+    points = _unit(np.random.default_rng(2).normal(size=(3, 40))).T
+    for seed in range(6):
+        faces = procedural_background(seed)
+        elsewhere = np.percentile([_ring_roughness(faces, p) for p in points], 90)
+        for pole in (np.array([0.0, 0.0, 1.0]), np.array([0.0, 0.0, -1.0])):
+            assert _ring_roughness(faces, pole) <= 1.5 * elsewhere + 0.005, (seed, pole)
+        assert faces.std() > 0.02
+
+
+def test_panoramas_are_projected_by_longitude_and_latitude(tmp_path):
+    """A 2:1 image and a .hdr are panoramas: the pixel at (longitude, latitude) is seen
+    along that direction; an .exr too (through OpenEXR); HDR scaled to its 99th percentile."""
+    H, W = 256, 512
+    lat = (0.5 - (np.arange(H) + 0.5) / H) * np.pi
+    img = np.repeat(((lat + np.pi / 2) / np.pi * 0.8 + 0.1)[:, None], W, axis=1).astype(np.float32)
+    cv2.imwrite(str(tmp_path / "pano.png"), np.rint(np.dstack([img] * 3) * 255).astype(np.uint8))
+    cv2.imwrite(str(tmp_path / "pano.hdr"), np.dstack([img * 5.0] * 3))
+    import OpenEXR
+
+    OpenEXR.File({"type": OpenEXR.scanlineimage}, {"RGB": np.dstack([img * 3.0] * 3)}).write(str(tmp_path / "p.exr"))
+    dirs = _unit([[1.0, 0.3, -0.5, 0.0], [0.2, -1.0, 0.4, 0.1], [0.5, -0.2, 0.9, -1.0]])
+    expected = (np.arcsin(dirs[2]) + np.pi / 2) / np.pi * 0.8 + 0.1
+    png = _sample(load_photo(tmp_path / "pano.png"), dirs)
+    assert np.abs(png - expected).max() < 0.012
+    for name in ("pano.hdr", "p.exr"):
+        hdr = _sample(load_photo(tmp_path / name), dirs)
+        scale = float(np.percentile(img, 99))
+        assert np.abs(hdr - np.clip(expected / scale, 0, 1)).max() < 0.02, name
+    (tmp_path / "bad.hdr").write_bytes(b"#?RADIANCE\nnot really")
+    with pytest.raises(InputError, match="bad.hdr"):
+        read_luma(tmp_path / "bad.hdr")
+
+
+def test_photos_are_pinhole_views_on_the_side_faces(tmp_path):
+    """A photo that is not 2:1 is a 90 degree pinhole view: a dark dot at one of its
+    pixels is seen along that pixel's ray (looking along +x, +y on the left, z up)."""
+    W, H = 200, 120
+    photo = np.full((H, W), 200, np.uint8)
+    col, row = 150, 30
+    cv2.circle(photo, (col, row), 3, 0, -1)
+    cv2.imwrite(str(tmp_path / "photo.png"), photo)
+    faces = load_photo(tmp_path / "photo.png")
+    h = 1.0 - 2.0 * (col + 0.5) / W  # the horizontal coordinate (left +)
+    z = (H / 2 - (row + 0.5)) * 2.0 / W
+    ray = _unit([[1.0], [h], [z]])
+    assert _sample(faces, ray)[0] < 0.35
+    assert _sample(faces, _unit([[1.0], [-h], [z]]))[0] > 0.7  # not mirrored on this face
+    # every other side face is the mirror image, so neighbouring faces meet at their edges
+    edge = _unit([[1.0, 1.0], [1.0 - 1e-4, 1.0 + 1e-4], [0.1, 0.1]])
+    a, b = _sample(faces, edge)
+    assert abs(a - b) < 0.02
+
+
+def _room(**kw) -> Room:
+    paint = Texture("paint", 0.5, 0.0, 1.0)
+    base = {
+        "centre": (0.0, 0.0),
+        "yaw": 0.0,
+        "extent": (2.0, 2.0, 2.0, 2.0),
+        "height": 2.5,
+        "walls": (True, True, True, True),
+        "ceiling": True,
+        "floor": paint,
+        "wall": paint,
+        "ceiling_texture": paint,
+    }
+    return Room(**{**base, **kw})
+
+
+def test_rays_meet_the_nearest_room_surface():
+    o = np.array([[0.0], [0.0], [1.6]], np.float32)
+    rays = _unit([[0.0, 1.0, 0.0, 1.0], [0.0, 0.0, 0.0, 0.0], [-1.0, 0.0, 1.0, 0.0]]).astype(np.float32)
+    hits = intersect(_room(), o, rays)
+    assert list(hits.surface[:3]) == [FLOOR, WALL_X, CEILING]
+    assert hits.t[:3] == pytest.approx([1.6, 2.0, 0.9], abs=1e-5)
+    table = Block((1.0, 0.0), 0.0, (0.4, 0.4, 2.0), Texture("planks", 0.4, 0.2, 0.1))
+    hits = intersect(_room(blocks=(table,)), o, rays)
+    assert hits.surface[1] == 4 and hits.t[1] == pytest.approx(0.8, abs=1e-5)  # the block's near face
+    open_room = _room(walls=(False, True, True, True), ceiling=False)
+    hits = intersect(open_room, o, rays)
+    assert np.isinf(hits.t[1]) and np.isinf(hits.t[2])  # through the open side and the open top
+    turned = intersect(_room(yaw=math.pi / 4, extent=(1.0, 3.0, 3.0, 3.0)), o, rays)
+    assert turned.t[1] == pytest.approx(math.sqrt(2), abs=1e-4)  # the +x wall, turned by 45 degrees
+
+
+def test_the_body_shadows_the_floor():
+    """Under a light from above the floor beneath a body is darker than the floor beside it."""
+    rng = np.random.default_rng(0)
+    body = np.column_stack([rng.uniform(-0.2, 0.2, 4000), rng.uniform(-0.15, 0.15, 4000), rng.uniform(0.1, 1.7, 4000)])
+    sun = Light("directional", (1.0, 1.0, 1.0), 1.0, (0.0, 0.0, -1.0))
+    shadow = floor_shadow(body, (sun,), np.array([0.0, 0.0, 1.0]))
+    assert shadow is not None and shadow.light == 0
+    o = np.array([[0.0, 1.0], [0.0, 0.0], [1.6, 1.6]], np.float32)  # one camera over the body, one beside it
+    rays = _unit([[0.0, 0.0], [0.0, 0.0], [-1.0, -1.0]]).astype(np.float32)
+    luma, hit = shade_room(_room(), (sun,), 0.1, shadow, o, rays, np.full(2, 0.01, np.float32))
+    assert hit.all() and luma[0] == pytest.approx(0.5 * 0.1, abs=0.01) and luma[1] == pytest.approx(0.55, abs=0.01)
+    luma, _ = shade_room(_room(shadows=False), (sun,), 0.1, shadow, o, rays, np.full(2, 0.01, np.float32))
+    assert luma[0] == pytest.approx(luma[1])
+    assert floor_shadow(body, (Light("directional", (1, 1, 1), 1.0, (0.0, 0.0, 1.0)),), np.zeros(3)) is None
+
+
+def test_textures_vary_and_fade_with_distance():
+    rng = np.random.default_rng(1)
+    u, v = rng.uniform(-3, 3, 5000).astype(np.float32), rng.uniform(-3, 3, 5000).astype(np.float32)
+    image = (np.indices((32, 32)).sum(0) % 2 * 1.0 + 0.5).astype(np.float32)
+    for kind in ("planks", "tiles", "carpet", "concrete", "paint", "image"):
+        scale = 0.02 if kind == "carpet" else 0.3
+        tex = Texture(kind, 0.5, 0.5, scale, 0.3, 7, image if kind == "image" else None)
+        near = texture_albedo(tex, u, v, np.full(u.shape, 0.001, np.float32))
+        assert near.dtype == np.float32 and 0.0 <= near.min() and near.max() <= 1.0
+        assert near.std() > 0.01, kind
+        if kind in ("carpet", "tiles"):  # detail far below a pixel fades
+            far = texture_albedo(tex, u, v, np.full(u.shape, 10.0, np.float32))
+            assert far.std() < near.std(), kind
+    with pytest.raises(ValueError, match="unknown texture kind"):
+        Texture("marble", 0.5, 0.1, 1.0)
+
+
+def test_rooms_keep_clear_of_the_wearer_and_lights_stay_inside():
+    draw = sample_room(rng_for(3, "room-test"))
+    anchor = np.zeros(3)
+    far = np.array([6.0, -5.0, 0.9])  # the wearer walked far from where the room was drawn
+    room = resolve_room(draw, anchor, far)
+    c, s = math.cos(room.yaw), math.sin(room.yaw)
+    px, py = c * far[0] + s * far[1], c * far[1] - s * far[0]
+    e = room.extent
+    assert min(e[0] - px, e[1] + px, e[2] - py, e[3] + py) >= WALL_CLEARANCE_M - 1e-9
+    for b in room.blocks:
+        assert math.hypot(b.centre[0] - far[0], b.centre[1] - far[1]) > 0.7
+    body = np.array([0.0, 0.0, 0.8])
+    lamp = Light("point", (1.0, 1.0, 1.0), 16.0, (0.0, 0.0, -1.0), (9.0, 0.0, 2.0))
+    sun = Light("directional", (1.0, 1.0, 1.0), 1.0, (0.0, 0.0, -1.0))
+    moved, same = lights_inside((lamp, sun), _room(), body)
+    assert same == sun and abs(moved.position[0]) <= 1.5 + 1e-9
+    before = lamp.intensity / np.sum((np.array(lamp.position) - body) ** 2)
+    after = moved.intensity / np.sum((np.array(moved.position) - body) ** 2)
+    assert after == pytest.approx(before)  # the body gets the same light
+
+
+def test_scene_choice_leaves_the_other_draws_alone():
+    room, sphere = DomainRandomizer(4, scene="room").draw("s", 3), DomainRandomizer(4, scene="sphere").draw("s", 3)
+    assert room.scene.kind == "room" and len(room.scene.room) == 1 and sphere.scene.room == ()
+    a, b = room.to_dict(), sphere.to_dict()
+    assert {k: v for k, v in a.items() if k != "scene"} == {k: v for k, v in b.items() if k != "scene"}
+
+
+def test_aria_uses_its_measured_vignetting():
+    rig = load_rig("aria")
+    out = rig.rescaled(rig.render.output_size)
+    sensors = CameraSensors(out)
+    label = out.cameras[0].label
+    measured, parametric = sensors.falloff[label], radial_falloff(out.cameras[0].camera)
+    assert measured.max() == pytest.approx(1.0) and not np.allclose(measured, parametric, atol=0.05)
+    quest = load_rig("quest2").rescaled((160, 120))
+    q = CameraSensors(quest)
+    assert np.array_equal(q.falloff["cam0"], radial_falloff(quest.camera("cam0").camera))
+
+
+def test_render_scene_options_fail_clearly(tmp_path):
+    runner = CliRunner()
+    res = runner.invoke(main, ["render", "--out", str(tmp_path / "a"), "--textures", str(tmp_path / "none")])
+    assert res.exit_code == 2 and "textures" in res.output and not (tmp_path / "a").exists()
+    (tmp_path / "tex").mkdir()
+    cv2.imwrite(str(tmp_path / "tex" / "wood.png"), np.full((8, 8), 90, np.uint8))
+    res = runner.invoke(
+        main, ["render", "--out", str(tmp_path / "b"), "--scene", "sphere", "--textures", str(tmp_path / "tex")]
+    )
+    assert res.exit_code == 2 and "--scene room" in res.output and not (tmp_path / "b").exists()
