@@ -2,6 +2,7 @@
 
     python benchmarks/bench_render.py                  # quest2, the settings below
     python benchmarks/bench_render.py --frames 120 --workers 1 2
+    python benchmarks/bench_render.py --scenes room sphere --workers 1   # the room's cost
 
 For each setting it renders a fresh dataset (built-in motions, per-frame
 randomisation, exact fisheye) with ``render_dataset`` and reports
@@ -18,7 +19,8 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   (shrinking the tiles' footprints on the CPU, tiles -> exact fisheye,
   background), randomising (draws,
   materials, backgrounds, sensor model), labels, encoding (PNG), writing
-  (messages, MCAP);
+  (messages, MCAP), room (ray casting and shading the room, the body's
+  shadow; ``--scene room``, the default);
 * the share of everything but rasterising;
 * with ``--resolve-cost``, what bringing the tiles to the output scale costs per
   default quest2 frame: drawn, box-filtered 4x in OpenGL and read back (how the
@@ -50,7 +52,9 @@ SETTINGS = {
 }
 
 
-def run(name: str, render: tuple[int, int], output: tuple[int, int], workers: int, frames: int, rig: str) -> dict:
+def run(
+    name: str, render: tuple[int, int], output: tuple[int, int], workers: int, frames: int, rig: str, scene: str
+) -> dict:
     per_seq = 30
     sequences = max(workers * 2, frames // per_seq)
     tmp = Path(tempfile.mkdtemp(prefix="bench_render_"))
@@ -66,6 +70,7 @@ def run(name: str, render: tuple[int, int], output: tuple[int, int], workers: in
                 render_size=render,
                 output_size=output,
                 sequences_per_shard=1,
+                scene=scene,
                 progress=False,
             )
         )
@@ -76,6 +81,7 @@ def run(name: str, render: tuple[int, int], output: tuple[int, int], workers: in
     cams = {"quest2": 4}.get(rig, 2)
     return {
         "setting": name,
+        "scene": scene,
         "workers": workers,
         "frames": report.frames_rendered,
         "load": load,
@@ -143,6 +149,7 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=240, help="frames per run (30-frame sequences)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
+    ap.add_argument("--scenes", nargs="+", default=["room"], choices=["room", "sphere"], help="--scene of each run")
     ap.add_argument("--resolve-cost", action="store_true", help="also time the OpenGL resolve (OSMesa)")
     args = ap.parse_args()
     if args.resolve_cost:
@@ -155,19 +162,20 @@ def main() -> None:
     rows = []
     for name in args.settings:
         for w in args.workers:
-            r = run(name, *SETTINGS[name], w, args.frames, args.rig)
-            rows.append(r)
-            print(
-                f"{name:28s} workers {w}: {r['fps']:6.2f} frames/s ({r['images_per_s']:6.1f} images/s), "
-                f"non-raster {100 * r['non_raster']:4.1f} %  [load {r['load']:.1f}]",
-                flush=True,
-            )
-    print("\n| setting | workers | frames/s | images/s | non-raster | " + " | ".join(STAGES) + " |")
-    print("|---|---:|---:|---:|---:|" + "---:|" * len(STAGES))
+            for scene in args.scenes:
+                r = run(name, *SETTINGS[name], w, args.frames, args.rig, scene)
+                rows.append(r)
+                print(
+                    f"{name:28s} {scene:6s} workers {w}: {r['fps']:6.2f} frames/s ({r['images_per_s']:6.1f} images/s), "
+                    f"non-raster {100 * r['non_raster']:4.1f} %  [load {r['load']:.1f}]",
+                    flush=True,
+                )
+    print("\n| setting | scene | workers | frames/s | images/s | non-raster | " + " | ".join(STAGES) + " |")
+    print("|---|---|---:|---:|---:|---:|" + "---:|" * len(STAGES))
     for r in rows:
         stages = " | ".join(f"{r['ms_per_frame'][k]:.1f} ms ({100 * r['shares'][k]:.0f} %)" for k in STAGES)
         print(
-            f"| {r['setting']} | {r['workers']} | {r['fps']:.2f} | {r['images_per_s']:.1f} | "
+            f"| {r['setting']} | {r['scene']} | {r['workers']} | {r['fps']:.2f} | {r['images_per_s']:.1f} | "
             f"{100 * r['non_raster']:.0f} % | {stages} |"
         )
     print("\n(ms per frame are worker-seconds per frame, summed over workers; shares of worker time)")
