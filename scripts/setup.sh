@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Set up simxr on a fresh Debian/Ubuntu machine (Python >= 3.10, run as root).
 #   bash scripts/setup.sh          # the toolkit (with projectaria-tools, for ADT and Aria calibrations)
-#   bash scripts/setup.sh --dev    # plus the test dependencies (and Chromium, for the report's browser test)
+#   bash scripts/setup.sh --dev    # plus the test dependencies (Chromium, for the report's browser test; Node packages)
 # Order matters: torch first (the pinned CPU build, so no CUDA build is pulled
 # in), then the project, then PyOpenGL >= 3.1.5 over pyrender's pin (its
 # OSMesa backend needs OSMesaCreateContextAttribs).
@@ -25,4 +25,12 @@ fi
 "$PY" -m pip install -q --disable-pip-version-check "torch==2.13.0"
 "$PY" -m pip install -q --disable-pip-version-check -c constraints.txt -e ".${EXTRAS}"
 "$PY" -m pip install -q --disable-pip-version-check --no-deps "PyOpenGL==3.1.10"
+# --dev: the Node packages of tests/test_foxglove_client.py (the MCAP and protobuf libraries
+# Foxglove uses, exactly as tests/node/package-lock.json pins them)
+if [[ "${1:-}" == "--dev" ]]; then
+  if ! command -v npm >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then
+    apt-get install -y -qq --no-install-recommends nodejs npm >/dev/null
+  fi
+  npm ci --prefix tests/node --ignore-scripts --no-audit --no-fund --loglevel=error
+fi
 echo "simxr set up: $("$PY" -c 'import simxr_data, torch; print("torch", torch.__version__)')"

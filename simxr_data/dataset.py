@@ -23,7 +23,7 @@ import numpy as np
 from .errors import InputError
 from .shards.index import read_dataset_json, read_index
 from .shards.messages import frame_time_ns
-from .shards.reader import ShardPool, decode_depth, decode_image, decode_json, decode_pose
+from .shards.reader import ShardPool, ShardReader, decode_depth, decode_image, decode_pose
 
 
 @dataclass(frozen=True, eq=False)
@@ -102,8 +102,8 @@ class Dataset:
             reader = self._shard(row["shard"], sequence)
             for topic, _, data in reader.messages(t, t, ["/sequence"], sequence):
                 try:
-                    self._info[sequence] = decode_json(data)
-                except ValueError as exc:
+                    self._info[sequence] = reader.decode_project(topic, data)
+                except ValueError as exc:  # damaged JSON or protobuf
                     raise reader.damaged(sequence, exc) from None
             if sequence not in self._info:
                 raise InputError(self.root / row["shard"], f"no /sequence message for {sequence}")
@@ -133,17 +133,17 @@ class Dataset:
         info = self.info(sequence)
         T_hc = np.stack([np.asarray(info["cameras"][c]["T_headset_camera"], dtype=np.float64) for c in self.cameras])
         try:
-            return [self._decode(per_time[t], T_hc) for t in times]
+            return [self._decode(per_time[t], T_hc, reader) for t in times]
         except Exception as exc:  # noqa: BLE001 - protobuf, JSON, PNG or shape errors: damaged data
             raise reader.damaged(sequence, exc) from None
 
-    def _decode(self, msgs: dict[str, bytes], T_headset_cameras: np.ndarray) -> Frame:
+    def _decode(self, msgs: dict[str, bytes], T_headset_cameras: np.ndarray, reader: ShardReader) -> Frame:
         cams = self.cameras
         images = np.stack([decode_image(msgs[f"/{c}/image"]) for c in cams])
         masks = np.stack([decode_image(msgs[f"/{c}/mask"]) for c in cams]) if f"/{cams[0]}/mask" in msgs else None
         depth = np.stack([decode_depth(msgs[f"/{c}/depth"]) for c in cams]) if f"/{cams[0]}/depth" in msgs else None
-        state = decode_json(msgs["/body/state"])
-        vis = decode_json(msgs["/visibility"])["cameras"]
+        state = reader.decode_project("/body/state", msgs["/body/state"])
+        vis = reader.decode_project("/visibility", msgs["/visibility"])["cameras"]
         T_wh = decode_pose(msgs["/headset/pose"])
         return Frame(
             images=images,
@@ -157,7 +157,7 @@ class Dataset:
             uv=np.stack([np.asarray(vis[c]["uv"]) for c in cams]),
             in_frame=np.stack([np.asarray(vis[c]["in_frame"], bool) for c in cams]),
             visible=np.stack([np.asarray(vis[c]["visible"], bool) for c in cams]),
-            randomization=decode_json(msgs["/randomization"]),
+            randomization=reader.decode_project("/randomization", msgs["/randomization"]),
         )
 
     def frame(self, sequence: str, index: int) -> Frame:

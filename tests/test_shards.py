@@ -1,4 +1,4 @@
-"""Shards: real MCAP files readable by the plain reader with Foxglove schemas; index, verify,
+"""Shards: real MCAP files readable by the plain reader with their protobuf schemas; index, verify,
 random access, determinism and resuming after a kill."""
 
 from __future__ import annotations
@@ -24,6 +24,7 @@ from simxr_data import Dataset
 from simxr_data.cli import main
 from simxr_data.errors import InputError
 from simxr_data.render import RenderConfig, render_dataset
+from simxr_data.shards.project_messages import PROJECT_TOPICS
 from simxr_data.shards.verify import verify_dataset
 from simxr_data.shards.writer import sha256_file
 
@@ -71,16 +72,14 @@ def test_shards_decode_with_plain_mcap_and_foxglove_schemas(dataset_dir):
             reader = make_reader(f, decoder_factories=[DecoderFactory()])
             summary = reader.get_summary()
             assert summary.chunk_indexes and summary.statistics.message_count > 0
-            for schema, channel, message in reader.iter_messages():
+            for schema, channel, _ in reader.iter_messages():
                 counts[channel.topic] = counts.get(channel.topic, 0) + 1
-                if channel.message_encoding == "json":
-                    assert schema.encoding == "jsonschema"
-                    json.loads(message.data)
-                else:
-                    assert schema.encoding == "protobuf" and schema.name.startswith("foxglove.")
+                assert channel.message_encoding == "protobuf" and schema.encoding == "protobuf"
+                assert schema.name.startswith("simxr." if channel.topic in PROJECT_TOPICS else "foxglove.")
             f.seek(0)
             for _, channel, _, decoded in make_reader(f, decoder_factories=[DecoderFactory()]).iter_decoded_messages(
                 topics=["/cam1/image", "/cam1/calibration", "/headset/pose", "/tf", "/body/joints", "/cam1/depth"]
+                + list(PROJECT_TOPICS)
             ):
                 if channel.topic == "/cam1/image":
                     img = cv2.imdecode(np.frombuffer(decoded.data, np.uint8), cv2.IMREAD_UNCHANGED)
@@ -93,8 +92,17 @@ def test_shards_decode_with_plain_mcap_and_foxglove_schemas(dataset_dir):
                     assert len(decoded.transforms) == 1 + len(CAMERAS)
                 elif channel.topic == "/body/joints":
                     assert len(decoded.poses) == 24
-                else:
+                elif channel.topic == "/cam1/depth":
                     assert decoded.encoding == "16UC1" and decoded.width == 160
+                elif channel.topic == "/body/state":
+                    assert len(decoded.local_quats_xyzw) == 24 and len(decoded.joint_positions) == 24
+                elif channel.topic == "/visibility":
+                    assert [c.camera for c in decoded.cameras] == list(CAMERAS)
+                    assert all(len(c.uv) == len(c.visible_depth) == 24 for c in decoded.cameras)
+                elif channel.topic == "/sequence":
+                    assert decoded.frames == 20 and [c.label for c in decoded.cameras] == list(CAMERAS)
+                else:
+                    assert decoded.frame == decoded.drawn_for  # /randomization, frame mode
         for cam in CAMERAS:
             for kind in ("image", "calibration", "joints", "mask", "depth"):
                 assert counts[f"/{cam}/{kind}"] == 20

@@ -331,7 +331,7 @@ def _write_piece(writer: ShardWriter, src: _Source, piece: _Piece) -> dict:
     device_t = src.rec.t_ns[piece.vrs_frames]
     core = piece.residual[:, CORE]
     use_depth = src.has_depth(device_t)
-    writer.write_json(
+    writer.write_project(
         "/sequence",
         {
             "sequence": piece.sequence_id,

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import cv2
 import numpy as np
@@ -91,7 +91,7 @@ def write_frame(
         T_world_headset,
         T_headset_cameras,
         BodyFrame.of(posed, frame),
-        draw.to_dict(),
+        draw,
         calibrations,
         masks,
         depth,
@@ -107,14 +107,16 @@ def write_frame_messages(
     T_world_headset: np.ndarray,
     T_headset_cameras: dict[str, np.ndarray],
     body: BodyFrame,
-    randomization: dict,
+    randomization: Any,
     calibrations: dict[str, dict],
     masks: bool,
     depth: bool,
     timer: StageTimer,
 ) -> None:
     """All messages of one frame (rendered or real), at log time ``t_ns``; ``randomization``
-    is what /randomization carries (the drawn values; for real data, where the frame came from)."""
+    is what /randomization carries: the draw (a dataclass, written as its derived type) or,
+    for real data, where the frame came from (a ``simxr.FrameSource`` dict; see
+    :func:`~.project_messages.randomization_message`)."""
     with timer.stage("encoding"):
         pngs = {c: encode_png(cf.image) for c, cf in cameras.items()}
         mask_pngs = {c: encode_png(cf.mask) for c, cf in cameras.items()} if masks else {}
@@ -136,9 +138,9 @@ def write_frame_messages(
         writer.write_proto("/headset/pose", head, t_ns)
         writer.write_proto("/tf", tf, t_ns)
         writer.write_proto("/body/joints", joints, t_ns)
-        writer.write_json("/body/state", body_state(frame, body), t_ns)
-        writer.write_json("/visibility", visibility(frame, cameras), t_ns)
-        writer.write_json("/randomization", {"frame": frame, **randomization}, t_ns)
+        writer.write_project("/body/state", body_state(frame, body), t_ns)
+        writer.write_project("/visibility", visibility(frame, cameras), t_ns)
+        writer.write_randomization(frame, randomization, t_ns)
 
 
 def body_state(frame: int, body: BodyFrame) -> dict:
@@ -153,8 +155,9 @@ def body_state(frame: int, body: BodyFrame) -> dict:
 
 
 def visibility(frame: int, cameras: dict[str, CameraFrame]) -> dict:
-    """The /visibility payload: per camera the joints' uv (output px), in_frame, visible
-    and range (m from the camera centre), as plain lists."""
+    """The /visibility payload: per camera the joints' uv (output px), in_frame, visible,
+    range (m from the camera centre) and visible_depth (the depth test; labels without
+    that field give their ``visible``), as plain lists."""
     return {
         "frame": frame,
         "cameras": {
@@ -163,6 +166,7 @@ def visibility(frame: int, cameras: dict[str, CameraFrame]) -> dict:
                 "in_frame": cf.labels.in_frame.tolist(),
                 "visible": cf.labels.visible.tolist(),
                 "range": cf.labels.range.tolist(),
+                "visible_depth": getattr(cf.labels, "visible_depth", cf.labels.visible).tolist(),
             }
             for c, cf in cameras.items()
         },

@@ -1,4 +1,4 @@
-"""Topics of a shard and the messages on them (Foxglove protobuf schemas, JSON for the rest).
+"""Topics of a shard and the messages on them: Foxglove's protobuf schemas and the project's.
 
 Per frame, at the frame's timestamp (see :func:`frame_time_ns`):
 
@@ -13,20 +13,20 @@ topic                   schema                      content
 /headset/pose           foxglove.PoseInFrame        headset pose in "world"
 /tf                     foxglove.FrameTransforms    world->headset, headset-><camera>
 /body/joints            foxglove.PosesInFrame       24 global joint poses in "world"
-/body/state             simxr.BodyState (JSON)      local rotations, root, joint positions
-/visibility             simxr.Visibility (JSON)     per camera: uv, in_frame, visible, range
-/randomization          simxr.Randomization (JSON)  every drawn value of the frame
+/body/state             simxr.BodyState             local rotations, root, joint positions
+/visibility             simxr.Visibility            per camera: uv, in_frame, visible,
+                                                    visible_depth, range
+/randomization          simxr.Randomization         every drawn value of the frame
+                        (real data: simxr.FrameSource, where the frame came from)
 ======================  ==========================  =================================
 
-Once per sequence, at its first frame's time: ``/sequence`` (simxr.Sequence,
-JSON): ids, split, seed, fps, skeleton offsets, body model and shape, the
-exact camera models and poses on the headset.
+Once per sequence, at its first frame's time: ``/sequence`` (simxr.Sequence): ids,
+split, seed, fps, skeleton offsets, body model and shape, the exact camera models and
+poses on the headset. Every schema is protobuf (a FileDescriptorSet); the ``simxr``
+types are defined in :mod:`.project_messages`, which also decodes them to plain values.
 """
 
 from __future__ import annotations
-
-import json
-from typing import Any
 
 import numpy as np
 from foxglove_schemas_protobuf.CameraCalibration_pb2 import CameraCalibration
@@ -55,26 +55,6 @@ PROTOBUF_TOPICS = {
     "depth": RawImage,
 }
 GLOBAL_PROTOBUF = {"/headset/pose": PoseInFrame, "/tf": FrameTransforms, "/body/joints": PosesInFrame}
-JSON_TOPICS = {
-    "/body/state": "simxr.BodyState",
-    "/visibility": "simxr.Visibility",
-    "/randomization": "simxr.Randomization",
-    "/sequence": "simxr.Sequence",
-}
-JSON_SCHEMAS: dict[str, dict] = {
-    "simxr.BodyState": {
-        "type": "object",
-        "properties": {
-            "frame": {"type": "integer"},
-            "root_translation": {"type": "array"},
-            "local_quats_xyzw": {"type": "array"},
-            "joint_positions": {"type": "array"},
-        },
-    },
-    "simxr.Visibility": {"type": "object", "properties": {"frame": {"type": "integer"}, "cameras": {"type": "object"}}},
-    "simxr.Randomization": {"type": "object"},
-    "simxr.Sequence": {"type": "object"},
-}
 
 
 def camera_topic(camera: str, kind: str) -> str:
@@ -216,22 +196,3 @@ def sequence_cameras(rig) -> dict[str, dict]:
         }
         for c in rig.cameras
     }
-
-
-def _plain(value: Any) -> Any:
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
-
-
-_JSON = json.JSONEncoder(separators=(",", ":"), sort_keys=True, default=_plain)
-
-
-def json_bytes(payload: dict[str, Any]) -> bytes:
-    """Compact, deterministic JSON (floats as Python writes them, shortest round-trip).
-
-    numpy arrays and scalars are converted on the way (by a per-object hook); per-frame
-    payloads are faster built from ``.tolist()`` already (see :mod:`.frames`)."""
-    return _JSON.encode(payload).encode("utf-8")

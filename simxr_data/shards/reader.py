@@ -4,6 +4,9 @@ A :class:`ShardReader` keeps one file open and MCAP's summary in memory;
 ``messages(start, end)`` decompresses only the chunks overlapping that range
 (for one frame: usually one chunk). Open readers belong to one process:
 :class:`ShardPool` reopens them after a fork or in a DataLoader worker.
+:meth:`ShardReader.decode_project` turns a message of a project topic (/sequence,
+/body/state, /visibility, /randomization) into plain values, protobuf or (shards of
+older versions) JSON alike.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ from scipy.spatial.transform import Rotation
 
 from ..errors import InputError
 from .integrity import summary_crc_ok
+from .project_messages import decode_project_message
 
 _NEW_RANGE_API = "starting_at" in inspect.signature(SeekingReader.iter_messages).parameters
 
@@ -45,6 +49,18 @@ class ShardReader:
             raise InputError(self.path, "shard has no summary (truncated?)")
         if not summary_crc_ok(self._file):
             raise InputError(self.path, "shard is damaged (summary CRC mismatch); run simxr-data verify")
+        self.schemas = {
+            ch.topic: self.summary.schemas[ch.schema_id]
+            for ch in self.summary.channels.values()
+            if ch.schema_id in self.summary.schemas
+        }
+
+    def decode_project(self, topic: str, data: bytes) -> dict:
+        """A message of a project topic as plain values (dicts and lists; see
+        :func:`~.project_messages.decode_project_message`), by the topic's schema in this shard."""
+        if topic not in self.schemas:
+            raise InputError(self.path, f"no schema for topic {topic}")
+        return decode_project_message(self.schemas[topic], data)
 
     def messages(
         self, start_ns: int, end_ns: int, topics: Iterable[str] | None = None, sequence: str = ""
@@ -126,4 +142,5 @@ def decode_pose(data: bytes) -> np.ndarray:
 
 
 def decode_json(data: bytes) -> dict:
+    """A JSON message (the project topics of shards written before they were protobuf)."""
     return json.loads(data)

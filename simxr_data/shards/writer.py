@@ -5,7 +5,9 @@ run killed at any moment leaves at most a hidden ``.shard-NNNNN.mcap.*.tmp``,
 which the next run ignores and removes. Chunks are LZ4-compressed (random
 reads about twice as fast as zstd) and indexed; the summary carries message
 and chunk indexes and statistics, so readers seek straight to a frame's
-chunk. A metadata record ``simxr.shard`` lists the shard's sequences.
+chunk. A metadata record ``simxr.shard`` lists the shard's sequences. Every
+channel is protobuf, its schema the message type's FileDescriptorSet (Foxglove's
+types and the project's, :mod:`.project_messages`).
 """
 
 from __future__ import annotations
@@ -21,7 +23,7 @@ from mcap_protobuf.schema import register_schema
 
 from ..atomic import temporary_sibling
 from ..library import sha256_file
-from .messages import JSON_SCHEMAS, JSON_TOPICS, json_bytes
+from .project_messages import PROJECT_ENCODERS, randomization_message
 
 SHARD_METADATA = "simxr.shard"
 CHUNK_SIZE = 1 << 20
@@ -54,21 +56,13 @@ class ShardWriter:
         self.messages = 0
 
     # ------------------------------------------------------------ channels
-    def _channel(self, topic: str, message_class: Any = None) -> int:
+    def _channel(self, topic: str, message_class: Any) -> int:
         if topic in self._channels:
             return self._channels[topic]
-        if message_class is not None:
-            name = message_class.DESCRIPTOR.full_name
-            if name not in self._schemas:
-                self._schemas[name] = register_schema(self._writer, message_class)
-            encoding = "protobuf"
-        else:
-            name = JSON_TOPICS[topic]
-            if name not in self._schemas:
-                data = json.dumps(JSON_SCHEMAS[name], sort_keys=True).encode()
-                self._schemas[name] = self._writer.register_schema(name, "jsonschema", data)
-            encoding = "json"
-        cid = self._writer.register_channel(topic=topic, message_encoding=encoding, schema_id=self._schemas[name])
+        name = message_class.DESCRIPTOR.full_name
+        if name not in self._schemas:
+            self._schemas[name] = register_schema(self._writer, message_class)
+        cid = self._writer.register_channel(topic=topic, message_encoding="protobuf", schema_id=self._schemas[name])
         self._channels[topic] = cid
         return cid
 
@@ -79,12 +73,19 @@ class ShardWriter:
         self.messages += 1
 
     def write_proto(self, topic: str, message: Any, t_ns: int) -> None:
-        """A protobuf message (a Foxglove schema class instance) on ``topic``."""
-        self._write(self._channel(topic, type(message)), message.SerializeToString(), t_ns)
+        """A protobuf message (a Foxglove or project message) on ``topic``; a topic keeps the
+        type of its first message."""
+        self._write(self._channel(topic, type(message)), message.SerializeToString(deterministic=True), t_ns)
 
-    def write_json(self, topic: str, payload: dict, t_ns: int) -> None:
-        """A JSON message on one of :data:`~.messages.JSON_TOPICS`."""
-        self._write(self._channel(topic), json_bytes(payload), t_ns)
+    def write_project(self, topic: str, payload: dict, t_ns: int) -> None:
+        """The plain values of /sequence, /body/state or /visibility (as
+        :func:`~.project_messages.decode_project_message` gives them back) as that topic's message."""
+        self.write_proto(topic, PROJECT_ENCODERS[topic](payload), t_ns)
+
+    def write_randomization(self, frame: int, values: Any, t_ns: int) -> None:
+        """/randomization of ``frame``: the draw (a dataclass instance) or a real recording's
+        frame source (see :func:`~.project_messages.randomization_message`)."""
+        self.write_proto("/randomization", randomization_message(frame, values), t_ns)
 
     # ------------------------------------------------------------ finishing
     def commit(self, sequences: list[dict]) -> ShardInfo:
