@@ -28,7 +28,7 @@ The split is seeded and by ADT sequence (8:2 by default, as the paper).
 /randomization carries no drawn values, only where the frame came from
 (``{"source": "adt", "device_time_ns": ..., "vrs_frame": ...}``). Writing is
 locked, resumable and atomic like ``render`` (the same helpers:
-:mod:`simxr_data.locking`, :mod:`simxr_data.shards.resume`,
+:mod:`simxr_data.locking`, :mod:`simxr_data.shards.dataset_writer`,
 :mod:`simxr_data.pool`): a second run into the folder is refused, intact
 finished shards are kept, a failed start leaves no dataset.json, index.parquet
 and dataset.json are written last.
@@ -38,7 +38,6 @@ from __future__ import annotations
 
 import contextlib
 import functools
-import hashlib
 import json
 import time
 from collections.abc import Iterator
@@ -53,24 +52,15 @@ from ..cameras.rotate import turn_image
 from ..errors import InputError
 from ..frame_records import CameraFrame
 from ..library import assign_split
-from ..locking import folder_lock
 from ..motion import MAX_SEQUENCE_FRAMES, MotionClip
 from ..pool import run_jobs
 from ..render.labels import CameraLabels, joint_labels, project_joints
 from ..rig import Rig, load_rig, resolve_rig_path, upright_rig
 from ..shards.calibration import calibration_fields
+from ..shards.dataset_writer import DatasetWriter, config_hash, index_rows
 from ..shards.frames import BodyFrame, write_frame_messages
 from ..shards.index import describe_dataset
 from ..shards.messages import frame_time_ns, sequence_cameras
-from ..shards.resume import (
-    check_dataset_folder,
-    finish_dataset,
-    index_rows,
-    kept_shard,
-    recorded_sha256,
-    remove_temporaries,
-    started_dataset,
-)
 from ..shards.writer import ShardInfo, ShardWriter
 from ..skeleton import JOINT_INDEX
 from ..timing import StageTimer
@@ -405,7 +395,7 @@ def _write_piece(writer: ShardWriter, src: _Source, piece: _Piece) -> dict:
 
 # ------------------------------------------------------------------ the dataset
 def _config_hash(cfg: AdtShardConfig) -> str:
-    return hashlib.sha256(json.dumps(cfg.hashed(), sort_keys=True, default=str).encode()).hexdigest()[:16]
+    return config_hash(cfg.hashed())
 
 
 def _description(cfg: AdtShardConfig, rig: Rig, complete: bool, sequences=0, frames=0, shards=0) -> dict:
@@ -454,20 +444,13 @@ def write_adt_shards(cfg: AdtShardConfig, progress=None) -> AdtShardReport:
     rig = load_rig(cfg.rig)
     _check_rig(rig, resolve_rig_path(cfg.rig))
     _output_rig(rig, _output_size(cfg, rig), resolve_rig_path(cfg.rig))  # refuse a bad size before writing
-    with folder_lock(cfg.out, "simxr-data adt-shards") as out:
-        existing = check_dataset_folder(out, _config_hash(cfg))
-        remove_temporaries(out)
-        try:
-            return _write_locked(cfg, out, existing, folders, single, rig, progress, t_start)
-        except BaseException:
-            remove_temporaries(out)
-            raise
+    with DatasetWriter(cfg.out, "simxr-data adt-shards", _config_hash(cfg)) as folder:
+        return _write_locked(cfg, folder, folders, single, rig, progress, t_start)
 
 
 def _write_locked(
     cfg: AdtShardConfig,
-    out: Path,
-    existing: dict | None,
+    folder_writer: DatasetWriter,
     folders: list[Path],
     single: bool,
     rig: Rig,
@@ -475,13 +458,13 @@ def _write_locked(
     t_start: float,
 ) -> AdtShardReport:
     splits = assign_split([f.name for f in folders], cfg.seed, cfg.test_fraction)
+    out = folder_writer.out
     report = AdtShardReport(out, adt_sequences=len(folders))
-    recorded = recorded_sha256(out)
     done: dict[int, ShardInfo] = {}
     todo = []
     for i, folder in enumerate(folders):
         path = out / f"shard-{i:05d}.mcap"
-        info = kept_shard(path, None, recorded.get(path.name))
+        info = folder_writer.kept(path.name, None)
         if info is not None:
             done[i] = info
         else:
@@ -491,7 +474,7 @@ def _write_locked(
         if progress:
             progress("", len(todo))
         jobs = _run_jobs(todo, cfg.workers)
-        with started_dataset(out, _description(cfg, rig, False), existing), contextlib.closing(jobs):
+        with folder_writer.writing(_description(cfg, rig, False)), contextlib.closing(jobs):
             for job, outcome in jobs:
                 folder, i = job[0], job[2]
                 if progress:
@@ -505,7 +488,7 @@ def _write_locked(
                 report.shards_written += 1
     rows = index_rows(done)
     report.sequences, report.frames = len(rows), sum(int(r["frames"]) for r in rows)
-    finish_dataset(out, rows, _description(cfg, rig, True, report.sequences, report.frames, len(done)))
+    folder_writer.finish(rows, _description(cfg, rig, True, report.sequences, report.frames, len(done)))
     report.seconds = time.perf_counter() - t_start
     return report
 

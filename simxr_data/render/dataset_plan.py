@@ -15,7 +15,6 @@ order), keeping its train/test split.
 from __future__ import annotations
 
 import hashlib
-import json
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 
@@ -24,6 +23,7 @@ from ..errors import InputError
 from ..library import MotionLibrary, assign_split
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
 from ..rig import Rig, load_rig, rig_to_dict
+from ..shards.dataset_writer import config_hash
 
 FORMAT_VERSION = 1
 DEFAULT_SEQUENCES = 8  # builtin motions
@@ -112,8 +112,12 @@ def shard_name(index: int) -> str:
 
 
 def _rig_geometry(rig: Rig) -> dict:
-    """What of a rig decides the pictures: its file form without the prose (description, source)."""
-    return {k: v for k, v in rig_to_dict(rig).items() if k not in ("description", "source")}
+    """What of a rig decides the pictures: its file form without the prose (description,
+    source), and its measured vignetting profile's values (the file names it only)."""
+    out = {k: v for k, v in rig_to_dict(rig).items() if k not in ("description", "source")}
+    if rig.vignetting_profile is not None:
+        out["vignetting_profile"] = [rig.vignetting_profile.radius, rig.vignetting_profile.gain]
+    return out
 
 
 def _check_size(size: tuple[int, int] | None, base: tuple[int, int], what: str) -> tuple[int, int]:
@@ -219,5 +223,4 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         "depth": cfg.depth,
         "sequences_per_shard": k,
     }
-    digest = hashlib.sha256(json.dumps(hashed, sort_keys=True, default=str).encode()).hexdigest()
-    return DatasetPlan(cfg, rig, render_size, output_size, shards, digest, tuple(photos), tuple(textures))
+    return DatasetPlan(cfg, rig, render_size, output_size, shards, config_hash(hashed), tuple(photos), tuple(textures))

@@ -10,7 +10,7 @@ sequences; everything else is rendered again; leftover temporary files of a
 killed run are removed. The inputs the workers need (body model, background
 photos, library clips, the rig's tile plans) are checked before dataset.json
 (``"complete": false``) is written, and a run that fails before its first shard
-removes it again (:mod:`simxr_data.shards.resume`). index.parquet and
+removes it again (:mod:`simxr_data.shards.dataset_writer`). index.parquet and
 dataset.json (``"complete": true``) are written last, atomically, and not
 rewritten by a re-run that finds nothing to do. dataset.json's per-joint
 in-frame and visible shares total the counts each sequence's row carries in
@@ -41,18 +41,10 @@ from tqdm import tqdm
 from ..atomic import atomic_write_bytes
 from ..errors import InputError
 from ..library import MotionLibrary
-from ..locking import folder_lock, os_problem
+from ..locking import os_problem
 from ..pool import report_progress, run_jobs
+from ..shards.dataset_writer import DatasetWriter, index_rows
 from ..shards.index import INDEX_NAME, VISIBILITY_KEY, dataset_json, joint_visibility
-from ..shards.resume import (
-    check_dataset_folder,
-    finish_dataset,
-    index_rows,
-    kept_shard,
-    recorded_sha256,
-    remove_temporaries,
-    started_dataset,
-)
 from ..shards.writer import ShardInfo
 from ..timing import StageTimer
 from .dataset_plan import DatasetPlan, RenderConfig, ShardJob, make_plan
@@ -97,14 +89,13 @@ class _Progress:
 
 
 # ------------------------------------------------------------------ output folder
-def finished_shards(plan: DatasetPlan, out: Path) -> dict[int, ShardInfo]:
+def finished_shards(plan: DatasetPlan, folder: DatasetWriter) -> dict[int, ShardInfo]:
     """Shards kept on resume: finished, intact (the sha256 the index recorded, else their
-    CRCs; see :func:`~simxr_data.shards.resume.kept_shard`) and listing exactly the
+    CRCs; see :func:`~simxr_data.shards.dataset_writer.kept_shard`) and listing exactly the
     planned sequences. A damaged shard is not kept: it is rendered again."""
-    recorded = recorded_sha256(out)
     done = {}
     for shard in plan.shards:
-        info = kept_shard(out / shard.file, [s.sequence_id for s in shard.sequences], recorded.get(shard.file))
+        info = folder.kept(shard.file, [s.sequence_id for s in shard.sequences])
         if info is not None:
             done[shard.index] = info
     return done
@@ -247,22 +238,19 @@ def render_dataset(cfg: RenderConfig) -> RenderReport:
         from ..ray_pool import check_ray
 
         check_ray(cfg.ray)
-    with folder_lock(cfg.out, "simxr-data render") as out:
-        existing = check_dataset_folder(out, plan.config_hash)
-        remove_temporaries(out)
+    with DatasetWriter(cfg.out, "simxr-data render", plan.config_hash) as folder:
         try:
-            return _render_locked(plan, out, existing, t0)
-        except BaseException as exc:
-            remove_temporaries(out)
-            err = _disk_error(exc, out, plan) if isinstance(exc, OSError) else None
+            return _render_locked(plan, folder, t0)
+        except OSError as exc:
+            err = _disk_error(exc, folder.out, plan)
             if err is None:
                 raise
             raise err from None
 
 
-def _render_locked(plan: DatasetPlan, out: Path, existing: dict | None, t0: float) -> RenderReport:
-    cfg = plan.config
-    done = finished_shards(plan, out)
+def _render_locked(plan: DatasetPlan, folder: DatasetWriter, t0: float) -> RenderReport:
+    cfg, out = plan.config, folder.out
+    done = finished_shards(plan, folder)
     todo = [s for s in plan.shards if s.index not in done]
     report = RenderReport(out, shards_kept=len(done))
     timer = StageTimer()
@@ -278,7 +266,7 @@ def _render_locked(plan: DatasetPlan, out: Path, existing: dict | None, t0: floa
         if cfg.progress:
             print(describe_plan(plan, len(done), frames_todo), file=sys.stderr, flush=True)
         with (
-            started_dataset(out, dataset_json(plan, complete=False), existing),
+            folder.writing(dataset_json(plan, complete=False)),
             tqdm(
                 total=plan.frames,
                 initial=plan.frames - frames_todo,
@@ -298,7 +286,7 @@ def _render_locked(plan: DatasetPlan, out: Path, existing: dict | None, t0: floa
     rows = index_rows({i: done[i] for i in range(len(plan.shards))})
     shares = joint_visibility(rows)  # the counts stay in the shards' metadata, not in the index
     rows = [{k: v for k, v in r.items() if k != VISIBILITY_KEY} for r in rows]
-    finish_dataset(out, rows, dataset_json(plan, True, len(rows), plan.frames, len(plan.shards), shares))
+    folder.finish(rows, dataset_json(plan, True, len(rows), plan.frames, len(plan.shards), shares))
     report.stage_seconds = timer.as_dict()
     if not report.seconds:
         report.seconds = time.perf_counter() - t0

@@ -1,4 +1,13 @@
-"""Starting, resuming and finishing a dataset folder: the steps ``render`` and ``adt-shards`` share.
+"""The one writer of a dataset folder, which ``render`` and ``adt-shards`` both use.
+
+:class:`DatasetWriter` holds a folder for one run: it takes the folder's lock
+(:func:`~simxr_data.locking.folder_lock`), checks that the folder is empty or
+holds a dataset of the same configuration (:func:`config_hash`), removes what a
+killed run left, tells which finished shards can be kept, writes dataset.json
+while shards are written, and writes the index (:func:`index_rows`) and the
+complete dataset.json last. Producers hand it finished shards
+(:class:`~.writer.ShardInfo`) and descriptions (:func:`~.index.describe_dataset`),
+never their own files.
 
 Why each step is where it is:
 
@@ -20,11 +29,14 @@ Why each step is where it is:
 from __future__ import annotations
 
 import contextlib
+import hashlib
+import json
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any, Self
 
 from ..errors import InputError
-from ..locking import LOCK_NAME
+from ..locking import LOCK_NAME, folder_lock
 from .index import (
     DATASET_NAME,
     INDEX_NAME,
@@ -35,6 +47,12 @@ from .index import (
 )
 from .integrity import crc_problem
 from .writer import ShardInfo, read_shard_info
+
+
+def config_hash(values: dict[str, Any]) -> str:
+    """The hash (sha256, hex) of a run's configuration: every value that decides the bytes it
+    writes (JSON, keys sorted; paths and other objects as their ``str``)."""
+    return hashlib.sha256(json.dumps(values, sort_keys=True, default=str).encode()).hexdigest()
 
 
 def check_dataset_folder(out: Path, config_hash: str) -> dict | None:
@@ -138,8 +156,61 @@ def finish_dataset(out: Path, rows: list[dict], description: dict) -> bool:
     return True
 
 
+class DatasetWriter:
+    """One run's hold on a dataset folder (see the module doc). Use as a context manager::
+
+        with DatasetWriter(out, "simxr-data render", plan.config_hash) as folder:
+            done = {i: info for i, shard in ... if (info := folder.kept(shard.file, ids))}
+            with folder.writing(description(complete=False)):
+                ...  # write the other shards (temporary name, renamed when complete)
+            folder.finish(index_rows(done), description(complete=True))
+
+    Entering takes the lock and checks the folder (InputError if it is locked, not empty
+    and not a dataset, or a dataset of another configuration; nothing is written);
+    leaving by an exception removes the temporary files the run left.
+    """
+
+    def __init__(self, out: str | Path, command: str, config_hash: str):
+        self._lock = folder_lock(out, command)
+        self.config_hash = config_hash
+        self.out = Path(out)
+        self.existing: dict | None = None
+        self._recorded: dict[str, str] = {}
+
+    def __enter__(self) -> Self:
+        self.out = self._lock.__enter__()
+        try:
+            self.existing = check_dataset_folder(self.out, self.config_hash)
+            remove_temporaries(self.out)
+            self._recorded = recorded_sha256(self.out)
+        except BaseException as exc:
+            self._lock.__exit__(type(exc), exc, exc.__traceback__)
+            raise
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool | None:
+        if exc is not None:
+            remove_temporaries(self.out)
+        return self._lock.__exit__(kind, exc, tb)
+
+    def kept(self, file: str, sequences: list[str] | None) -> ShardInfo | None:
+        """The finished shard ``file`` if it can be kept (see :func:`kept_shard`)."""
+        return kept_shard(self.out / file, sequences, self._recorded.get(file))
+
+    def writing(self, description: dict):
+        """The ``with`` block that writes shards, dataset.json (incomplete) in place meanwhile
+        (see :func:`started_dataset`)."""
+        return started_dataset(self.out, description, self.existing)
+
+    def finish(self, rows: list[dict], description: dict) -> bool:
+        """Write the index and the complete dataset.json (see :func:`finish_dataset`)."""
+        return finish_dataset(self.out, rows, description)
+
+
 __all__ = [
+    "DatasetWriter",
     "check_dataset_folder",
+    "config_hash",
     "finish_dataset",
     "index_rows",
     "kept_shard",
