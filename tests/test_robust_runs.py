@@ -471,7 +471,7 @@ def test_bad_amass_is_one_line(tmp_path, case, message):
     assert message in lines[0] and not (tmp_path / "lib").exists()
 
 
-@pytest.mark.parametrize("command", ["render --motions DS --out NEW", "import --out DS", "info DS"])
+@pytest.mark.parametrize("command", ["render --motions DS --out NEW", "import --out DS", "info DS --check"])
 def test_a_dataset_given_as_a_motion_library(tiny, tmp_path, command):
     args = [str(tiny) if a == "DS" else str(tmp_path / "new") if a == "NEW" else a for a in command.split()]
     before = {p.name: p.stat().st_mtime_ns for p in tiny.iterdir()}

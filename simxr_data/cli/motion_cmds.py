@@ -1,4 +1,5 @@
-"""``simxr-data import`` and ``simxr-data info``: build and inspect motion libraries."""
+"""``simxr-data import`` and ``simxr-data info``: build and inspect motion libraries (and
+summarise rendered datasets)."""
 
 from __future__ import annotations
 
@@ -11,6 +12,7 @@ from ..builtin.generator import ACTIVITY_NAMES, DEFAULT_DURATION
 from ..importers.import_motions import SOURCES, BuiltinSpec, import_motions
 from ..library import MotionLibrary
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES, MIN_SEQUENCE_FRAMES
+from ..shards.index import DATASET_NAME, read_dataset_json
 
 
 def _activities(value: str) -> tuple[str, ...]:
@@ -123,7 +125,50 @@ def import_command(
         click.echo(f"warning: dropped {item}", err=True)
 
 
-@click.command("info", short_help="Summarise a motion library; --check its kinematics and feasibility.")
+def visibility_table(shares: dict) -> list[str]:
+    """dataset.json's ``joint_visibility`` as text lines: per joint the % of frames it is in
+    frame / visible / visible by the depth test over the rig (in at least one camera),
+    then in frame / visible per camera."""
+    cams = list(shares["cameras"])
+    rig = shares["rig"]
+    head = f"{'joint':<12}{'in frame':>9}{'visible':>9}{'depth':>7}" + "".join(f"{c + ' in/vis':>16}" for c in cams)
+    lines = [head]
+    for j, name in enumerate(shares["joints"]):
+        per_cam = "".join(
+            f"{100 * shares['cameras'][c]['in_frame'][j]:>10.1f}{100 * shares['cameras'][c]['visible'][j]:>6.1f}"
+            for c in cams
+        )
+        lines.append(
+            f"{name:<12}{100 * rig['in_frame'][j]:>9.1f}{100 * rig['visible'][j]:>9.1f}"
+            f"{100 * rig['visible_depth'][j]:>7.1f}{per_cam}"
+        )
+    return lines
+
+
+def dataset_info(folder: Path) -> None:
+    """Print a rendered dataset's summary and its joints' in-frame and visible shares."""
+    meta = read_dataset_json(folder)
+    w, h = meta["output_size"]
+    state = "" if meta.get("complete") else " (incomplete: re-run its render command to finish it)"
+    click.echo(
+        f"{folder}: rendered dataset, {meta['rig']['name']} ({len(meta['cameras'])} cameras, {w}x{h}), "
+        f"{meta['sequences']} sequences, {meta['frames']} frames, {meta['shards']} shards{state}"
+    )
+    shares = meta.get("joint_visibility")
+    if not shares:
+        click.echo("  joint visibility: not recorded (written by an older version)")
+        return
+    click.echo(
+        f"  joints, % of {shares['frames']} frames: in frame / visible / visible by the depth test in at least "
+        "one camera, then in frame / visible per camera (docs/rendering.md)"
+    )
+    for line in visibility_table(shares):
+        click.echo("  " + line)
+
+
+@click.command(
+    "info", short_help="Summarise a motion library (--check its kinematics and feasibility) or a rendered dataset."
+)
 @click.argument("library", type=click.Path(path_type=Path))
 @click.option(
     "--check",
@@ -136,7 +181,14 @@ def info_command(library, check):
 
     A sequence is infeasible when a humanoid on a flat floor cannot follow it:
     a supported phase (held up off the floor by an object), a stance foot off
-    the floor level, or an unbalanced still pose (docs/motion_library.md)."""
+    the floor level, or an unbalanced still pose (docs/motion_library.md).
+
+    Given a rendered dataset (simxr-data render; without --check), it shows the
+    dataset and the share of frames in which each joint is in frame and
+    visible, per camera and over the rig."""
+    if not check and (library / DATASET_NAME).is_file():  # --check: motion libraries only (refused below)
+        dataset_info(library)
+        return
     lib = MotionLibrary(library)
     rows = list(lib.rows())
     frames = sum(r["frames"] for r in rows)

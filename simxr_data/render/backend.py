@@ -3,8 +3,8 @@
 The only module that touches pyrender/OpenGL. One :class:`PyrenderBackend`
 per process (one OpenGL context; OSMesa here, EGL on GPU machines, see
 :mod:`.platform`). The body is one mesh whose vertex buffer (positions,
-normals, albedo and specular weight) is overwritten in place every frame
-instead of rebuilding the mesh; tiles are drawn with pyrender's
+normals, body segment, albedo and specular weight) is overwritten in place
+every frame instead of rebuilding the mesh; tiles are drawn with pyrender's
 ``RenderFlags.FLAT`` path, whose program is replaced by the lit-vertex
 program of :mod:`.shading` (lights are uniforms, lighting runs per vertex in
 the draw), so the rasteriser only interpolates colours and depth.
@@ -14,6 +14,14 @@ colour's luma and the body's coverage (255 on the body, 0 elsewhere) - and
 *window* depth in [0, 1] (1 = nothing drawn); the lookup tables of
 :mod:`.tiles` undo the row order, :meth:`linear_depth` the depth encoding.
 Pixels are read straight into the caller's arrays.
+
+Body segments: every fragment also writes the body segment of its triangle
+(the segment of the triangle's provoking vertex, OpenGL's default: its last;
+see :mod:`.shading`) into a second, 8-bit target of full tile size. It is never
+filtered or read whole: :meth:`read_segments` reads small windows of it
+around given pixels (the joints' pixels, for their labels) right after a tile
+is drawn, as :meth:`read_depth` reads single depths; the colour read-back is
+the same as without it.
 
 The mesh's faces are grouped into parts (body segments); for each tile only
 the parts whose bounding sphere meets the tile's frustum are drawn (their
@@ -48,7 +56,7 @@ import os
 import numpy as np
 
 from .culling import Rect, footprint, hull_view, in_frustum, union
-from .gl_targets import BoxResolve, make_framebuffer
+from .gl_targets import SEGMENT_ATTACHMENT, BoxResolve, make_framebuffer
 from .platform import configure_platform
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
@@ -78,6 +86,8 @@ class PyrenderBackend:
         num_vertices: V.
         size: (width, height) of every tile (px).
         parts: [V] part id of each vertex (None: one part).
+        segments: [V] body segment of each vertex, 0-254 (SMPL-24 joint index; None: all 0),
+            what :meth:`read_segments` reads.
         znear, zfar: clip distances (m) along the tile axis.
         resolve: box-filter factor the caller wants the tiles shrunk by (a power of two
             dividing both sides of ``size``).
@@ -92,6 +102,7 @@ class PyrenderBackend:
         num_vertices: int,
         size: tuple[int, int],
         parts: np.ndarray | None = None,
+        segments: np.ndarray | None = None,
         znear: float = 0.005,
         zfar: float = 50.0,
         resolve: int = 1,
@@ -104,7 +115,7 @@ class PyrenderBackend:
         self.size = (int(size[0]), int(size[1]))
         self.znear, self.zfar = float(znear), float(zfar)
         self._context = _open_context(self.platform, self.size)
-        self._target = make_framebuffer(self.size, depth=True, colour_texture=True)
+        self._target = make_framebuffer(self.size, depth=True, colour_texture=True, segments=True)
         self._renderer = _renderer_drawing_into(self._target, self.size)
         from .shading import BodyProgramCache, light_uniforms
 
@@ -127,13 +138,20 @@ class PyrenderBackend:
         self._grouped = np.zeros((3, len(self._part_order)), np.float32)  # positions grouped by part, [3, V']
         self._centres = np.zeros((len(self._part_vertices), 3))
         self._radii = np.full(len(self._part_vertices), -np.inf)
-        # per vertex: position (3), normal (3), albedo (3), specular weight (1)
-        self._interleaved = np.zeros((num_vertices, 10), dtype=np.float32)
-        self._interleaved[:, 3:9] = 1.0
+        # per vertex: position (3), normal (3), segment and 0 (as texture coordinates, 2),
+        # albedo (3), specular weight (1): pyrender's order of attributes in its one buffer
+        self._interleaved = np.zeros((num_vertices, 12), dtype=np.float32)
+        self._interleaved[:, 3:6] = self._interleaved[:, 8:11] = 1.0
+        if segments is not None:
+            seg = np.asarray(segments)
+            if seg.shape != (num_vertices,) or seg.min() < 0 or seg.max() > 254:
+                raise ValueError(f"segments: [{num_vertices}] ids in 0..254 expected")
+            self._interleaved[:, 6] = seg
         self._primitive = pyrender.Primitive(
             positions=self._interleaved[:, :3].copy(),
             normals=self._interleaved[:, 3:6].copy(),
-            color_0=self._interleaved[:, 6:].copy(),
+            texcoord_0=self._interleaved[:, 6:8].copy(),
+            color_0=self._interleaved[:, 8:].copy(),
             indices=self._faces,
             material=pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0]),
         )
@@ -176,8 +194,8 @@ class PyrenderBackend:
         """Posed vertices [V, 3] (world, m), unit normals [V, 3], linear RGB albedo [V, 3] in
         [0, 1] and specular weights [V] (default 0)."""
         iv = self._interleaved
-        iv[:, :3], iv[:, 3:6], iv[:, 6:9] = vertices, normals, albedo
-        iv[:, 9] = 0.0 if specular is None else specular
+        iv[:, :3], iv[:, 3:6], iv[:, 8:11] = vertices, normals, albedo
+        iv[:, 11] = 0.0 if specular is None else specular
         v = iv[self._part_order, :3]  # vertices grouped by part
         self._grouped[:] = v.T
         lo, hi = np.minimum.reduceat(v, self._part_starts), np.maximum.reduceat(v, self._part_starts)
@@ -194,12 +212,13 @@ class PyrenderBackend:
 
     def _upload(self) -> None:
         """Overwrite the vertex buffer (pyrender keeps one interleaved VBO per primitive:
-        positions, normals, then COLOR_0 for a primitive without texture coordinates)."""
+        positions, normals, TEXCOORD_0, then COLOR_0 for a primitive without tangents)."""
         prim = self._primitive
         if not prim._in_context():  # first draw: pyrender uploads the primitive's arrays
             prim.positions = self._interleaved[:, :3].copy()
             prim.normals = self._interleaved[:, 3:6].copy()
-            prim.color_0 = self._interleaved[:, 6:].copy()
+            prim.texcoord_0 = self._interleaved[:, 6:8].copy()
+            prim.color_0 = self._interleaved[:, 8:].copy()
             return
         from OpenGL import GL
 
@@ -315,6 +334,29 @@ class PyrenderBackend:
         for i, (c, r) in enumerate(zip(cols, rows)):
             GL.glReadPixels(int(c), int(r), 1, 1, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, out[i:].ctypes.data)
         return out
+
+    def read_segments(self, cols: np.ndarray, rows: np.ndarray, radius: int) -> np.ndarray:
+        """Body segments of the last drawn tile in the square windows of half-size ``radius``
+        (px) around pixels (cols, rows bottom-up): [n, 2 radius + 1, 2 radius + 1] int16, rows
+        bottom-up, window centre at [radius, radius]; -1 where nothing was drawn or the
+        window leaves the tile. One small read per pixel."""
+        from OpenGL import GL
+
+        side = 2 * radius + 1
+        out = np.zeros((len(cols), side, side), dtype=np.uint8)
+        if not self._blank and len(cols):  # not drawn: nothing anywhere
+            W, H = self.size
+            GL.glReadBuffer(SEGMENT_ATTACHMENT)
+            GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, side)
+            for i, (c, r) in enumerate(zip(cols, rows)):
+                x0, x1 = max(int(c) - radius, 0), min(int(c) + radius + 1, W)
+                y0, y1 = max(int(r) - radius, 0), min(int(r) + radius + 1, H)
+                if x0 < x1 and y0 < y1:
+                    at = out[i, y0 - int(r) + radius, x0 - int(c) + radius :]
+                    GL.glReadPixels(x0, y0, x1 - x0, y1 - y0, GL.GL_RED, GL.GL_UNSIGNED_BYTE, at.ctypes.data)
+            GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, 0)
+            GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
+        return out.astype(np.int16) - 1
 
     # ------------------------------------------------------------ depth encoding
     def linear_depth(self, window: np.ndarray) -> np.ndarray:

@@ -2,7 +2,11 @@
 
 Call everything here with the backend's context current. Sizes are (width,
 height) in pixels; rows are OpenGL's, bottom-up. Colour is two 8-bit channels
-(RG8): the body's luma and its coverage (see :mod:`.shading`).
+(RG8): the body's luma and its coverage (see :mod:`.shading`). The tile target
+has a second colour attachment, one 8-bit channel (R8), that the body program
+writes each fragment's body segment into (SMPL-24 joint index + 1, 0 where
+nothing is drawn; read back in small windows for the joint labels); it is
+neither filtered nor read with the colour.
 
 The resolve box-filters a supersampled colour texture by an integer power of
 two ``f`` in one draw: each output pixel takes ``(f / 2)^2`` bilinear samples,
@@ -21,6 +25,9 @@ from .platform import configure_platform
 
 configure_platform()  # before anything imports OpenGL
 from OpenGL import GL
+
+#: the colour attachment of a tile target that holds the body segments (``segments=True``)
+SEGMENT_ATTACHMENT = GL.GL_COLOR_ATTACHMENT1
 
 _FULLSCREEN_VERTEX = """#version 330 core
 void main() {  // one triangle covering the viewport, from the vertex index alone
@@ -61,9 +68,13 @@ class Framebuffer(int):
             GL.glDeleteTextures(1, [self.colour_texture])
 
 
-def make_framebuffer(size: tuple[int, int], depth: bool, colour_texture: bool = False) -> Framebuffer:
+def make_framebuffer(
+    size: tuple[int, int], depth: bool, colour_texture: bool = False, segments: bool = False
+) -> Framebuffer:
     """A complete framebuffer of ``size``: RG8 colour (a linearly filtered texture if
-    ``colour_texture``, else a renderbuffer) and, if ``depth``, a 24-bit depth buffer."""
+    ``colour_texture``, else a renderbuffer), if ``segments`` an R8 renderbuffer as the
+    second colour attachment (:data:`SEGMENT_ATTACHMENT`; both drawn into, the first
+    read), and, if ``depth``, a 24-bit depth buffer."""
     fb = Framebuffer(GL.glGenFramebuffers(1))
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
     renderbuffers = []
@@ -80,8 +91,10 @@ def make_framebuffer(size: tuple[int, int], depth: bool, colour_texture: bool = 
             GL.glTexParameteri(GL.GL_TEXTURE_2D, name, value)
         GL.glFramebufferTexture2D(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D, fb.colour_texture, 0)
         GL.glBindTexture(GL.GL_TEXTURE_2D, 0)
-    attachments = ([] if colour_texture else [(GL.GL_RG8, GL.GL_COLOR_ATTACHMENT0)]) + (
-        [(GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)] if depth else []
+    attachments = (
+        ([] if colour_texture else [(GL.GL_RG8, GL.GL_COLOR_ATTACHMENT0)])
+        + ([(GL.GL_R8, SEGMENT_ATTACHMENT)] if segments else [])
+        + ([(GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)] if depth else [])
     )
     for internal, attachment in attachments:
         rb = int(GL.glGenRenderbuffers(1))
@@ -90,6 +103,9 @@ def make_framebuffer(size: tuple[int, int], depth: bool, colour_texture: bool = 
         GL.glFramebufferRenderbuffer(GL.GL_FRAMEBUFFER, attachment, GL.GL_RENDERBUFFER, rb)
         renderbuffers.append(rb)
     fb.renderbuffers = tuple(renderbuffers)
+    if segments:  # fragment outputs 0 and 1 go to the colour and the segments (per framebuffer state)
+        GL.glDrawBuffers(2, [GL.GL_COLOR_ATTACHMENT0, SEGMENT_ATTACHMENT])
+        GL.glReadBuffer(GL.GL_COLOR_ATTACHMENT0)
     complete = GL.glCheckFramebufferStatus(GL.GL_FRAMEBUFFER) == GL.GL_FRAMEBUFFER_COMPLETE
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, 0)
     GL.glBindRenderbuffer(GL.GL_RENDERBUFFER, 0)

@@ -17,6 +17,19 @@ sum_l E_l (n.h)^shininess`` (the highlight only where ``n.l > 0``), clamped to
 between the light and the eye (the headset). The fragment shader writes the
 lit colour's luma (the cameras are monochrome) and the body's coverage.
 
+It also writes each fragment's body segment into the target's second colour
+attachment (:mod:`.gl_targets`): the vertex's segment (SMPL-24 joint index)
+arrives in the first texture-coordinate attribute and leaves the vertex
+shader as ``(segment + 1) / 255`` through a ``flat`` varying, so a triangle
+carries one segment, its provoking vertex's: OpenGL's default, the last of its
+three. (The backend sorts and culls faces by their *first* vertex's part; a
+triangle whose vertices lie in two segments lies on their border, where
+either is right. Making the first vertex provoking, ``glProvokingVertex``,
+would change the images: llvmpipe sets up every varying's plane equation from
+the provoking vertex, and the lit colour's then rounds differently, by one
+grey level in a few pixels a frame.) The 8-bit channel reads back as
+``segment + 1`` exactly (0: no body).
+
 :class:`BodyProgramCache` hands pyrender this program in place of its FLAT
 one (``RenderFlags.FLAT``), and :func:`light_uniforms` packs a scene's lights.
 """
@@ -39,6 +52,7 @@ MAX_LIGHTS = 8
 VERTEX_SHADER = """#version 330 core
 layout(location = 0) in vec3 position;
 layout(location = NORMAL_LOC) in vec3 normal;
+layout(location = TEXCOORD_0_LOC) in vec2 texcoord_0;  // body segment (x; y unused)
 layout(location = COLOR_0_LOC) in vec4 color_0;  // albedo (rgb), specular weight (a)
 layout(location = INST_M_LOC) in mat4 inst_m;
 
@@ -56,9 +70,11 @@ uniform vec3 light_position[MAX_LIGHTS];  // m
 uniform vec2 light_cone[MAX_LIGHTS];  // cos(outer), cos(inner)
 
 out vec4 lit_colour;
+flat out float segment_code;  // (segment + 1) / 255: the 8-bit target stores segment + 1
 
 void main()
 {
+    segment_code = (texcoord_0.x + 1.0) / 255.0;
     vec4 world = M * inst_m * vec4(position, 1.0);
     gl_Position = P * V * world;
     vec3 p = world.xyz;
@@ -91,15 +107,19 @@ void main()
 }
 """
 
-# The target is two-channel (see .gl_targets): the lit colour's luma, and coverage 1
+# The colour target is two-channel (see .gl_targets): the lit colour's luma, and coverage 1
 # (the clear colour leaves 0 where no body is drawn). Luma is linear in the colour, so
 # converting here, before anti-aliasing and resampling, gives what converting after would.
+# The second output is the segment target (one channel; 0 where no body is drawn).
 FRAGMENT_SHADER = f"""#version 330 core
 in vec4 lit_colour;
-out vec4 frag_color;
+flat in float segment_code;
+layout(location = 0) out vec4 frag_color;
+layout(location = 1) out vec4 frag_segment;
 void main()
 {{
     frag_color = vec4(dot(lit_colour.rgb, vec3{LUMA_WEIGHTS}), 1.0, 0.0, 1.0);
+    frag_segment = vec4(segment_code, 0.0, 0.0, 1.0);
 }}
 """
 

@@ -8,7 +8,15 @@ total message count (repeated on each of its rows).
 
 dataset.json: format name and version, completion flag, the rig as used
 (file schema), render and output sizes, topics, the command line, the run
-configuration and its hash, package versions, and counts.
+configuration and its hash, package versions, counts, and (rendered datasets)
+``joint_visibility``: per joint the share of frames in which it is in frame
+and visible, per camera and over the rig (:func:`joint_visibility`).
+
+Those shares are sums of per-sequence counts that the workers put in each
+sequence's row under :data:`VISIBILITY_KEY`. The rows are stored in the
+shard's own metadata record (``simxr.shard``), so a resumed run recounts
+nothing and still totals every kept shard; the key is not an index.parquet
+column.
 """
 
 from __future__ import annotations
@@ -25,6 +33,7 @@ import pyarrow.parquet as pq
 from ..atomic import atomic_path, atomic_write_bytes
 from ..errors import InputError
 from ..rig import rig_to_dict
+from ..skeleton import JOINT_NAMES
 
 INDEX_NAME = "index.parquet"
 DATASET_NAME = "dataset.json"
@@ -45,6 +54,9 @@ PACKAGES = (
     "trimesh",
     "projectaria-tools",
 )
+
+#: the key of a sequence row's per-joint counts (``VisibilityCounts.as_dict`` of render/labels.py)
+VISIBILITY_KEY = "visibility"
 
 INDEX_SCHEMA = pa.schema(
     [
@@ -142,8 +154,50 @@ def describe_dataset(
     }
 
 
-def dataset_json(plan, complete: bool, sequences: int = 0, frames: int = 0, shards: int = 0) -> dict[str, Any]:
-    """The dataset.json contents for a :class:`~simxr_data.render.dataset_plan.DatasetPlan`."""
+def joint_visibility(rows: list[dict]) -> dict[str, Any] | None:
+    """dataset.json's ``joint_visibility`` from sequence rows carrying per-joint counts
+    (:data:`VISIBILITY_KEY`; rows without them, e.g. of shards an older version wrote,
+    are left out; None if none has them)::
+
+        {"frames": N,                       # frames counted
+         "joints": [24 joint names],
+         "cameras": {camera: {"in_frame": [24], "visible": [24], "visible_depth": [24]}},
+         "rig": {"in_frame": [24], "visible": [24], "visible_depth": [24]}}
+
+    each list the share of the N frames (0-1, rounded to 6 decimals) in which the joint
+    was in frame / visible / visible by the depth test in that camera, or, under "rig",
+    in at least one camera (docs/rendering.md)."""
+    counted = [r[VISIBILITY_KEY] for r in rows if r.get(VISIBILITY_KEY)]
+    if not counted:
+        return None
+    frames = sum(int(c["frames"]) for c in counted)
+
+    def shares(groups: list[dict]) -> dict[str, list[float]]:
+        flags = groups[0].keys()
+        return {
+            f: [round(sum(g[f][j] for g in groups) / frames, 6) if frames else 0.0 for j in range(len(JOINT_NAMES))]
+            for f in flags
+        }
+
+    cameras = counted[0]["cameras"]
+    return {
+        "frames": frames,
+        "joints": list(JOINT_NAMES),
+        "cameras": {cam: shares([c["cameras"][cam] for c in counted]) for cam in cameras},
+        "rig": shares([c["rig"] for c in counted]),
+    }
+
+
+def dataset_json(
+    plan,
+    complete: bool,
+    sequences: int = 0,
+    frames: int = 0,
+    shards: int = 0,
+    visibility: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """The dataset.json contents for a :class:`~simxr_data.render.dataset_plan.DatasetPlan`;
+    ``visibility``: the joint shares (:func:`joint_visibility`), left out if None."""
     from dataclasses import asdict
 
     cfg = plan.config
@@ -165,6 +219,7 @@ def dataset_json(plan, complete: bool, sequences: int = 0, frames: int = 0, shar
         sequences,
         frames,
         shards,
+        **({} if visibility is None else {"joint_visibility": visibility}),
     )
 
 
