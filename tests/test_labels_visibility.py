@@ -17,7 +17,14 @@ from simxr_data.randomize import DomainRandomizer, body_surface
 from simxr_data.render import RenderConfig, frame_inputs, render_dataset
 from simxr_data.render.backend import PyrenderBackend
 from simxr_data.render.frame_renderer import FrameRenderer, head_poses, headset_mount
-from simxr_data.render.labels import ADJACENT_SEGMENTS, adjacent_drawn, segment_window_radius
+from simxr_data.render.labels import (
+    ADJACENT_SEGMENTS,
+    CameraLabels,
+    JointProjection,
+    adjacent_drawn,
+    joint_labels,
+    segment_window_radius,
+)
 from simxr_data.rig import load_rig
 from simxr_data.shards.index import read_index
 from simxr_data.skeleton import JOINT_INDEX, JOINT_NAMES
@@ -49,6 +56,22 @@ def test_adjacent_drawn_looks_within_the_radius():
     seen = adjacent_drawn(windows, radius)
     assert seen[J["L_Knee"]] and not seen[J["L_Ankle"]] and not seen[J["L_Wrist"]]
     assert seen[J["Spine"]] and seen[J["Chest"]] and not seen[J["Head"]]
+
+
+def test_labels_without_a_segment_rendering_keep_the_depth_flag():
+    """Labels of real recordings (ADT: a depth render, no segments) keep the depth test as
+    ``visible``; labels made without a depth flag copy ``visible`` into ``visible_depth``."""
+    proj = JointProjection(
+        np.tile([0.0, 0.0, 1.0], (24, 1)), np.full((24, 2), 5.0), np.full((24, 2), 10.0), np.arange(24) % 2 == 0
+    )
+    surface = np.where(np.arange(24) % 4 == 0, 1.0, 0.5)  # every other in-frame joint behind a surface
+    lab = joint_labels(proj, surface, np.ones((12, 16), bool), np.full(24, 0.1))
+    assert np.array_equal(lab.visible, lab.visible_depth) and np.array_equal(lab.visible, np.arange(24) % 4 == 0)
+    adjacent = np.ones(24, bool)
+    lab = joint_labels(proj, surface, np.ones((12, 16), bool), np.full(24, 0.1), adjacent)
+    assert np.array_equal(lab.visible, proj.in_frame) and np.array_equal(lab.visible_depth, np.arange(24) % 4 == 0)
+    copied = CameraLabels(proj.uv, proj.in_frame, proj.in_frame.copy(), np.ones(24))
+    assert np.array_equal(copied.visible_depth, proj.in_frame) and copied.visible_depth is not copied.visible
 
 
 def test_segments_are_drawn_per_triangle_and_read_in_windows():
