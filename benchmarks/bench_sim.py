@@ -14,7 +14,13 @@
    its mean contact count and constraint rows;
 5. load-robust rates: each control step of that run replayed from its recorded
    state (``mj_setState``) and the least time of each kept, for the physics
-   alone, ``env.step`` and the teacher.
+   alone, ``env.step`` and the teacher;
+6. the residual teacher (learned corrections over the tracking controller,
+   ``simxr_bench.teachers.residual``) beside the tracking controller, one core:
+   ``--envs`` environments in this process, each control step one batched network
+   forward for all of them, then each environment's controller and step; and the
+   forward's own time per step. ``--residual-checkpoint`` times a trained network,
+   else an untrained one of the default size (the same arithmetic).
 
 Prints the best of ``--repeat`` runs; the machine should be otherwise idle
 (the load average is printed). On shared cores trust 5 over 1-3.
@@ -32,8 +38,12 @@ import numpy as np
 from simxr_bench.eval.imitation import ImitatorSpec
 from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.env import HumanoidEnv
+from simxr_bench.sim.features import imitation_observation
 from simxr_bench.sim.spec import SUBSTEPS
-from simxr_bench.sim.state import read_state_with_positions
+from simxr_bench.sim.state import SimState, read_state_with_positions
+from simxr_bench.teachers.residual.checkpoint import ResidualCheckpoint
+from simxr_bench.teachers.residual.imitator import ResidualControllers, stack_frames
+from simxr_bench.teachers.residual.policy import mean_outputs
 from simxr_bench.teachers.tracking import TrackingController
 from simxr_data.builtin.generator import generate_clip
 
@@ -121,18 +131,79 @@ def per_step_minimum(env: HumanoidEnv, ref, teacher: TrackingController, n: int,
     )
 
 
+def residual_beside_tracking(clip, name: str, envs: int, steps: int, repeat: int, checkpoint: str | None) -> None:
+    """Control steps/s of ``envs`` environments in this process (one core), driven by the
+    tracking controller and by the residual teacher (one batched network forward per
+    control step), best of ``repeat``; and the forward's share."""
+    import torch
+
+    torch.set_num_threads(1)
+    ckpt = ResidualCheckpoint.load(checkpoint) if checkpoint else ResidualCheckpoint.fresh()
+    model = ckpt.model.eval()
+    group = [HumanoidEnv() for _ in range(envs)]
+    ref = group[0].reference_for(clip, name)
+    steps = min(steps, ref.num_frames - envs - 1)
+    bound = ckpt.config.residual_bound
+    trackers = [TrackingController(e.humanoid, bound) for e in group]
+    controllers = ResidualControllers(ckpt.config, envs, group[0].humanoid)
+    forward: list[float] = []
+
+    def tracking() -> None:
+        states = [e.reset(ref, i) for i, e in enumerate(group)]
+        for t in trackers:
+            t.reset()
+        for _ in range(steps):
+            for i, (e, t) in enumerate(zip(group, trackers)):
+                act = t.act(states[i], ref.frame(e.frame + 1))
+                states[i] = e.step(act.pd_targets, act.residual).state
+
+    def residual() -> None:
+        states = [e.reset(ref, i) for i, e in enumerate(group)]
+        for i in range(envs):
+            controllers.reset(i)
+        spent = 0.0
+        for _ in range(steps):
+            refs = [ref.frame(e.frame + 1) for e in group]
+            t0 = time.perf_counter()  # act_batch's steps, the forward's timed apart
+            obs = imitation_observation(SimState.stack(states), stack_frames(refs))
+            outputs = mean_outputs(model, obs.astype(np.float32))
+            spent += time.perf_counter() - t0
+            out = controllers.act(states, refs, outputs)
+            for i, e in enumerate(group):
+                states[i] = e.step(out.pd_targets[i], out.residual[i]).state
+        forward.append(spent)
+
+    rate_tracking = envs * steps / best(tracking, repeat)
+    rate_residual = envs * steps / best(residual, repeat)
+    sizes = "x".join(str(h) for h in ckpt.config.hidden)
+    print(f"{'env + tracking controller':32s} {rate_tracking:8.0f} control steps/s ({envs} envs, 1 core)")
+    print(
+        f"{'env + residual teacher':32s} {rate_residual:8.0f} control steps/s ({envs} envs, 1 core; "
+        f"MLP {sizes}, {'trained' if checkpoint else 'untrained'}), x{rate_residual / rate_tracking:.2f}"
+    )
+    print(
+        f"{'residual forward, batched':32s} {1e6 * min(forward) / steps:8.0f} us per control step "
+        f"(observations + MLP for {envs} envs; {1e6 * min(forward) / (steps * envs):.0f} us per env)"
+    )
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=600, help="control steps per measurement")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--clip", default="walk", help="built-in activity to imitate")
-    ap.add_argument("--envs", type=int, default=8, help="environments of the batched measurement")
+    ap.add_argument("--envs", type=int, default=8, help="environments of the batched measurements")
+    ap.add_argument("--residual-checkpoint", help="residual teacher to time (default: an untrained one)")
+    ap.add_argument("--residual-only", action="store_true", help="only measurement 6 (with the tracking controller)")
     args = ap.parse_args()
     print(f"load average {os.getloadavg()[0]:.2f} on {os.cpu_count()} cores; mujoco {mujoco.__version__}")
     clip = generate_clip(args.clip, seed=0, duration=args.steps / 30 + 1)
     env = HumanoidEnv()
     ref = env.reference_for(clip, args.clip)
     n = min(args.steps, ref.num_frames - 1)
+    if args.residual_only:
+        residual_beside_tracking(clip, args.clip, args.envs, min(n, 200), args.repeat, args.residual_checkpoint)
+        return
 
     def physics() -> None:
         m, d = env.model, env.data
@@ -184,6 +255,7 @@ def main() -> None:
             rates[workers] = args.envs * steps / best(batched, args.repeat)
         print(f"batched env + teacher, {args.envs} envs, {workers} worker(s): {rates[workers]:8.0f} control steps/s")
     print(f"speed-up 1 -> 2 workers: {rates[2] / rates[1]:.2f}x")
+    residual_beside_tracking(clip, args.clip, args.envs, min(n, 200), args.repeat, args.residual_checkpoint)
     print(f"load average {os.getloadavg()[0]:.2f} at the end")
     assert np.isfinite(list(rates.values())).all()
 

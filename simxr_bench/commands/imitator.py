@@ -4,12 +4,17 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import click
+from click.core import ParameterSource
 
 from simxr_data.cli.base import ray_option
 from simxr_data.errors import InputError
 from simxr_data.library import MotionLibrary
+
+if TYPE_CHECKING:
+    from ..teachers.residual.config import ResidualConfig, ResidualTraining
 
 SPLITS = ("all", "train", "test")
 
@@ -77,7 +82,25 @@ train_group.add_command(train_kinpoly_v_command)
 train_group.add_command(train_unrealego_command)
 
 
-@train_group.command("imitator")
+RESIDUAL_HELP = """Train an imitator on a motion library's sequences (PHC's observation and reward,
+early termination when a body is 0.25 m from its reference, seeded).
+
+\b
+--kind ppo       a PPO policy alone, no residual force (PD-target offsets from the reference);
+--kind residual  learned corrections added to the tracking controller's PD targets (and, with
+                 --learn-residual-scale, a learned factor on its residual force bound): at
+                 iteration 0 it is the tracking controller exactly; the first --critic-warmup
+                 iterations train only the critic.
+
+\b
+Examples:
+  simxr-bench train imitator --kind residual --motions cmu/ --out residual.pt --minutes 60
+  simxr-bench eval imitator --motions cmu/ --split test --imitator residual:residual.pt
+The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/simulation.md).
+"""
+
+
+@train_group.command("imitator", help=RESIDUAL_HELP)
 @click.option(
     "--motions",
     "--library",
@@ -88,29 +111,132 @@ train_group.add_command(train_unrealego_command)
 )
 @click.option("--split", type=click.Choice(SPLITS), default="train", show_default=True, help="Sequences to train on.")
 @click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="Checkpoint to write.")
+@click.option(
+    "--kind",
+    type=click.Choice(["ppo", "residual"]),
+    default="ppo",
+    show_default=True,
+    help="ppo: a policy alone; residual: corrections over the tracking controller.",
+)
 @click.option("--iterations", default=100, show_default=True, type=click.IntRange(1), help="PPO iterations.")
+@click.option(
+    "--minutes",
+    type=click.FloatRange(0.0, min_open=True),
+    help="Stop after this much wall time (and save), whatever --iterations says (residual).",
+)
 @click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Parallel environments.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
 @ray_option("the simulation workers", "The same results as local processes.")
 @click.option(
     "--steps", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per iteration."
 )
+@click.option(
+    "--residual",
+    default=0.1,
+    show_default=True,
+    type=click.FloatRange(0.0),
+    help="Residual: the tracking controller's residual force bound while training, x body weight.",
+)
+@click.option(
+    "--gains",
+    type=click.Choice(["track", "balance"]),
+    default="track",
+    show_default=True,
+    help="Residual: the tracking controller's tuning (see eval imitator --gains).",
+)
+@click.option(
+    "--action-scale",
+    default=0.1,
+    show_default=True,
+    type=click.FloatRange(0.0, min_open=True),
+    help="Residual: rad of PD-target correction per unit of network output.",
+)
+@click.option(
+    "--learn-residual-scale",
+    is_flag=True,
+    help="Residual: one more output, a factor in [0, 1] on the controller's residual force bound.",
+)
+@click.option(
+    "--residual-cost",
+    default=0.0,
+    show_default=True,
+    type=click.FloatRange(0.0),
+    help="Residual: reward minus this x applied residual force / body weight (use with --learn-residual-scale).",
+)
+@click.option(
+    "--critic-warmup",
+    default=5,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Residual: first iterations that train only the critic.",
+)
+@click.option("--lr", type=click.FloatRange(0.0, min_open=True), help="Adam step (default: ppo 3e-4, residual 1e-4).")
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw.")
 @click.option("--resume", is_flag=True, help="Continue from --out if it exists.")
 @click.option("--feasible-only", is_flag=True, help=FEASIBLE_HELP)
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def train_imitator_command(
-    library, split, out, iterations, envs, workers, ray, steps, seed, resume, feasible_only, quiet
+    library,
+    split,
+    out,
+    kind,
+    iterations,
+    minutes,
+    envs,
+    workers,
+    ray,
+    steps,
+    residual,
+    gains,
+    action_scale,
+    learn_residual_scale,
+    residual_cost,
+    critic_warmup,
+    lr,
+    seed,
+    resume,
+    feasible_only,
+    quiet,
 ) -> None:
-    """Train the PPO imitator (PHC observation and reward, no residual force)."""
+    from dataclasses import replace
+
     from tqdm import tqdm
 
+    residual_only = ("minutes", "residual", "gains", "action_scale", "learn_residual_scale", "residual_cost")
+    ctx = click.get_current_context()
+    given = [n for n in (*residual_only, "critic_warmup") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
+    if kind == "ppo" and given:
+        flags = ", ".join("--" + n.replace("_", "-") for n in given)
+        raise click.UsageError(f"{flags}: only for --kind residual")
+    clips = dict(_clips(library, split, feasible_only)[0])
+    if kind == "residual":
+        from ..teachers.residual.config import RESIDUAL_PPO, ResidualConfig, ResidualTraining
+
+        ppo = replace(
+            RESIDUAL_PPO,
+            iterations=iterations,
+            num_envs=envs,
+            workers=workers,
+            steps_per_env=steps,
+            seed=seed,
+            ray=ray,
+            lr=lr or RESIDUAL_PPO.lr,
+        )
+        policy = ResidualConfig(
+            action_scale=action_scale, learn_residual_scale=learn_residual_scale, residual_bound=residual, gains=gains
+        )
+        dataset = {"library": str(library), "split": split, "feasible_only": feasible_only}
+        _train_residual(
+            clips, dataset, out, ResidualTraining(ppo, residual_cost, critic_warmup), policy, resume, minutes, quiet
+        )
+        return
     from ..teachers.ppo.policy import Checkpoint
     from ..teachers.ppo.trainer import PPOConfig, PPOTrainer
 
-    clips = dict(_clips(library, split, feasible_only)[0])
     ckpt = Checkpoint.load(out) if resume and out.exists() else None
     cfg = PPOConfig(iterations=iterations, num_envs=envs, workers=workers, steps_per_env=steps, seed=seed, ray=ray)
+    if lr is not None:
+        cfg = replace(cfg, lr=lr)
     bar = tqdm(total=iterations, desc="ppo", unit="it", disable=quiet)
 
     def show(log) -> None:
@@ -124,6 +250,47 @@ def train_imitator_command(
         f"{out}: {ckpt.iteration} iterations; reward/step {first['mean_reward']:.3f} -> "
         f"{last['mean_reward']:.3f}, episode length {first['mean_episode_length']:.1f} -> "
         f"{last['mean_episode_length']:.1f} frames"
+    )
+
+
+def _train_residual(
+    clips: dict,
+    dataset: dict,
+    out: Path,
+    training: ResidualTraining,
+    policy: ResidualConfig,
+    resume: bool,
+    minutes: float | None,
+    quiet: bool,
+) -> None:
+    """``train imitator --kind residual``: the residual trainer with a progress bar."""
+    import time
+
+    from tqdm import tqdm
+
+    from ..teachers.residual.checkpoint import ResidualCheckpoint
+    from ..teachers.residual.trainer import ResidualTrainer
+
+    ckpt = ResidualCheckpoint.load(out) if resume and out.exists() else None
+    if ckpt is not None and ckpt.config != policy:
+        click.echo(f"resuming {out}: its imitator settings are kept ({ckpt.config})", err=True)
+    start = time.perf_counter()
+    trainer = ResidualTrainer(clips, training, policy, ckpt, dataset)
+    bar = tqdm(total=training.ppo.iterations, desc="residual", unit="it", disable=quiet)
+
+    def show(log) -> None:
+        bar.set_postfix(
+            reward=f"{log.mean_reward:.3f}", ep_len=f"{log.mean_episode_length:.1f}", F=f"{log.residual_force:.3f}"
+        )
+        bar.update()
+
+    ckpt = trainer.train(out, progress=show, max_seconds=None if minutes is None else 60.0 * minutes)
+    bar.close()
+    first, last = ckpt.history[0], ckpt.history[-1]
+    click.echo(
+        f"{out}: {ckpt.iteration} iterations, {ckpt.samples} samples, {time.perf_counter() - start:.0f} s; "
+        f"reward/step {first['mean_reward']:.3f} -> {last['mean_reward']:.3f}, episode length "
+        f"{first['mean_episode_length']:.1f} -> {last['mean_episode_length']:.1f} frames"
     )
 
 
@@ -156,18 +323,23 @@ eval_group.add_command(eval_unrealego_command)
 @click.option(
     "--imitator",
     "kind",
-    type=click.Choice(["tracking", "ppo"]),
     default="tracking",
     show_default=True,
-    help="tracking: the inverse-dynamics teacher; ppo: a trained checkpoint.",
+    metavar="NAME[:CHECKPOINT]",
+    help="tracking: the inverse-dynamics teacher; ppo or residual: a trained checkpoint "
+    "(simxr-bench train imitator --kind ...), given here as residual:PATH or with --checkpoint.",
 )
-@click.option("--checkpoint", type=click.Path(dir_okay=False, path_type=Path), help="PPO checkpoint (--imitator ppo).")
+@click.option(
+    "--checkpoint",
+    type=click.Path(dir_okay=False, path_type=Path),
+    help="Checkpoint of --imitator ppo or residual.",
+)
 @click.option(
     "--residual",
     default=0.1,
     show_default=True,
     type=click.FloatRange(0.0),
-    help="Residual force bound, fraction of body weight (tracking).",
+    help="Residual force bound, fraction of body weight (tracking, and the controller under residual).",
 )
 @click.option(
     "--gains",
@@ -175,7 +347,8 @@ eval_group.add_command(eval_unrealego_command)
     default="track",
     show_default=True,
     help="Tracking teacher's tuning: track holds the Pelvis to the reference's place; balance follows "
-    "its velocity more than its place and falls less, at a larger G-MPJPE (docs/simulation.md).",
+    "its velocity more than its place and falls less, at a larger G-MPJPE (docs/simulation.md). "
+    "A residual checkpoint keeps the tuning it was trained with.",
 )
 @click.option("--rig", default="quest2", show_default=True, help="Headset whose pose SimXR's success rule uses.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
@@ -192,13 +365,27 @@ def eval_imitator_command(
 
     if (library is None) == (dataset is None):
         raise click.UsageError("give one of --motions (a motion library) or --dataset")
-    if kind == "ppo" and checkpoint is None:
-        raise click.UsageError("--imitator ppo needs --checkpoint")
+    from ..policies.registry import REGISTRY, split_teacher_name
+
+    kind, named = split_teacher_name(kind)
+    teachers = sorted(n for n, e in REGISTRY.items() if e.kind == "teacher")
+    if kind not in teachers:
+        raise click.BadParameter(f"{kind!r} is not one of {teachers}", param_hint="--imitator")
+    if named is not None and checkpoint is not None:
+        raise click.UsageError(f"give the checkpoint once: --imitator {kind}:PATH or --checkpoint PATH")
+    checkpoint = Path(named) if named is not None else checkpoint
+    if kind != "tracking" and checkpoint is None:
+        raise click.UsageError(f"--imitator {kind} needs a checkpoint: --imitator {kind}:PATH")
     if checkpoint is not None and not checkpoint.exists():
         raise InputError(checkpoint, "checkpoint not found")
     from ..teachers.tracking import TrackingGains
 
     spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None, TrackingGains.preset(gains))
+    description = None
+    if kind == "residual":  # loaded here too: a bad file is one line before any worker starts
+        from ..teachers.residual.imitator import ResidualImitator
+
+        description = ResidualImitator.load(checkpoint, residual_bound=residual).describe()
     if dataset is not None:
         from ..sensors import SensorStream
 
@@ -216,6 +403,8 @@ def eval_imitator_command(
         items, feasible = _clips(library, split, feasible_only)
     source = f"{library or dataset} ({split}; {_feasibility_note(feasible, feasible_only)})"
     table = evaluate_imitator(items, spec, workers, rig, source, not quiet, feasible, ray)
+    if description is not None:
+        table.imitator = description
     click.echo(table.to_markdown())
     click.echo(f"[{table.seconds:.0f} s]")
     if out:

@@ -2,7 +2,10 @@
 
 Teachers (:class:`~simxr_bench.teachers.base.Imitator`, they read the
 reference): ``tracking`` (inverse dynamics with a bounded residual force, no
-training) and ``ppo`` (a checkpoint of ``simxr-bench train imitator``).
+training), ``ppo`` and ``residual`` (checkpoints of ``simxr-bench train imitator
+--kind ppo`` / ``--kind residual``: a PPO policy alone, or learned corrections over
+the tracking controller). A trained teacher is named with its checkpoint,
+``residual:PATH`` (:func:`make_teacher`, :func:`split_teacher_name`).
 Methods (:class:`~simxr_bench.policies.base.Policy`, they read only the
 headset): ``simxr`` and ``kinpoly_v`` (its predicted pose tracked by the tracking
 teacher; UnrealEgo, evaluated without simulation, is not registered). A method's folder
@@ -44,6 +47,16 @@ def _ppo(humanoid=None, checkpoint: str | None = None, **_):
     return PPOImitator.load(checkpoint, humanoid)
 
 
+def _residual(humanoid=None, checkpoint: str | None = None, residual_bound: float | None = None, **_):
+    from ..teachers.residual.imitator import ResidualImitator
+
+    if not checkpoint:
+        raise ValueError(
+            "the residual teacher needs a checkpoint: residual:PATH (simxr-bench train imitator --kind residual)"
+        )
+    return ResidualImitator.load(checkpoint, humanoid, residual_bound)
+
+
 def _simxr(ckpt: TrainingCheckpoint):
     from .simxr.config import SimXRConfig
     from .simxr.model import SimXRNet
@@ -71,6 +84,12 @@ REGISTRY: dict[str, Entry] = {
             "tracking", "teacher", "inverse-dynamics tracking with a bounded residual force (no training)", _tracking
         ),
         Entry("ppo", "teacher", "PPO imitator on PHC's observation (simxr-bench train imitator)", _ppo),
+        Entry(
+            "residual",
+            "teacher",
+            "learned corrections over the tracking controller (simxr-bench train imitator --kind residual)",
+            _residual,
+        ),
         Entry("simxr", "method", "SimXR: images + headset -> PD targets, distilled from a teacher by DAgger", _simxr),
         Entry(
             "kinpoly_v",
@@ -89,9 +108,20 @@ def entry(name: str, kind: str | None = None) -> Entry:
     return REGISTRY[name]
 
 
+def split_teacher_name(name: str) -> tuple[str, str | None]:
+    """(kind, checkpoint path or None) of a teacher's name: ``tracking``, ``residual:PATH``."""
+    kind, sep, path = name.partition(":")
+    return kind, (path or None) if sep else None
+
+
 def make_teacher(name: str, humanoid=None, **options):
-    """A teacher imitator by name (``options``: residual_bound, gains, checkpoint)."""
-    return entry(name, "teacher").build(humanoid, **options)
+    """A teacher imitator by name (``options``: residual_bound, gains, checkpoint); a trained
+    teacher's name may carry its checkpoint, ``residual:PATH`` or ``ppo:PATH``. A checkpoint
+    that is missing or unreadable is a one-line :class:`~simxr_data.errors.InputError`."""
+    kind, path = split_teacher_name(name)
+    if path is not None:
+        options = {**options, "checkpoint": path}
+    return entry(kind, "teacher").build(humanoid, **options)
 
 
 def load_policy(path: str | Path, method: str | None = None):

@@ -22,13 +22,14 @@ import numpy as np
 import torch
 
 from simxr_data.motion import MotionClip
-from simxr_data.randomness import rng_for
 
 from ...sim.batched import BatchedEnv, BatchStep
-from ...sim.features import imitation_observation
 from ...sim.success import TRAINING_TERMINATION
+from .algorithm import Rollout, advantages, ppo_loss, ppo_update
 from .policy import ActorCritic, Checkpoint, PolicyConfig, pd_targets
-from .reward import imitation_reward
+from .task import EpisodeStarts, step_observation, step_reward
+
+__all__ = ["IterationLog", "PPOConfig", "PPOTrainer", "advantages", "ppo_loss"]  # the last two: ppo_student's
 
 
 @dataclass(frozen=True)
@@ -60,46 +61,6 @@ class IterationLog:
     seconds: float
 
 
-def _obs(step: BatchStep) -> np.ndarray:
-    return imitation_observation(step.state, step.ref_next).astype(np.float32)
-
-
-def _reward(step: BatchStep) -> np.ndarray:
-    s, r = step.state, step.ref
-    return imitation_reward(
-        s.body_pos,
-        s.body_rot,
-        s.body_linvel,
-        s.body_angvel,
-        r.body_pos,
-        r.body_rot,
-        r.body_linvel,
-        r.body_angvel,
-        step.power,
-    )
-
-
-def advantages(
-    rew: np.ndarray, val: np.ndarray, done: np.ndarray, last_val: np.ndarray, gamma: float, lam: float
-) -> np.ndarray:
-    """GAE(gamma, lambda) advantages [S, N] of rewards, values and done flags [S, N]
-    (done[t]: the episode ended after step t) and the values after the last step [N]."""
-    adv = np.zeros_like(rew)
-    gae = np.zeros(rew.shape[1], dtype=rew.dtype)
-    for t in reversed(range(rew.shape[0])):
-        nv = last_val if t == rew.shape[0] - 1 else val[t + 1]
-        nonterm = 1.0 - done[t]
-        gae = rew[t] + gamma * nv * nonterm - val[t] + gamma * lam * nonterm * gae
-        adv[t] = gae
-    return adv
-
-
-def ppo_loss(logp: torch.Tensor, old_logp: torch.Tensor, adv: torch.Tensor, clip: float) -> torch.Tensor:
-    """PPO's clipped surrogate (to minimise)."""
-    ratio = (logp - old_logp).exp()
-    return -torch.min(ratio * adv, ratio.clamp(1 - clip, 1 + clip) * adv).mean()
-
-
 class PPOTrainer:
     """Runs the loop of the module doc; :meth:`train` returns the checkpoint."""
 
@@ -112,8 +73,7 @@ class PPOTrainer:
     ):
         if not clips:
             raise ValueError("no training clips")
-        self.names = sorted(clips)
-        self.lengths = {n: clips[n].num_frames for n in self.names}
+        self.starts = EpisodeStarts({n: c.num_frames for n, c in clips.items()}, config.seed, "ppo-reset")
         self.config = config
         torch.manual_seed(config.seed)
         torch.set_num_threads(1)  # the simulation workers have the other cores; more threads only contend
@@ -124,64 +84,33 @@ class PPOTrainer:
         self.env = BatchedEnv(config.num_envs, config.workers, termination=TRAINING_TERMINATION, ray=config.ray)
         self.env.set_clips(clips)
         self.episode_len = np.zeros(config.num_envs, dtype=np.int64)
-        self.resets = 0
-
-    def _draw(self, count: int) -> tuple[list[str], list[int]]:
-        names, frames = [], []
-        for _ in range(count):
-            rng = rng_for(self.config.seed, "ppo-reset", self.resets)
-            self.resets += 1
-            name = self.names[int(rng.integers(len(self.names)))]
-            frames.append(int(rng.integers(0, max(self.lengths[name] - 10, 1))))
-            names.append(name)
-        return names, frames
 
     def _reset(self, ids: np.ndarray) -> BatchStep:
-        names, frames = self._draw(len(ids))
+        names, frames = self.starts.draw(len(ids))
         self.episode_len[ids] = 0
         return self.env.reset(ids.tolist(), names, frames)
 
     def collect(self, step: BatchStep) -> tuple[dict, BatchStep, list[int], float]:
         cfg = self.config
-        buf = {k: [] for k in ("obs", "act", "logp", "val", "rew", "done")}
+        rollout = Rollout()
         finished: list[int] = []
         for _ in range(cfg.steps_per_env):
-            obs = _obs(step)
+            obs = step_observation(step)
             act, logp, val = self.model.act(obs)
             nxt = self.env.step(pd_targets(self.model.config, act.astype(np.float64), step.ref_next.plan_qpos))
-            rew = _reward(nxt)
+            rew = step_reward(nxt)
             self.episode_len += 1
-            for k, v in zip(buf, (obs, act, logp, val, rew, nxt.done.astype(np.float32))):
-                buf[k].append(v)
+            rollout.add(obs, act, logp, val, rew, nxt.done)
             ended = np.flatnonzero(nxt.done)
             if ended.size:
                 finished += self.episode_len[ended].tolist()
                 nxt = self._reset(ended)
             step = nxt
-        last_val = self.model.act(_obs(step))[2]
-        data = {k: np.stack(v) for k, v in buf.items()}  # [S, N, ...]
-        data["adv"] = advantages(data["rew"], data["val"], data["done"], last_val, cfg.gamma, cfg.lam)
-        data["ret"] = data["adv"] + data["val"]
+        data = rollout.finish(self.model.act(step_observation(step))[2], cfg.gamma, cfg.lam)  # [S, N, ...]
         return data, step, finished, float(data["rew"].mean())
 
     def update(self, data: dict) -> None:
-        cfg = self.config
-        flat = {k: torch.as_tensor(v.reshape(-1, *v.shape[2:])) for k, v in data.items()}
-        self.model.norm.update(flat["obs"])
-        adv = (flat["adv"] - flat["adv"].mean()) / (flat["adv"].std() + 1e-8)
-        count = flat["obs"].shape[0]
-        gen = torch.Generator().manual_seed(cfg.seed + self.ckpt.iteration)
-        for _ in range(cfg.epochs):
-            for idx in torch.randperm(count, generator=gen).split(cfg.minibatch):
-                dist = self.model.distribution(flat["obs"][idx])
-                logp = dist.log_prob(flat["act"][idx]).sum(-1)
-                pg = ppo_loss(logp, flat["logp"][idx], adv[idx], cfg.clip)
-                vf = (self.model.value(flat["obs"][idx]) - flat["ret"][idx]).pow(2).mean()
-                loss = pg + cfg.value_coef * vf - cfg.entropy_coef * dist.entropy().sum(-1).mean()
-                self.opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.max_grad_norm)
-                self.opt.step()
+        ppo_update(self.model, self.opt, data, self.config, self.config.seed + self.ckpt.iteration)
 
     def train(
         self,

@@ -1,0 +1,111 @@
+"""PPO's pieces shared by the imitators' trainers: rollout storage, GAE, the clipped update.
+
+A trainer collects ``S`` control steps of ``N`` environments into a
+:class:`Rollout` (arrays [S, N, ...]), closes it with the values after the last
+step (:meth:`Rollout.finish`: GAE advantages and returns) and runs
+:func:`ppo_update` on an actor-critic with a running observation normaliser
+(``norm``), a Gaussian ``distribution(obs)`` and a ``value(obs)`` head, such as
+:class:`~simxr_bench.teachers.ppo.policy.ActorCritic`. Everything random is drawn
+from generators seeded by the caller.
+"""
+
+from __future__ import annotations
+
+from typing import Protocol
+
+import numpy as np
+import torch
+from torch import nn
+
+ROLLOUT_KEYS = ("obs", "act", "logp", "val", "rew", "done")
+
+
+class UpdateSettings(Protocol):
+    """The PPO settings :func:`ppo_update` reads (:class:`~.trainer.PPOConfig` has them)."""
+
+    epochs: int
+    minibatch: int
+    clip: float
+    value_coef: float
+    entropy_coef: float
+    max_grad_norm: float
+
+
+def advantages(
+    rew: np.ndarray, val: np.ndarray, done: np.ndarray, last_val: np.ndarray, gamma: float, lam: float
+) -> np.ndarray:
+    """GAE(gamma, lambda) advantages [S, N] of rewards, values and done flags [S, N]
+    (done[t]: the episode ended after step t) and the values after the last step [N]."""
+    adv = np.zeros_like(rew)
+    gae = np.zeros(rew.shape[1], dtype=rew.dtype)
+    for t in reversed(range(rew.shape[0])):
+        nv = last_val if t == rew.shape[0] - 1 else val[t + 1]
+        nonterm = 1.0 - done[t]
+        gae = rew[t] + gamma * nv * nonterm - val[t] + gamma * lam * nonterm * gae
+        adv[t] = gae
+    return adv
+
+
+def ppo_loss(logp: torch.Tensor, old_logp: torch.Tensor, adv: torch.Tensor, clip: float) -> torch.Tensor:
+    """PPO's clipped surrogate (to minimise)."""
+    ratio = (logp - old_logp).exp()
+    return -torch.min(ratio * adv, ratio.clamp(1 - clip, 1 + clip) * adv).mean()
+
+
+class Rollout:
+    """One iteration's samples, step by step: observations [N, obs], actions [N, act],
+    their log-probabilities, values and rewards [N], done flags [N] (the episode ended
+    after this step)."""
+
+    def __init__(self) -> None:
+        self._steps: dict[str, list[np.ndarray]] = {k: [] for k in ROLLOUT_KEYS}
+
+    def add(
+        self, obs: np.ndarray, act: np.ndarray, logp: np.ndarray, val: np.ndarray, rew: np.ndarray, done: np.ndarray
+    ) -> None:
+        for k, v in zip(ROLLOUT_KEYS, (obs, act, logp, val, rew, done.astype(np.float32))):
+            self._steps[k].append(v)
+
+    def finish(self, last_val: np.ndarray, gamma: float, lam: float) -> dict[str, np.ndarray]:
+        """The stacked samples [S, N, ...] with GAE advantages ``adv`` and returns ``ret``
+        (``last_val`` [N]: the values of the states after the last step)."""
+        data = {k: np.stack(v) for k, v in self._steps.items()}
+        data["adv"] = advantages(data["rew"], data["val"], data["done"], last_val, gamma, lam)
+        data["ret"] = data["adv"] + data["val"]
+        return data
+
+
+def ppo_update(
+    model: nn.Module,
+    opt: torch.optim.Optimizer,
+    data: dict[str, np.ndarray],
+    cfg: UpdateSettings,
+    seed: int,
+    actor: bool = True,
+    update_norm: bool = True,
+) -> None:
+    """Update the observation normaliser with the rollout's observations (unless
+    ``update_norm`` is false), then ``cfg.epochs`` passes of clipped PPO over minibatches
+    (advantages normalised over the rollout; order drawn from a generator seeded with
+    ``seed``). ``actor=False`` trains the critic alone (the value loss; the policy and its
+    log standard deviation stay as they are)."""
+    flat = {k: torch.as_tensor(v.reshape(-1, *v.shape[2:])) for k, v in data.items()}
+    if update_norm:
+        model.norm.update(flat["obs"])
+    adv = (flat["adv"] - flat["adv"].mean()) / (flat["adv"].std() + 1e-8)
+    count = flat["obs"].shape[0]
+    gen = torch.Generator().manual_seed(seed)
+    for _ in range(cfg.epochs):
+        for idx in torch.randperm(count, generator=gen).split(cfg.minibatch):
+            vf = (model.value(flat["obs"][idx]) - flat["ret"][idx]).pow(2).mean()
+            if actor:
+                dist = model.distribution(flat["obs"][idx])
+                logp = dist.log_prob(flat["act"][idx]).sum(-1)
+                pg = ppo_loss(logp, flat["logp"][idx], adv[idx], cfg.clip)
+                loss = pg + cfg.value_coef * vf - cfg.entropy_coef * dist.entropy().sum(-1).mean()
+            else:
+                loss = cfg.value_coef * vf
+            opt.zero_grad()
+            loss.backward()
+            torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
+            opt.step()

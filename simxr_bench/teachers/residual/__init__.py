@@ -1,0 +1,1 @@
+"""The residual imitator: learned corrections over the tracking controller, trained by PPO."""
