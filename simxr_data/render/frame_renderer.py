@@ -23,7 +23,6 @@ import numpy as np
 from ..body.model import RiggedBody
 from ..body.posing import PosedBody
 from ..cameras.fov import valid_pixels_and_rays
-from ..randomize.colour import LUMA_WEIGHTS
 from ..rig import EYES_IN_HEAD_M, Rig
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
 from ..timing import StageTimer
@@ -46,7 +45,7 @@ from .labels import (
     project_joints,
     segment_window_radius,
 )
-from .room import floor_shadow, shade_room
+from .room import RoomCameras
 from .scene import FrameScene
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
 
@@ -159,7 +158,8 @@ class FrameRenderer:
         self._rect_shrink = align if align > 1 and (ws * align, hs * align) == self.backend.colour_size else 0
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
-        self._out_rays, self._out_valid, self._pixel_angle = [], [], []
+        self.room_cameras = RoomCameras(self.rig_out)
+        self._out_rays, self._out_valid = [], []
         for c in self.rig_out.cameras:
             w, h = c.camera.size
             u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
@@ -167,7 +167,6 @@ class FrameRenderer:
             rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
             self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
             self._out_valid.append(valid)
-            self._pixel_angle.append(_pixel_angles(rays))
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -250,48 +249,17 @@ class FrameRenderer:
                 segments[sel] = self.backend.read_segments(cols[sel], rows[sel], half)
         return rects, window, segments
 
-    def _room_luma(self, scene: FrameScene) -> list[tuple[np.ndarray, np.ndarray]]:
-        """The room seen by every camera's valid output pixels, one ray-casting pass for all
-        cameras (:mod:`.room`): per camera the luma [h, w] and where a ray met the room."""
-        origins, rays, angles = [], [], []
-        for i, c in enumerate(self.rig_out.cameras):
-            T = scene.T_world_cameras[c.label]
-            valid = self._out_valid[i]
-            r = (T[:3, :3].astype(np.float32) @ self._out_rays[i][:, valid]).astype(np.float32)
-            rays.append(r)
-            origins.append(np.broadcast_to(T[:3, 3].astype(np.float32)[:, None], r.shape))
-            angles.append(self._pixel_angle[i][valid])
-        shadow = floor_shadow(scene.vertices, scene.lights, scene.vertices.mean(0))
-        ambient = float(np.dot(LUMA_WEIGHTS, scene.ambient))
-        luma, hit = shade_room(
-            scene.room,
-            scene.lights,
-            ambient,
-            shadow,
-            np.concatenate(origins, 1),
-            np.concatenate(rays, 1),
-            np.concatenate(angles),
-        )
-        out, start = [], 0
-        for valid in self._out_valid:
-            n = int(valid.sum())
-            img, met = np.zeros(valid.shape, np.float32), np.zeros(valid.shape, bool)
-            img[valid], met[valid] = luma[start : start + n], hit[start : start + n]
-            out.append((img, met))
-            start += n
-        return out
-
     def _environment(
         self, i: int, yaw: float, bg_luma: np.ndarray, rays_world: np.ndarray, room: list | None
     ) -> np.ndarray:
-        """What camera ``i`` sees behind the body [h, w]: the room where its rays meet it,
-        the background elsewhere."""
+        """What camera ``i`` sees behind the body [h, w]: the room (premultiplied by where its
+        rays meet it) over the background."""
         if room is None:
             return sample_background(bg_luma, yaw, rays_world)
-        lum, met = room[i]
-        if (met | ~self._out_valid[i]).all():
+        lum, cover = room[i]
+        if (cover[self._out_valid[i]] >= 0.999).all():
             return lum
-        return np.where(met, lum, sample_background(bg_luma, yaw, rays_world))
+        return lum + (1.0 - cover) * sample_background(bg_luma, yaw, rays_world)
 
     def render(
         self,
@@ -314,7 +282,7 @@ class FrameRenderer:
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
         with tm.stage("room"):
-            room = self._room_luma(scene) if scene.room is not None else None
+            room = self.room_cameras.render(scene) if scene.room is not None else None
         for i, (rc, oc) in enumerate(zip(self.rig_render.cameras, self.rig_out.cameras)):
             T_wc = scene.T_world_cameras[rc.label]
             plan = self.plans[i]
@@ -353,14 +321,6 @@ class FrameRenderer:
                 labels = joint_labels(proj, surface, mask, body.joint_depth, adjacent)
             out[rc.label] = CameraRender(lum, mask, rng_out, T_wc, labels)
         return out
-
-
-def _pixel_angles(rays: np.ndarray) -> np.ndarray:
-    """The angle (rad) between each pixel's ray and its right-hand (else left-hand) neighbour's,
-    [h, w] float32 from rays [h, w, 3]: the pixel's angular size, for texture filtering."""
-    cos = np.clip(np.einsum("hwi,hwi->hw", rays[:, 1:], rays[:, :-1]), -1.0, 1.0)
-    step = np.arccos(cos).astype(np.float32)
-    return np.concatenate([step, step[:, -1:]], axis=1)
 
 
 def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:

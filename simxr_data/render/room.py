@@ -17,7 +17,11 @@ lies the floor gets no light from it. Walls and blocks cast no shadows, and
 lights are not blocked by walls (the sampler keeps point and spot lights
 inside the room).
 
-Costs are per hit point; all cameras of a frame go in one call.
+Costs are per hit point: :class:`RoomCameras` casts one ray per 2x2 block of
+output pixels, all cameras of a frame in one call, and upsamples the shaded
+room (premultiplied by where the rays met it) bilinearly to the stored size,
+which also smooths the edges of walls and blocks; the body is drawn over it
+at the full size.
 """
 
 from __future__ import annotations
@@ -27,8 +31,9 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
-from .scene import Light, Room, Texture
+from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
 f32 = np.float32
@@ -266,7 +271,7 @@ def shade_room(
     sub = RoomHits(hits.t[hit], hits.surface[hit], hits.axis[hit], hits.points[:, hit])
     d = rays[:, hit]
     normal, u, v = surface_frame(room, sub, d)
-    facing = np.maximum(np.abs(np.einsum("in,in->n", normal, d)), f32(0.05))
+    facing = np.maximum(np.abs(_dot(normal, d)), f32(0.05))
     footprint = sub.t * np.broadcast_to(np.asarray(pixel_angle, f32), hit.shape)[hit] / facing
     albedo = np.empty(sub.t.shape, f32)
     for tex, ids in _textures(room):
@@ -283,18 +288,23 @@ def shade_room(
             e = np.full(sub.t.shape, energy)
         else:
             off = np.asarray(lt.position, f32)[:, None] - p
-            dist2 = np.maximum(np.einsum("in,in->n", off, off), f32(1e-4))
+            dist2 = np.maximum(_dot(off, off), f32(1e-4))
             to_light = off / np.sqrt(dist2)
             e = energy / dist2
             if lt.kind == "spot":
                 cos = -np.einsum("in,i->n", to_light, np.asarray(lt.direction, f32))
                 e = e * _smoothstep(np.cos(lt.cone[1]), np.cos(lt.cone[0]), cos).astype(f32)
-        lambert = np.maximum(np.einsum("in,in->n", normal, to_light), f32(0.0))
+        lambert = np.maximum(_dot(normal, to_light), f32(0.0))
         if shadow is not None and shadow.light == k and room.shadows:
             lambert = np.where(on_floor, lambert * (f32(1.0) - _shadow_at(shadow, p[0], p[1])), lambert)
         light += e * lambert
     luma[hit] = np.clip(albedo * light, 0.0, 1.0)
     return luma, hit
+
+
+def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Per-column dot products of [3, N] arrays (b may be [3, 1])."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
 def _shadow_at(shadow: FloorShadow, x: np.ndarray, y: np.ndarray) -> np.ndarray:
@@ -308,3 +318,69 @@ def _shadow_at(shadow: FloorShadow, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         shadow.coverage, mx.reshape(rows, 256), my.reshape(rows, 256), cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
     )
     return out.ravel()[:n]
+
+
+def pixel_angles(rays: np.ndarray) -> np.ndarray:
+    """The angle (rad) between each pixel's ray and its right-hand (else left-hand) neighbour's,
+    [h, w] float32 from rays [h, w, 3]: the pixel's angular size, for texture filtering."""
+    cos = np.clip(np.einsum("hwi,hwi->hw", rays[:, 1:], rays[:, :-1]), -1.0, 1.0)
+    step = np.arccos(cos).astype(f32)
+    return np.concatenate([step, step[:, -1:]], axis=1)
+
+
+class RoomCameras:
+    """The room as every camera of a rig sees it, at the rig's stored size (``rig_out``).
+
+    Rays go through the centres of blocks of ``scale`` x ``scale`` output pixels (1 where
+    a side does not divide), camera frame, cached; :meth:`render` casts them for a frame.
+    """
+
+    def __init__(self, rig_out, scale: int = 2):
+        self.labels = rig_out.labels
+        self._sizes, self._rays, self._valid, self._angles = [], [], [], []
+        for c in rig_out.cameras:
+            w, h = c.camera.size
+            k = scale if w % scale == 0 and h % scale == 0 else 1
+            u, v = np.meshgrid(np.arange(w // k) * k + (k - 1) / 2, np.arange(h // k) * k + (k - 1) / 2)
+            rays, valid = valid_pixels_and_rays(c.camera, np.stack([u, v], -1))
+            rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
+            self._sizes.append((w, h))
+            self._valid.append(valid)
+            self._rays.append(np.ascontiguousarray(rays[valid].T.astype(f32)))  # [3, n]
+            self._angles.append(pixel_angles(rays)[valid])
+
+    def render(self, scene: FrameScene) -> list[tuple[np.ndarray, np.ndarray]]:
+        """Per camera (the rig's order): the room's luma premultiplied by its coverage and
+        the coverage (where rays met the room), [h, w] float32 at the stored size."""
+        origins, rays = [], []
+        for label, r in zip(self.labels, self._rays):
+            T = scene.T_world_cameras[label]
+            rays.append(T[:3, :3].astype(f32) @ r)
+            origins.append(np.broadcast_to(T[:3, 3].astype(f32)[:, None], r.shape))
+        shadow = floor_shadow(scene.vertices, scene.lights, scene.vertices.mean(0))
+        ambient = float(np.dot(LUMA_WEIGHTS, scene.ambient))
+        luma, hit = shade_room(
+            scene.room,
+            scene.lights,
+            ambient,
+            shadow,
+            np.concatenate(origins, 1),
+            np.concatenate(rays, 1),
+            np.concatenate(self._angles),
+        )
+        out, start = [], 0
+        kernel = np.ones((3, 3), np.uint8)
+        for valid, size in zip(self._valid, self._sizes):
+            n = int(valid.sum())
+            lum, cover = np.zeros(valid.shape, f32), np.zeros(valid.shape, f32)
+            lum[valid], cover[valid] = luma[start : start + n], hit[start : start + n]
+            start += n
+            # blocks just outside the valid region take a neighbour's value, so that upsampling
+            # does not darken the region's rim
+            lum = np.where(valid, lum, cv2.dilate(lum, kernel))
+            cover = np.where(valid, cover, cv2.dilate(cover, kernel))
+            if lum.shape[::-1] != size:
+                lum = cv2.resize(lum, size, interpolation=cv2.INTER_LINEAR)
+                cover = cv2.resize(cover, size, interpolation=cv2.INTER_LINEAR)
+            out.append((lum, cover))
+        return out
