@@ -102,7 +102,7 @@ def test_patterns_make_texture():
 
 def test_backgrounds(tmp_path):
     a, b = procedural_background(5), procedural_background(5)
-    assert a.shape == (6, 98, 98) and a.dtype == np.float32 and np.array_equal(a, b)
+    assert a.shape == (6, 66, 66) and a.dtype == np.float32 and np.array_equal(a, b)
     assert 0.0 <= a.min() and a.max() <= 1.0 and a.std() > 0.02
     assert not np.array_equal(a, procedural_background(6))
     with pytest.raises(InputError):
@@ -112,7 +112,7 @@ def test_backgrounds(tmp_path):
     draw = rz.draw("s", 0)
     assert draw.background.source == "photo" and draw.background.photo == "room.png"
     faces = rz.background(draw.background).faces
-    assert faces.shape == (6, 98, 98) and np.allclose(faces, 128 / 255, atol=1e-6)
+    assert faces.shape == (6, 130, 130) and np.allclose(faces, 128 / 255, atol=1e-6)
 
 
 def test_colour_temperature():

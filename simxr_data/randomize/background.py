@@ -38,14 +38,15 @@ from ..render.cubemap import cube_directions, cube_lookup
 from .colour import luma, random_colour
 from .noise import value_noise_3d
 
-CUBE_SIZE = 96  # face size (px) of procedural backgrounds and photos
+CUBE_SIZE = 64  # face size (px) of procedural backgrounds: 1.4 degrees a pixel, about the stored images' own
+PHOTO_CUBE_SIZE = 128  # face size of user images (made once per image)
 NOISE_CUBE_SIZE = 16  # face size of the smooth noise's cube (its cells span several of its pixels)
 PHOTO_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff", ".hdr", ".exr")
 HDR_SUFFIXES = (".hdr", ".exr")
 MAX_PHOTO_WIDTH = 2048
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=8)
 def _sphere_coords(n: int) -> tuple[np.ndarray, ...]:
     """Latitude, longitude and the longitude's cosine and sine (float32) of every pixel of
     :func:`cube_directions` ``(n)``."""
@@ -96,7 +97,7 @@ def procedural_background(seed: int, n: int = CUBE_SIZE) -> np.ndarray:
     return np.clip(img, 0.0, 1.0, out=img)
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=8)
 def _noise_lookup(n: int) -> tuple[np.ndarray, np.ndarray]:
     """Where every pixel of :func:`cube_directions` ``(n)`` falls in the noise's coarse cube."""
     rays = np.ascontiguousarray(np.moveaxis(cube_directions(n), -1, 0).reshape(3, -1, n + 2))
@@ -162,7 +163,7 @@ def is_panorama(path: Path, shape: tuple[int, int]) -> bool:
 
 
 @functools.lru_cache(maxsize=64)
-def load_photo(path: Path, flip: bool = False, n: int = CUBE_SIZE) -> np.ndarray:
+def load_photo(path: Path, flip: bool = False, n: int = PHOTO_CUBE_SIZE) -> np.ndarray:
     """A user image (mirrored left-right if ``flip``) as a luma cube map [6, n + 2, n + 2]
     float32 (see module doc)."""
     img = read_luma(path)

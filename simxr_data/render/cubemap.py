@@ -20,7 +20,7 @@ import numpy as np
 _TANGENTS = {0: (1, 2), 1: (0, 2), 2: (0, 1)}  # major axis -> (b, c)
 
 
-@functools.lru_cache(maxsize=2)
+@functools.lru_cache(maxsize=8)
 def cube_directions(n: int) -> np.ndarray:
     """Unit directions [6, n + 2, n + 2, 3] float32 of every face pixel of a cube map with
     faces of ``n`` px and a one-pixel border (see module doc)."""
