@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 from click.testing import CliRunner
 
+from simxr_bench.checkpoint import load_checkpoint
 from simxr_bench.cli import main
 from simxr_bench.eval.imitation import ImitatorSpec
 from simxr_bench.policies.registry import make_teacher
@@ -179,3 +180,67 @@ def test_commands_train_and_evaluate(tmp_path):
     )
     assert res.exit_code == 0, res.output
     assert "residual over tracking, residual bound 0.1" in res.output and "G-MPJPE" in res.output
+
+
+# ------------------------------------------------------------------ as the methods' teacher
+TINY_PPO = replace(RESIDUAL_PPO, iterations=2, num_envs=2, workers=0, steps_per_env=4, epochs=1, minibatch=8)
+
+
+@pytest.fixture(scope="module")
+def teacher_file(tmp_path_factory):
+    """A residual imitator's checkpoint after two PPO iterations (the trainer's own file)."""
+    clips = {"walk": generate_clip("walk", seed=0, duration=1.0)}
+    trained = ResidualTrainer(clips, ResidualTraining(TINY_PPO, critic_warmup=1), ResidualConfig(hidden=(16,))).train()
+    assert trained.iteration == 2
+    return trained.save(tmp_path_factory.mktemp("teacher") / "residual.pt")
+
+
+def test_spec_describes_the_kind_its_checkpoint_holds(teacher_file, tmp_path):
+    """Tables name a residual checkpoint residual, whatever kind the spec was given."""
+    cfg = PolicyConfig(hidden=(8,))
+    ppo = Checkpoint(cfg, ActorCritic(cfg)).save(tmp_path / "ppo.pt")
+    residual = f"residual over tracking, residual bound 0.2 x body weight ({teacher_file})"
+    assert ImitatorSpec("residual", 0.2, str(teacher_file)).describe() == residual
+    assert ImitatorSpec.named(f"residual:{teacher_file}", 0.2).describe() == residual
+    assert ImitatorSpec("ppo", 0.2, str(teacher_file)).describe() == residual  # the file's method field decides
+    assert ImitatorSpec("ppo", 0.2, str(ppo)).describe() == f"ppo ({ppo}), no residual force"
+    assert ImitatorSpec.named("tracking", 0.2).describe().startswith("tracking (inverse dynamics), residual bound 0.2")
+
+
+def _one_line_error(args: list[str]) -> str:
+    res = CliRunner().invoke(main, args)
+    assert res.exit_code == 2, res.output
+    lines = res.output.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), res.output
+    return lines[0]
+
+
+@pytest.mark.parametrize("method", ["simxr", "kinpoly-v"])
+def test_distillation_commands_take_a_residual_teacher(method, teacher_file, quest_dir, tmp_path, monkeypatch):
+    """``--teacher residual:PATH`` (here a relative path) trains SimXR and KinPoly-v; the run
+    keeps the path absolute; bad names and files are one line, exit 2."""
+    monkeypatch.chdir(teacher_file.parent)
+    run = tmp_path / "run"
+    base = ["train", method, "--dataset", str(quest_dir), "--out", str(run)]
+    small = ["--backbone", "small", "--no-vision", "--epochs", "1", "--envs", "2", "--horizon", "4"]
+    small += ["--minibatch", "8", "--eval-every", "0", "--workers", "0", "--quiet"]
+    res = CliRunner().invoke(main, [*base, "--teacher", f"residual:{teacher_file.name}", *small])
+    assert res.exit_code == 0, res.output
+    named = f"residual:{teacher_file.resolve()}"
+    assert f"teacher {named} (residual bound 0.3)" in res.output
+    ckpt = load_checkpoint(run)
+    assert ckpt.epoch == 1 and ckpt.train_config["teacher"] == named
+    if method == "kinpoly-v":  # its evaluation tracks with the same teacher
+        assert ckpt.config["teacher"] == named
+    forms = "give tracking, ppo:PATH or residual:PATH"
+    assert (
+        _one_line_error([*base, "--teacher", "residul:x.pt"])
+        == f"error: --teacher: 'residul:x.pt' is not a teacher; {forms}"
+    )
+    assert "'residual' needs its checkpoint" in _one_line_error([*base, "--teacher", "residual"])
+    assert "'tracking:x.pt' takes no checkpoint" in _one_line_error([*base, "--teacher", "tracking:x.pt"])
+    missing = teacher_file.parent.resolve() / "missing.pt"
+    assert _one_line_error([*base, "--teacher", "residual:missing.pt"]).startswith(
+        f"error: {missing}: checkpoint not found"
+    )
+    assert "holds a 'residual' model, not 'ppo'" in _one_line_error([*base, "--teacher", f"ppo:{teacher_file}"])

@@ -108,6 +108,7 @@ def test_registry_names_teachers_and_methods():
     assert {n: e.kind for n, e in REGISTRY.items()} == {
         "tracking": "teacher",
         "ppo": "teacher",
+        "residual": "teacher",
         "simxr": "method",
         "kinpoly_v": "method",
     }

@@ -16,7 +16,8 @@ def _train_options(f):
             default=0.3,
             show_default=True,
             type=click.FloatRange(0.0),
-            help="The tracking teacher's residual force bound (x body weight); 0: none.",
+            help="The teacher's residual force bound (x body weight: the tracking teacher's, or the controller's "
+            "under a residual teacher); 0: none.",
         ),
         click.option(
             "--teacher-mix",

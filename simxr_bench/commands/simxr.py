@@ -14,8 +14,9 @@ def train_simxr_options(f):
             default=0.3,
             show_default=True,
             type=click.FloatRange(0.0),
-            help="The tracking teacher's residual force bound (x body weight), which the student's "
-            "predicted residual keeps to too; 0: none, and the student predicts PD targets only.",
+            help="The teacher's residual force bound (x body weight: the tracking teacher's, or the controller's "
+            "under a residual teacher), which the student's predicted residual keeps to too; 0: none, and the "
+            "student predicts PD targets only (a ppo teacher applies none: give 0 with it).",
         ),
         click.option("--gru", is_flag=True, help="A 512-unit GRU after the MLP (Table A.4)."),
         click.option(
@@ -121,6 +122,8 @@ def train_simxr_command(
             lr = RLConfig.lr
         if teacher_mix > 0:
             raise click.UsageError("--teacher-mix needs a teacher; drop it with --no-distill")
+        if teacher != "tracking":
+            raise click.UsageError("--teacher names the teacher to distil from; drop it with --no-distill")
     cfg = config_type(
         epochs=epochs,
         num_envs=envs,
@@ -145,10 +148,11 @@ def train_simxr_command(
     )
     trainer = trainer_type(stream, student, cfg, out)
     count, mb = parameter_count(trainer.model)
+    taught = "no teacher (--no-distill)" if no_distill else f"teacher {teacher} (residual bound {teacher_residual:g})"
     click.echo(
         f"SimXR student: {count:,} parameters, {mb:.1f} MB (paper: 59.7 MB); "
         f"{'no backbone (--no-vision)' if no_vision else 'backbone ' + backbone}, "
-        f"{views} views of {w}x{h}; {len(trainer.train_seqs)} training sequences; "
+        f"{views} views of {w}x{h}; {taught}; {len(trainer.train_seqs)} training sequences; "
         f"starting at epoch {trainer.epoch}"
     )
     train_with_progress(trainer, trainer.training_objective, epochs, max_minutes, quiet, out)

@@ -11,6 +11,15 @@ import click
 from simxr_data.cli.base import ray_option
 
 
+def _teacher_option(ctx: click.Context, param: click.Parameter, value: str) -> str:
+    """click callback of ``--teacher``: a teacher's name the registry builds, its checkpoint
+    path made absolute and read once (:func:`~simxr_bench.policies.registry.resolve_teacher`);
+    anything else is one line on stderr and exit 2."""
+    from ..policies.registry import resolve_teacher
+
+    return resolve_teacher(value, "--teacher")
+
+
 def shared_train_options(f):
     """The options every simulated method's ``train`` command has, with one meaning."""
     options = [
@@ -28,10 +37,14 @@ def shared_train_options(f):
         ),
         click.option(
             "--teacher",
-            type=click.Choice(["tracking"]),
             default="tracking",
             show_default=True,
-            help="Privileged imitator: labels the student's states (simxr) or tracks each predicted pose (kinpoly-v).",
+            metavar="NAME[:CHECKPOINT]",
+            callback=_teacher_option,
+            help="Privileged imitator: labels the student's states (simxr) or tracks each predicted pose "
+            "(kinpoly-v). tracking: the inverse-dynamics teacher (no training); ppo:PATH or residual:PATH: a "
+            "checkpoint of simxr-bench train imitator --kind ppo / --kind residual (a residual teacher's "
+            "controller runs at --teacher-residual; KinPoly-v's evaluation reads the checkpoint again).",
         ),
         click.option(
             "--backbone",

@@ -44,8 +44,11 @@ from .rollout import EpisodeResult, rollout, rollout_reset_after_fall
 class ImitatorSpec:
     """A picklable recipe for an imitator (workers build their own).
 
-    ``kind``: "tracking" (the default teacher, ``residual_bound`` x body weight)
-    or "ppo" (a checkpoint written by ``simxr-bench train imitator``).
+    ``kind``: a teacher of the registry (:mod:`simxr_bench.policies.registry`):
+    "tracking" (the default teacher, ``residual_bound`` x body weight), or "ppo" or
+    "residual" with ``checkpoint`` (written by ``simxr-bench train imitator --kind ppo``
+    / ``--kind residual``; the residual imitator's controller runs at ``residual_bound``).
+    :meth:`named` reads a teacher's name with its checkpoint, ``residual:PATH``.
     """
 
     kind: str = "tracking"
@@ -64,14 +67,36 @@ class ImitatorSpec:
             checkpoint=self.checkpoint,
         )
 
+    @classmethod
+    def named(cls, name: str, residual_bound: float = 0.1) -> ImitatorSpec:
+        """The spec of a teacher's name, ``tracking``, ``ppo:PATH`` or ``residual:PATH``
+        (:func:`~simxr_bench.policies.registry.parse_teacher_name`; a bad name is a ValueError)."""
+        from ..policies.registry import parse_teacher_name
+
+        kind, checkpoint = parse_teacher_name(name)
+        return cls(kind, residual_bound, checkpoint)
+
     def describe(self) -> str:
+        """One line for tables: the tracking teacher's bound and gains, or for a trained
+        imitator the kind its checkpoint holds (the checkpoint's ``method``, read from the
+        file), the file and the residual force it applies."""
         if self.kind == "tracking":
             preset = next((n for n, kw in GAIN_PRESETS.items() if TrackingGains(**kw) == self.gains), None)
             return (
                 f"tracking (inverse dynamics), residual bound {self.residual_bound:g} x body weight, "
                 f"gains {preset or self.gains}"
             )
-        return f"ppo ({self.checkpoint}), no residual force"
+        from ..checkpoint import load_checkpoint
+        from ..policies.registry import split_teacher_name
+
+        kind, named = split_teacher_name(self.kind)
+        path = self.checkpoint or named
+        method = load_checkpoint(path).method if path else kind
+        if method == "residual":
+            return f"residual over tracking, residual bound {self.residual_bound:g} x body weight ({path})"
+        if method == "ppo":
+            return f"ppo ({path}), no residual force"
+        return f"{method} ({path})"
 
 
 IMITATION_FORMAT = "simxr-imitation"

@@ -5,7 +5,9 @@ reference): ``tracking`` (inverse dynamics with a bounded residual force, no
 training), ``ppo`` and ``residual`` (checkpoints of ``simxr-bench train imitator
 --kind ppo`` / ``--kind residual``: a PPO policy alone, or learned corrections over
 the tracking controller). A trained teacher is named with its checkpoint,
-``residual:PATH`` (:func:`make_teacher`, :func:`split_teacher_name`).
+``residual:PATH`` (:func:`make_teacher`, :func:`split_teacher_name`), wherever a
+teacher is named (:func:`parse_teacher_name` checks a name, :func:`resolve_teacher`
+what a command is given).
 Methods (:class:`~simxr_bench.policies.base.Policy`, they read only the
 headset): ``simxr`` and ``kinpoly_v`` (its predicted pose tracked by the tracking
 teacher; UnrealEgo, evaluated without simulation, is not registered). A method's folder
@@ -31,6 +33,7 @@ class Entry:
     kind: str  # "teacher" | "method"
     summary: str
     build: Callable  # teacher: (humanoid, **options) -> Imitator; method: (checkpoint) -> Policy
+    trained: bool = False  # a teacher built from a checkpoint, named with it: NAME:PATH
 
 
 def _tracking(humanoid=None, residual_bound: float = 0.1, gains=None, checkpoint=None):
@@ -83,12 +86,13 @@ REGISTRY: dict[str, Entry] = {
         Entry(
             "tracking", "teacher", "inverse-dynamics tracking with a bounded residual force (no training)", _tracking
         ),
-        Entry("ppo", "teacher", "PPO imitator on PHC's observation (simxr-bench train imitator)", _ppo),
+        Entry("ppo", "teacher", "PPO imitator on PHC's observation (simxr-bench train imitator)", _ppo, True),
         Entry(
             "residual",
             "teacher",
             "learned corrections over the tracking controller (simxr-bench train imitator --kind residual)",
             _residual,
+            True,
         ),
         Entry("simxr", "method", "SimXR: images + headset -> PD targets, distilled from a teacher by DAgger", _simxr),
         Entry(
@@ -112,6 +116,47 @@ def split_teacher_name(name: str) -> tuple[str, str | None]:
     """(kind, checkpoint path or None) of a teacher's name: ``tracking``, ``residual:PATH``."""
     kind, sep, path = name.partition(":")
     return kind, (path or None) if sep else None
+
+
+def teacher_forms() -> str:
+    """The teacher names the registry accepts, for messages: ``tracking, ppo:PATH or residual:PATH``."""
+    forms = [f"{n}:PATH" if e.trained else n for n, e in REGISTRY.items() if e.kind == "teacher"]
+    return ", ".join(forms[:-1]) + " or " + forms[-1]
+
+
+def parse_teacher_name(name: str) -> tuple[str, str | None]:
+    """(kind, checkpoint path or None) of a teacher's name, checked against the registry
+    without reading any file: ``tracking``, or a trained teacher with its checkpoint,
+    ``ppo:PATH`` or ``residual:PATH``. Anything else is a one-line ValueError that names
+    the forms accepted."""
+    kind, path = split_teacher_name(name)
+    found = REGISTRY.get(kind)
+    if found is None or found.kind != "teacher":
+        problem = "is not a teacher"
+    elif found.trained and path is None:
+        problem = f"needs its checkpoint, {kind}:PATH"
+    elif not found.trained and path is not None:
+        problem = "takes no checkpoint"
+    else:
+        return kind, path
+    raise ValueError(f"{name!r} {problem}; give {teacher_forms()}")
+
+
+def resolve_teacher(name: str, what: str = "teacher") -> str:
+    """A teacher's name as a run saves it: checked (:func:`parse_teacher_name`), its
+    checkpoint path made absolute (so that the run resumes and evaluates from any folder),
+    and the teacher built once, so that a missing or unfitting checkpoint is a one-line
+    :class:`~simxr_data.errors.InputError` here, before any worker starts. A bad name is
+    an InputError too, ``what: <problem>`` (``what``: the option that gave it)."""
+    try:
+        kind, path = parse_teacher_name(name)
+    except ValueError as exc:
+        raise InputError(None, f"{what}: {exc}") from None
+    if path is None:
+        return kind
+    resolved = f"{kind}:{Path(path).expanduser().resolve()}"
+    make_teacher(resolved)
+    return resolved
 
 
 def make_teacher(name: str, humanoid=None, **options):

@@ -59,6 +59,7 @@ from ..eval.imitation import ImitatorSpec
 from ..eval.policy_rollout import run_policy
 from ..metrics import aggregate, sequence_errors
 from ..policies.action_space import decode, encode
+from ..policies.registry import parse_teacher_name
 from ..policies.simxr.config import SimXRConfig
 from ..policies.simxr.model import SimXRNet
 from ..policies.simxr.policy import SimXRPolicy, student_inputs
@@ -98,7 +99,7 @@ class DistillConfig:
     teacher_mix: float = 0.0  # β of the first epoch: the chance a step is driven by the teacher
     teacher_mix_epochs: int = 0  # epochs over which β falls linearly to 0
     replay: int = 0  # samples kept (DAgger's aggregate); 0: the latest epoch only (SimXR)
-    teacher: str = "tracking"
+    teacher: str = "tracking"  # tracking, ppo:PATH or residual:PATH (policies.registry.parse_teacher_name)
     teacher_residual: float = 0.3  # x body weight
     workers: int = 2
     threads: int = 1
@@ -106,6 +107,9 @@ class DistillConfig:
     seed: int = 0
     feasible_only: bool = False  # train on the sequences a flat floor allows (SensorStream.feasibility)
     ray: str | None = None  # simulation workers on Ray actors ("local", "auto" or an address; BatchedEnv)
+
+    def __post_init__(self) -> None:
+        parse_teacher_name(self.teacher)  # a name the registry builds (no file read here)
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -245,7 +249,7 @@ class DistillTrainer:
     # ------------------------------------------------------------ loop
     def _open_env(self) -> BatchedEnv:
         cfg = self.config
-        teacher = ImitatorSpec(cfg.teacher, cfg.teacher_residual)
+        teacher = ImitatorSpec.named(cfg.teacher, cfg.teacher_residual)
         env = BatchedEnv(
             cfg.num_envs,
             cfg.workers,

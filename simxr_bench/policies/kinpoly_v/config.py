@@ -6,9 +6,8 @@ from dataclasses import dataclass
 from typing import ClassVar
 
 from ..config_io import DictConfig
+from ..registry import parse_teacher_name
 from ..simxr.config import PAPER_MLP, SimXRConfig
-
-TEACHERS = ("tracking",)
 
 
 @dataclass(frozen=True)
@@ -24,7 +23,10 @@ class KinPolyVConfig(DictConfig):
 
     ``teacher`` and ``teacher_residual`` (x body weight) name the imitator that
     tracks each prediction, in training and at evaluation (the paper: its PHC
-    imitator; here the tracking teacher with its bounded residual force).
+    imitator; here the tracking teacher with its bounded residual force by default, or
+    a trained teacher named with its checkpoint, ``residual:PATH`` or ``ppo:PATH``:
+    :func:`~simxr_bench.policies.registry.parse_teacher_name`; the evaluation reads that
+    checkpoint again, from the same path).
     """
 
     tuple_fields: ClassVar[tuple[str, ...]] = ("image_size", "mlp")
@@ -42,8 +44,7 @@ class KinPolyVConfig(DictConfig):
 
     def __post_init__(self) -> None:
         self.network()  # SimXR's checks of the shared fields
-        if self.teacher not in TEACHERS:
-            raise ValueError(f"teacher must be one of {TEACHERS}, got {self.teacher!r}")
+        parse_teacher_name(self.teacher)
         if self.teacher_residual < 0:
             raise ValueError(f"teacher_residual must be >= 0, got {self.teacher_residual}")
 
