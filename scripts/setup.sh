@@ -16,7 +16,7 @@ if command -v apt-get >/dev/null 2>&1; then
   apt-get update -qq
   # OSMesa/EGL for headless rendering (Mesa's EGL also runs on the CPU), ffmpeg for previews.
   apt-get install -y -qq --no-install-recommends libosmesa6 libgl1 libegl1 libegl-mesa0 libglu1-mesa ffmpeg >/dev/null
-  # headless Chromium opens the report's page in tests/test_report_media.py (Debian's package; Ubuntu's is a snap stub)
+  # headless Chromium opens the report's page in tests/simxr_bench/test_report_media.py (Debian's package; Ubuntu's is a snap stub)
   if [[ "${1:-}" == "--dev" ]]; then
     apt-get install -y -qq --no-install-recommends chromium >/dev/null
   fi
@@ -25,7 +25,7 @@ fi
 "$PY" -m pip install -q --disable-pip-version-check "torch==2.13.0"
 "$PY" -m pip install -q --disable-pip-version-check -c constraints.txt -e ".${EXTRAS}"
 "$PY" -m pip install -q --disable-pip-version-check --no-deps "PyOpenGL==3.1.10"
-# --dev: the Node packages of tests/test_foxglove_client.py (the MCAP and protobuf libraries
+# --dev: the Node packages of tests/simxr_data/shards/test_foxglove_client.py (the MCAP and protobuf libraries
 # Foxglove uses, exactly as tests/node/package-lock.json pins them)
 if [[ "${1:-}" == "--dev" ]]; then
   if ! command -v npm >/dev/null 2>&1 && command -v apt-get >/dev/null 2>&1; then

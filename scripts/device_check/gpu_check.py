@@ -13,7 +13,7 @@ It checks, and reports as JSON (``--out``) and on stdout:
    images that agree but for what another rasteriser and the GL resolve's 8-bit filtering
    change at the body's edges (mean difference < 0.25 grey levels and < 0.5 % of pixels
    more than 4 apart; on llvmpipe the GL resolve alone gives at most 4 and 0.01-0.04 on
-   average, ``tests/test_render.py::test_gpu_path_renders_what_the_cpu_path_does``); a
+   average, ``tests/simxr_data/render/test_render.py::test_gpu_path_renders_what_the_cpu_path_does``); a
    joint's visibility (a depth test at its pixel) differing in < 1 % of joint-camera pairs;
 3. frames/s for the default quest2 settings with 1, 2, 4 and 8 workers (``bench_render.run``).
 

@@ -37,7 +37,7 @@ Method, per SMPL-24 joint ``j`` (table :data:`CONVENTIONS`):
    vertically so that its feet touch z = 0 (:func:`ground_clip`).
 
 How well this holds is tested against the BVH's own FK on every CMU clip in
-the CMU clips (tests/test_bvh_import.py): per-bone directions scaled to SMPL
+the CMU clips (tests/simxr_data/importers/test_bvh_import.py): per-bone directions scaled to SMPL
 lengths agree within 3 cm mean for hips, knees, ankles, shoulders, elbows,
 wrists, head and chest.
 """

@@ -18,7 +18,7 @@ pixel centres at integers, origin top-left.
   rectangles.
 
 All tests are conservative: a part they reject draws no pixel, a rectangle
-holds every pixel drawn (``tests/test_culling.py`` checks this against whole
+holds every pixel drawn (``tests/simxr_data/render/test_culling.py`` checks this against whole
 tiles).
 """
 

@@ -22,7 +22,7 @@ the device subtype (DeviceClassInfo.BuildVersion). For a factory file the device
 frame is camera-slam-left, so this is exactly projectaria's
 ``DeviceCalibration.get_transform_device_cpf()``.
 
-Two readers give the same rig (tests/test_rigs.py compares them on a real factory
+Two readers give the same rig (tests/simxr_data/rig/test_rigs.py compares them on a real factory
 calibration): where projectaria_tools is installed
 (https://github.com/facebookresearch/projectaria_tools) its
 ``device_calibration_from_json_string`` reads the cameras and supplies the CAD CPF;
@@ -284,7 +284,7 @@ def rig_from_aria_calibration(
     about 2 mm). The mount puts the CPF at the eyes (:data:`EYES_IN_HEAD_M`).
     ``parser``: ``projectaria`` (projectaria_tools reads the cameras and the CAD CPF),
     ``own`` (this module's reader and :data:`CAD_T_SLAMLEFT_CPF`) or ``auto`` (projectaria
-    where it is installed); both give the same rig (tests/test_rigs.py).
+    where it is installed); both give the same rig (tests/simxr_data/rig/test_rigs.py).
     """
     path = Path(path)
     return rig_from_calibration_doc(

@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 LEAVES = ("cameras", "skeleton", "rotations", "errors", "atomic", "randomness", "frame_records", "timing")
 PRODUCERS = ("body", "randomize", "render", "adt", "builtin", "importers")
 

@@ -15,8 +15,7 @@ from simxr_data.adt.vrs import open_slam_recording
 from simxr_data.cli import main as cli
 from simxr_data.dataset import Dataset
 from simxr_data.shards.verify import verify_dataset
-
-from .conftest import SHARED
+from tests.conftest import SHARED
 
 ADT_SAMPLE = SHARED / "data" / "adt_sample"
 pytestmark = pytest.mark.skipif(not ADT_SAMPLE.is_dir(), reason="../shared/data/adt_sample not present")

@@ -12,7 +12,7 @@ from simxr_data.importers.bvh_retarget import BVH_TO_WORLD, import_bvh_clip
 from simxr_data.skeleton import DEFAULT_SKELETON
 from simxr_data.skeleton import JOINT_INDEX as J
 
-CMU = Path(__file__).resolve().parents[2] / "shared" / "data" / "mocap" / "cmu"
+CMU = Path(__file__).resolve().parents[4] / "shared" / "data" / "mocap" / "cmu"
 CMU_FILES = sorted(CMU.glob("*.bvh"))
 pytestmark = pytest.mark.skipif(not CMU_FILES, reason="../shared/data/mocap/cmu not present")
 

@@ -33,7 +33,7 @@ from simxr_data.rig import (
 )
 from simxr_data.rig.aria import CAD_T_SLAMLEFT_CPF, rig_from_aria_calibration
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[3]
 REFERENCE = ROOT.parent / "shared" / "reference"
 ARIA_JSON = REFERENCE / "aria_gen1_factory_calibration_1WM103600M1292.json"
 UMETRACK_JSON = REFERENCE / "quest_like_headset_umetrack.json"

@@ -31,8 +31,7 @@ from simxr_bench.sim.humanoid import humanoid_for
 from simxr_bench.sim.state import SimState
 from simxr_bench.train.kinpoly_v import KinPolyTrainConfig, KinPolyVTrainer
 from simxr_data.render import RenderConfig, render_dataset
-
-from .policy_checks import assert_never_reads_the_reference
+from tests.policy_checks import assert_never_reads_the_reference
 
 torch.set_num_threads(1)
 SMALL = KinPolyVConfig(backbone="small", mlp=(64, 64))

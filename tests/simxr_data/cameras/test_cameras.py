@@ -22,7 +22,7 @@ from simxr_data.cameras import (
     make_camera,
 )
 
-REFERENCE = Path(__file__).resolve().parents[1].parent / "shared" / "reference"
+REFERENCE = Path(__file__).resolve().parents[3].parent / "shared" / "reference"
 ARIA_JSON = REFERENCE / "aria_gen1_factory_calibration_1WM103600M1292.json"
 UMETRACK_JSON = REFERENCE / "quest_like_headset_umetrack.json"
 needs_reference = pytest.mark.skipif(not ARIA_JSON.exists(), reason="../shared/reference missing")

@@ -22,10 +22,9 @@ from simxr_data import Dataset
 from simxr_data.cli import main as cli
 from simxr_data.render import RenderConfig, render_dataset
 from simxr_data.shards.index import read_index, topics
+from tests.conftest import SHARED
 
-from .conftest import SHARED
-
-NODE_DIR = Path(__file__).resolve().parent / "node"
+NODE_DIR = Path(__file__).resolve().parents[2] / "node"
 SKIP_ENV = "SIMXR_SKIP_NODE"
 SEQUENCES, FRAMES = 2, 3
 ADT_SAMPLE = SHARED / "data" / "adt_sample"

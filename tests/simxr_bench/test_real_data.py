@@ -36,9 +36,8 @@ from simxr_bench.sim.humanoid import humanoid_for
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_data.render import RenderConfig, render_dataset
 from simxr_data.skeleton import JOINT_INDEX
-
-from .conftest import SHARED
-from .policy_checks import assert_never_reads_the_reference
+from tests.conftest import SHARED
+from tests.policy_checks import assert_never_reads_the_reference
 
 ADT_SAMPLE = SHARED / "data" / "adt_sample"
 MPS_SAMPLE = SHARED / "data" / "aria_mps_sample"

@@ -16,9 +16,9 @@ from simxr_data.adt.fit_library import fit_adt
 from simxr_data.adt.writer import write_adt_folder
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.library import MotionLibrary
+from tests.simxr_data.body.test_smpl_body import write_smpl_like_model
 
 from .test_adt_fit import T_HEAD_DEVICE
-from .test_smpl_body import write_smpl_like_model
 
 TRUE_BETAS = np.array([0.8, -1.2, 1.0, 0, 0, 0, 0, 0, 0, 0])
 

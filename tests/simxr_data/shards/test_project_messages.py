@@ -26,7 +26,7 @@ from simxr_data.shards.protobuf_schema import derived_type, proto_text, schema_t
 from simxr_data.shards.reader import ShardReader
 from simxr_data.shards.writer import ShardWriter
 
-DOCS = Path(__file__).resolve().parents[1] / "docs" / "dataset_format.md"
+DOCS = Path(__file__).resolve().parents[3] / "docs" / "dataset_format.md"
 
 
 def _plain(value):

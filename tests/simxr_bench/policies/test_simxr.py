@@ -30,8 +30,7 @@ from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.success import Termination
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_data.render import RenderConfig, render_dataset
-
-from .policy_checks import assert_never_reads_the_reference
+from tests.policy_checks import assert_never_reads_the_reference
 
 SMALL = SimXRConfig(backbone="small", mlp=(64, 64))
 TINY_TRAIN = DistillConfig(

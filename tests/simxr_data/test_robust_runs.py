@@ -84,7 +84,7 @@ def test_a_second_writer_is_refused_naming_the_holder(tmp_path):
 
 
 def test_adt_shards_are_locked_too(tmp_path):
-    from .test_adt_shards import ADT_SAMPLE
+    from tests.simxr_data.adt.test_adt_shards import ADT_SAMPLE
 
     if not ADT_SAMPLE.is_dir():
         pytest.skip("../shared/data/adt_sample not present")

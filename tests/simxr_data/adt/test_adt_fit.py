@@ -18,8 +18,7 @@ from simxr_data.importers.bvh_retarget import import_bvh_clip
 from simxr_data.library import MotionLibrary
 from simxr_data.rotations import geodesic_angle
 from simxr_data.skeleton import JOINT_INDEX as J
-
-from .conftest import SHARED
+from tests.conftest import SHARED
 
 ADT_SAMPLE = SHARED / "data" / "adt_sample"
 LIMBS = [J[n] for n in ("L_Hip", "R_Hip", "L_Knee", "R_Knee", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow")]
