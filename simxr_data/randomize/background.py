@@ -38,7 +38,7 @@ from ..render.cubemap import cube_directions, cube_lookup
 from .colour import luma, random_colour
 from .noise import value_noise_3d
 
-CUBE_SIZE = 64  # face size (px) of procedural backgrounds: 1.4 degrees a pixel, about the stored images' own
+CUBE_SIZE = 48  # face size (px) of procedural backgrounds: 1.9 degrees a pixel, what the renderer samples
 PHOTO_CUBE_SIZE = 128  # face size of user images (made once per image)
 NOISE_CUBE_SIZE = 16  # face size of the smooth noise's cube (its cells span several of its pixels)
 PHOTO_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff", ".hdr", ".exr")

@@ -16,7 +16,11 @@ from ..body.posing import PosedBody
 from ..randomize.room import lights_inside, resolve_room
 from ..randomize.sampler import DomainRandomizer, Randomization
 from ..randomize.sensor import SensorParams
-from .scene import FrameScene, Surface
+from .scene import Background, FrameScene, Surface
+
+#: the background of a closed room: never seen (every ray meets a wall, the floor or the ceiling),
+#: so not made; mid grey should a ray slip through an edge
+CLOSED_ROOM = Background(np.full((6, 3, 3), 0.5, np.float32))
 
 
 @dataclass(frozen=True, eq=False)
@@ -57,7 +61,7 @@ def build_scene(
         surface=surface,
         lights=lights,
         ambient=draw.lighting.ambient,
-        background=randomizer.background(draw.background),
+        background=randomizer.background(draw.background) if room is None or not room.closed else CLOSED_ROOM,
         T_world_cameras=cameras,
         eye=T_world_headset[:3, 3],
         room=room,

@@ -159,14 +159,7 @@ class FrameRenderer:
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
         self.room_cameras = RoomCameras(self.rig_out)
-        self._out_rays, self._out_valid = [], []
-        for c in self.rig_out.cameras:
-            w, h = c.camera.size
-            u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-            rays, valid = valid_pixels_and_rays(c.camera, np.stack([u, v], -1))
-            rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
-            self._out_rays.append(np.ascontiguousarray(rays.astype(np.float32).transpose(2, 0, 1)))  # [3, h, w]
-            self._out_valid.append(valid)
+        self._out_valid = [valid_pixels_and_rays(c.camera, _pixel_grid(c.camera.size))[1] for c in self.rig_out.cameras]
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -249,17 +242,26 @@ class FrameRenderer:
                 segments[sel] = self.backend.read_segments(cols[sel], rows[sel], half)
         return rects, window, segments
 
+    def _background(self, i: int, T_world_camera: np.ndarray, yaw: float, bg_luma: np.ndarray) -> np.ndarray:
+        """The background camera ``i`` sees [h, w]: looked up along the rays of the room pass's
+        pixel blocks (:class:`~.room.RoomCameras`) and upsampled: it lies at infinity and
+        its cube map is no finer than the blocks."""
+        rays = self.room_cameras.block_rays[i]
+        world = (T_world_camera[:3, :3].astype(np.float32) @ rays.reshape(3, -1)).reshape(rays.shape)
+        return self.room_cameras.upsample(i, sample_background(bg_luma, yaw, world))
+
     def _environment(
-        self, i: int, yaw: float, bg_luma: np.ndarray, rays_world: np.ndarray, room: list | None
+        self, i: int, T_world_camera: np.ndarray, scene: FrameScene, bg_luma: np.ndarray, room: list | None
     ) -> np.ndarray:
         """What camera ``i`` sees behind the body [h, w]: the room (premultiplied by where its
         rays meet it) over the background."""
+        yaw = scene.background.yaw
         if room is None:
-            return sample_background(bg_luma, yaw, rays_world)
+            return self._background(i, T_world_camera, yaw, bg_luma)
         lum, cover = room[i]
         if (cover[self._out_valid[i]] >= 0.999).all():
             return lum
-        return lum + (1.0 - cover) * sample_background(bg_luma, yaw, rays_world)
+        return lum + (1.0 - cover) * self._background(i, T_world_camera, yaw, bg_luma)
 
     def render(
         self,
@@ -298,9 +300,7 @@ class FrameRenderer:
                 rects, window, segments = self._draw_tiles(i, T_wc, (ok, kk, cols, rows), with_range)
             with tm.stage("remapping"):
                 size = oc.camera.size
-                rays = self._out_rays[i]
-                rays_world = (T_wc[:3, :3].astype(np.float32) @ rays.reshape(3, -1)).reshape(rays.shape)
-                bg = self._environment(i, scene.background.yaw, bg_luma, rays_world, room)
+                bg = self._environment(i, T_wc, scene, bg_luma, room)
                 if all(rect is None for rect in rects):  # no body in view: the background alone
                     lum, mask = bg, np.zeros(size[::-1], bool)
                 else:
@@ -321,6 +321,12 @@ class FrameRenderer:
                 labels = joint_labels(proj, surface, mask, body.joint_depth, adjacent)
             out[rc.label] = CameraRender(lum, mask, rng_out, T_wc, labels)
         return out
+
+
+def _pixel_grid(size: tuple[int, int]) -> np.ndarray:
+    """Pixel centres (u, v) [h, w, 2] of an image of ``size`` (width, height)."""
+    u, v = np.meshgrid(np.arange(size[0], dtype=np.float64), np.arange(size[1], dtype=np.float64))
+    return np.stack([u, v], -1)
 
 
 def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:

@@ -90,7 +90,8 @@ def floor_shadow(vertices: np.ndarray, lights: tuple[Light, ...], at: np.ndarray
     if k is None:
         return None
     light = lights[k]
-    v = vertices[vertices[:, 2] > 0.0]
+    v = vertices[::2]  # every other vertex: about 1.5 cm apart on the body, under a 2.5 cm cell
+    v = v[v[:, 2] > 0.0]
     if light.kind == "directional":
         d = np.asarray(light.direction, float)
         if d[2] > -0.15:
@@ -338,6 +339,9 @@ class RoomCameras:
     def __init__(self, rig_out, scale: int = 2):
         self.labels = rig_out.labels
         self._sizes, self._rays, self._valid, self._angles = [], [], [], []
+        #: per camera, the rays [3, h / scale, w / scale] of every block (camera frame; the optical
+        #: axis where invalid), for what else is looked up per block (the background)
+        self.block_rays: list[np.ndarray] = []
         for c in rig_out.cameras:
             w, h = c.camera.size
             k = scale if w % scale == 0 and h % scale == 0 else 1
@@ -348,6 +352,7 @@ class RoomCameras:
             self._valid.append(valid)
             self._rays.append(np.ascontiguousarray(rays[valid].T.astype(f32)))  # [3, n]
             self._angles.append(pixel_angles(rays)[valid])
+            self.block_rays.append(np.ascontiguousarray(rays.transpose(2, 0, 1).astype(f32)))
 
     def render(self, scene: FrameScene) -> list[tuple[np.ndarray, np.ndarray]]:
         """Per camera (the rig's order): the room's luma premultiplied by its coverage and
@@ -379,8 +384,13 @@ class RoomCameras:
             # does not darken the region's rim
             lum = np.where(valid, lum, cv2.dilate(lum, kernel))
             cover = np.where(valid, cover, cv2.dilate(cover, kernel))
-            if lum.shape[::-1] != size:
-                lum = cv2.resize(lum, size, interpolation=cv2.INTER_LINEAR)
-                cover = cv2.resize(cover, size, interpolation=cv2.INTER_LINEAR)
-            out.append((lum, cover))
+            out.append((self._to_size(lum, size), self._to_size(cover, size)))
         return out
+
+    @staticmethod
+    def _to_size(image: np.ndarray, size: tuple[int, int]) -> np.ndarray:
+        return image if image.shape[::-1] == size else cv2.resize(image, size, interpolation=cv2.INTER_LINEAR)
+
+    def upsample(self, i: int, blocks: np.ndarray) -> np.ndarray:
+        """A per-block image [h / scale, w / scale] of camera ``i`` at the stored size (bilinear)."""
+        return self._to_size(blocks, self._sizes[i])

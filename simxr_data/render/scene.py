@@ -135,6 +135,11 @@ class Room:
     blocks: tuple[Block, ...] = ()
     shadows: bool = True
 
+    @property
+    def closed(self) -> bool:
+        """Whether every wall and the ceiling stand (then no ray from inside leaves the room)."""
+        return all(self.walls) and self.ceiling
+
 
 @dataclass(frozen=True, eq=False)
 class FrameScene:

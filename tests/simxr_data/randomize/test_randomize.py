@@ -102,7 +102,7 @@ def test_patterns_make_texture():
 
 def test_backgrounds(tmp_path):
     a, b = procedural_background(5), procedural_background(5)
-    assert a.shape == (6, 66, 66) and a.dtype == np.float32 and np.array_equal(a, b)
+    assert a.shape == (6, 50, 50) and a.dtype == np.float32 and np.array_equal(a, b)
     assert 0.0 <= a.min() and a.max() <= 1.0 and a.std() > 0.02
     assert not np.array_equal(a, procedural_background(6))
     with pytest.raises(InputError):
