@@ -22,6 +22,14 @@ def valid_pixels_and_rays(camera: CameraModel, pixels: np.ndarray) -> tuple[np.n
     return rays, ok & np.isfinite(rays).all(-1)
 
 
+def image_rays(camera: CameraModel) -> tuple[np.ndarray, np.ndarray]:
+    """Unit rays [h, w, 3] of every pixel centre of ``camera`` (the optical axis where the
+    pixel is invalid) and the valid mask [h, w] (:func:`valid_pixels_and_rays`)."""
+    u, v = np.meshgrid(np.arange(camera.width, dtype=np.float64), np.arange(camera.height, dtype=np.float64))
+    rays, valid = valid_pixels_and_rays(camera, np.stack([u, v], -1))
+    return np.where(valid[..., None], rays, [0.0, 0.0, 1.0]), valid
+
+
 def axis_fov(camera: CameraModel, samples: int = 4001) -> tuple[float, float]:
     """(horizontal, vertical) field of view (rad) along the image row and column
     through the principal point, over the valid pixels."""

@@ -35,6 +35,7 @@ import numpy as np
 from ..errors import InputError
 from ..randomness import rng_for
 from ..render.cubemap import cube_directions, cube_lookup
+from ..render.lookup import lookup
 from .colour import luma, random_colour
 from .noise import value_noise_3d
 
@@ -187,7 +188,7 @@ def _panorama_faces(img: np.ndarray, d: np.ndarray) -> np.ndarray:
     mx = ((lon + np.pi) / (2 * np.pi) * W - 0.5) % W
     my = np.clip((np.pi / 2 - lat) / np.pi * H - 0.5, 0, H - 1)
     twice = np.concatenate([img, img[:, :1]], axis=1)  # the seam column, for the last one's neighbour
-    return _remap(twice, mx, my, cv2.BORDER_CONSTANT)
+    return lookup(twice, mx, my)
 
 
 def _photo_faces(img: np.ndarray, d: np.ndarray) -> np.ndarray:
@@ -203,11 +204,4 @@ def _photo_faces(img: np.ndarray, d: np.ndarray) -> np.ndarray:
     col = np.where(k % 2 == 0, (1.0 - h) / 2.0, (1.0 + h) / 2.0)  # every other face mirrored
     mx = col * W - 0.5
     my = H / 2.0 - (z / major) * W / 2.0 - 0.5
-    return _remap(img, mx, my, cv2.BORDER_REPLICATE)
-
-
-def _remap(img: np.ndarray, mx: np.ndarray, my: np.ndarray, border: int) -> np.ndarray:
-    """``img`` looked up bilinearly at pixel coordinates (mx, my) of any shape [..., w]."""
-    shape = mx.shape
-    mx, my = mx.reshape(-1, shape[-1]).astype(np.float32), my.reshape(-1, shape[-1]).astype(np.float32)
-    return cv2.remap(img, mx, my, cv2.INTER_LINEAR, borderMode=border).reshape(shape)
+    return lookup(img, mx, my, cv2.BORDER_REPLICATE)

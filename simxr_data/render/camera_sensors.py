@@ -16,20 +16,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..cameras.fov import valid_pixels_and_rays
+from ..cameras.fov import image_rays
 from ..frame_records import CameraFrame
 from ..randomize.sensor import SensorParams, apply_sensor
 from ..rig import Rig
 from .frame_renderer import CameraRender
-
-
-def pixel_rays(camera) -> tuple[np.ndarray, np.ndarray]:
-    """Unit rays [h, w, 3] of every pixel centre of ``camera`` (camera frame; the optical
-    axis where the pixel is invalid) and the valid-pixel mask [h, w] bool."""
-    w, h = camera.size
-    u, v = np.meshgrid(np.arange(w, dtype=np.float64), np.arange(h, dtype=np.float64))
-    rays, valid = valid_pixels_and_rays(camera, np.stack([u, v], -1))
-    return np.where(valid[..., None], rays, [0.0, 0.0, 1.0]), valid
 
 
 def measured_falloff(gain: np.ndarray, valid: np.ndarray) -> np.ndarray:
@@ -43,7 +34,7 @@ def measured_falloff(gain: np.ndarray, valid: np.ndarray) -> np.ndarray:
 def radial_falloff(camera) -> np.ndarray:
     """``(ray angle / max ray angle)^2`` [h, w] float32, clipped to [0, 1]: where the
     parametric vignetting takes its light."""
-    rays, _ = pixel_rays(camera)
+    rays, _ = image_rays(camera)
     angle = np.arctan2(np.linalg.norm(rays[..., :2], axis=-1), rays[..., 2])
     return np.clip((angle / camera.max_ray_angle) ** 2, 0.0, 1.0).astype(np.float32)
 
@@ -58,7 +49,7 @@ class CameraSensors:
         self.falloff: dict[str, np.ndarray] = {}
         self._valid: dict[str, np.ndarray] = {}
         for c in rig_out.cameras:
-            _, valid = pixel_rays(c.camera)
+            _, valid = image_rays(c.camera)
             self._valid[c.label] = valid.astype(np.float32)
             gain = rig_out.vignetting(c.label, c.camera.size)
             self.falloff[c.label] = radial_falloff(c.camera) if gain is None else measured_falloff(gain, valid)

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..body.model import RiggedBody
 from ..body.posing import PosedBody
-from ..cameras.fov import valid_pixels_and_rays
+from ..cameras.fov import image_rays
 from ..rig import EYES_IN_HEAD_M, Rig
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
 from ..timing import StageTimer
@@ -159,7 +159,7 @@ class FrameRenderer:
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
         self.room_cameras = RoomCameras(self.rig_out)
-        self._out_valid = [valid_pixels_and_rays(c.camera, _pixel_grid(c.camera.size))[1] for c in self.rig_out.cameras]
+        self._out_valid = [image_rays(c.camera)[1] for c in self.rig_out.cameras]
 
     @property
     def labels(self) -> tuple[str, ...]:
@@ -321,12 +321,6 @@ class FrameRenderer:
                 labels = joint_labels(proj, surface, mask, body.joint_depth, adjacent)
             out[rc.label] = CameraRender(lum, mask, rng_out, T_wc, labels)
         return out
-
-
-def _pixel_grid(size: tuple[int, int]) -> np.ndarray:
-    """Pixel centres (u, v) [h, w, 2] of an image of ``size`` (width, height)."""
-    u, v = np.meshgrid(np.arange(size[0], dtype=np.float64), np.arange(size[1], dtype=np.float64))
-    return np.stack([u, v], -1)
 
 
 def _resolve_factor(tile: tuple[int, int], shrunk: tuple[int, int]) -> int:

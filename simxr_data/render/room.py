@@ -33,6 +33,7 @@ import numpy as np
 
 from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
+from .lookup import lookup
 from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
@@ -310,15 +311,9 @@ def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
 
 def _shadow_at(shadow: FloorShadow, x: np.ndarray, y: np.ndarray) -> np.ndarray:
     """The shadow's coverage at world floor points (x, y) [N] (bilinear; 0 outside its grid)."""
-    n = x.size
-    rows = -(-n // 256)  # OpenCV's maps must be under 32767 px a side
-    mx, my = np.full(rows * 256, -10.0, f32), np.full(rows * 256, -10.0, f32)
-    mx[:n] = (x - f32(shadow.origin[0])) * f32(1 / shadow.cell)
-    my[:n] = (y - f32(shadow.origin[1])) * f32(1 / shadow.cell)
-    out = cv2.remap(
-        shadow.coverage, mx.reshape(rows, 256), my.reshape(rows, 256), cv2.INTER_LINEAR, borderMode=cv2.BORDER_CONSTANT
-    )
-    return out.ravel()[:n]
+    mx = (x - f32(shadow.origin[0])) * f32(1 / shadow.cell)
+    my = (y - f32(shadow.origin[1])) * f32(1 / shadow.cell)
+    return lookup(shadow.coverage, mx, my)
 
 
 def pixel_angles(rays: np.ndarray) -> np.ndarray:

@@ -14,6 +14,7 @@ import cv2
 import numpy as np
 
 from ..randomize.noise import fractal_noise_2d, lattice_hash, value_noise_2d
+from .lookup import lookup
 from .scene import Texture
 
 f32 = np.float32
@@ -84,13 +85,9 @@ def _image(tex: Texture, a: np.ndarray, b: np.ndarray, fp: np.ndarray) -> np.nda
         img if level == 0 else cv2.resize(img, (max(W >> level, 1), max(H >> level, 1)), interpolation=cv2.INTER_AREA)
     )
     h, w = small.shape
-    n = a.size
-    rows = -(-n // 256)  # OpenCV's maps must be under 32767 px a side: lay the points out 256 a row
-    mx, my = np.zeros(rows * 256, f32), np.zeros(rows * 256, f32)
-    mx[:n] = ((a - np.floor(a)) * f32(w) - f32(0.5)).ravel()
-    my[:n] = ((b - np.floor(b)) * f32(h) - f32(0.5)).ravel()
-    out = cv2.remap(small, mx.reshape(rows, 256), my.reshape(rows, 256), cv2.INTER_LINEAR, borderMode=cv2.BORDER_WRAP)
-    return out.ravel()[:n].reshape(a.shape) - f32(1.0)
+    mx = (a - np.floor(a)) * f32(w) - f32(0.5)
+    my = (b - np.floor(b)) * f32(h) - f32(0.5)
+    return lookup(small, mx, my, cv2.BORDER_WRAP) - f32(1.0)
 
 
 _PATTERNS = {
