@@ -123,8 +123,7 @@ def resolve_cost(repeats: int = 60) -> dict[str, float]:
             backend = PyrenderBackend(
                 body.faces, body.num_vertices, (W, H), mesh_parts(body), resolve=4, resolve_in_gl=in_gl
             )
-            backend.set_body(v, np.tile(np.float32([0, 0, 1]), (len(v), 1)), np.full_like(v, 0.5))
-            backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
+            backend.set_body(v, np.full(len(v), 0.5, np.float32))
             w, h = backend.colour_size
             runs[name] = (backend, np.zeros((h, w, 2), np.uint8), [])
         for k in range(repeats + 3):

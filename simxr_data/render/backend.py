@@ -2,12 +2,13 @@
 
 The only module that touches pyrender/OpenGL. One :class:`PyrenderBackend`
 per process (one OpenGL context; OSMesa here, EGL on GPU machines, see
-:mod:`.platform`). The body is one mesh whose vertex buffer (positions,
-normals, body segment, albedo and specular weight) is overwritten in place
-every frame instead of rebuilding the mesh; tiles are drawn with pyrender's
-``RenderFlags.FLAT`` path, whose program is replaced by the lit-vertex
-program of :mod:`.shading` (lights are uniforms, lighting runs per vertex in
-the draw), so the rasteriser only interpolates colours and depth.
+:mod:`.platform`). The body is one mesh whose vertex buffer (positions, body
+segment and lit luma) is overwritten in place every frame instead of
+rebuilding the mesh; the body is lit before it is drawn, once per frame
+(:func:`.shading.vertex_luma`), and tiles are drawn with pyrender's
+``RenderFlags.FLAT`` path, whose program is replaced by the one of
+:mod:`.shading`, so the rasteriser only transforms vertices and interpolates
+their luma and depth.
 
 Output is in OpenGL order: rows bottom-up, two channels per pixel - the lit
 colour's luma and the body's coverage (255 on the body, 0 elsewhere) - and
@@ -117,9 +118,8 @@ class PyrenderBackend:
         self._context = _open_context(self.platform, self.size)
         self._target = make_framebuffer(self.size, depth=True, colour_texture=True, segments=True)
         self._renderer = _renderer_drawing_into(self._target, self.size)
-        from .shading import BodyProgramCache, light_uniforms
+        from .shading import BodyProgramCache
 
-        self._light_uniforms = light_uniforms
         self._programs = BodyProgramCache()
         self._renderer._program_cache = self._programs
         self._scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
@@ -138,20 +138,17 @@ class PyrenderBackend:
         self._grouped = np.zeros((3, len(self._part_order)), np.float32)  # positions grouped by part, [3, V']
         self._centres = np.zeros((len(self._part_vertices), 3))
         self._radii = np.full(len(self._part_vertices), -np.inf)
-        # per vertex: position (3), normal (3), segment and 0 (as texture coordinates, 2),
-        # albedo (3), specular weight (1): pyrender's order of attributes in its one buffer
-        self._interleaved = np.zeros((num_vertices, 12), dtype=np.float32)
-        self._interleaved[:, 3:6] = self._interleaved[:, 8:11] = 1.0
+        # per vertex: position (3), then segment and lit luma (as texture coordinates, 2):
+        # pyrender's order of attributes in its one buffer
+        self._interleaved = np.zeros((num_vertices, 5), dtype=np.float32)
         if segments is not None:
             seg = np.asarray(segments)
             if seg.shape != (num_vertices,) or seg.min() < 0 or seg.max() > 254:
                 raise ValueError(f"segments: [{num_vertices}] ids in 0..254 expected")
-            self._interleaved[:, 6] = seg
+            self._interleaved[:, 3] = seg
         self._primitive = pyrender.Primitive(
             positions=self._interleaved[:, :3].copy(),
-            normals=self._interleaved[:, 3:6].copy(),
-            texcoord_0=self._interleaved[:, 6:8].copy(),
-            color_0=self._interleaved[:, 8:].copy(),
+            texcoord_0=self._interleaved[:, 3:5].copy(),
             indices=self._faces,
             material=pyrender.MetallicRoughnessMaterial(baseColorFactor=[1.0, 1.0, 1.0, 1.0]),
         )
@@ -188,14 +185,11 @@ class PyrenderBackend:
         return self.size[0] // self.resolve, self.size[1] // self.resolve
 
     # ------------------------------------------------------------ body
-    def set_body(
-        self, vertices: np.ndarray, normals: np.ndarray, albedo: np.ndarray, specular: np.ndarray | None = None
-    ) -> None:
-        """Posed vertices [V, 3] (world, m), unit normals [V, 3], linear RGB albedo [V, 3] in
-        [0, 1] and specular weights [V] (default 0)."""
+    def set_body(self, vertices: np.ndarray, luma: np.ndarray) -> None:
+        """Posed vertices [V, 3] (world, m) and their lit luma [V] in [0, 1]
+        (:func:`.shading.vertex_luma`)."""
         iv = self._interleaved
-        iv[:, :3], iv[:, 3:6], iv[:, 8:11] = vertices, normals, albedo
-        iv[:, 11] = 0.0 if specular is None else specular
+        iv[:, :3], iv[:, 4] = vertices, luma
         v = iv[self._part_order, :3]  # vertices grouped by part
         self._grouped[:] = v.T
         lo, hi = np.minimum.reduceat(v, self._part_starts), np.maximum.reduceat(v, self._part_starts)
@@ -203,22 +197,13 @@ class PyrenderBackend:
         self._radii[self._part_used] = np.linalg.norm(hi - lo, axis=1) / 2.0
         self._dirty = True
 
-    def set_lighting(
-        self, lights: tuple, ambient: tuple[float, float, float], eye: np.ndarray, shininess: float = 20.0
-    ) -> None:
-        """The lights (:class:`~.scene.Light`, world frame), ambient light (linear RGB), the
-        point highlights are seen from (world, m) and the highlights' exponent."""
-        self._programs.set_lighting(self._light_uniforms(lights, ambient, eye, shininess))
-
     def _upload(self) -> None:
         """Overwrite the vertex buffer (pyrender keeps one interleaved VBO per primitive:
-        positions, normals, TEXCOORD_0, then COLOR_0 for a primitive without tangents)."""
+        positions, then TEXCOORD_0 for a primitive with neither normals nor tangents)."""
         prim = self._primitive
         if not prim._in_context():  # first draw: pyrender uploads the primitive's arrays
             prim.positions = self._interleaved[:, :3].copy()
-            prim.normals = self._interleaved[:, 3:6].copy()
-            prim.texcoord_0 = self._interleaved[:, 6:8].copy()
-            prim.color_0 = self._interleaved[:, 8:].copy()
+            prim.texcoord_0 = self._interleaved[:, 3:5].copy()
             return
         from OpenGL import GL
 

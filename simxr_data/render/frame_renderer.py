@@ -47,6 +47,7 @@ from .labels import (
 )
 from .room import RoomCameras
 from .scene import FrameScene
+from .shading import vertex_luma
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
 
 HEAD = JOINT_INDEX["Head"]
@@ -276,10 +277,19 @@ class FrameRenderer:
         afterwards (:class:`~.camera_sensors.CameraSensors`). ``projections``: this frame's
         joint projections per camera if already made (see :meth:`project_sequence`)."""
         tm = self.timer
-        with tm.stage("shading"):  # the lighting itself runs in the draws (see .shading)
+        with tm.stage("shading"):  # the body lit once for every tile of every camera
             surface = scene.surface
-            self.backend.set_body(scene.vertices, scene.normals, surface.albedo, surface.specular)
-            self.backend.set_lighting(scene.lights, scene.ambient, scene.eye, surface.shininess)
+            luma = vertex_luma(
+                scene.vertices,
+                scene.normals,
+                surface.albedo,
+                surface.specular,
+                scene.lights,
+                scene.ambient,
+                scene.eye,
+                surface.shininess,
+            )
+            self.backend.set_body(scene.vertices, luma)
         out: dict[str, CameraRender] = {}
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)

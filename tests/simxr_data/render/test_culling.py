@@ -48,8 +48,7 @@ def test_only_the_footprint_is_read_and_nothing_is_drawn_outside_it():
     seen = cropped = blank = 0
     try:
         for backend in backends:
-            backend.set_body(verts, verts * 0 + 1, np.full((len(verts), 3), 0.8, np.float32))
-            backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
+            backend.set_body(verts, np.full(len(verts), 0.8, np.float32))
             backend.render_into(np.eye(4), INTRINSICS, colour)  # the first draw uploads the mesh
         for yaw in np.linspace(-1.2, 1.2, 9):
             for pitch in (-0.4, 0.0, 0.4):

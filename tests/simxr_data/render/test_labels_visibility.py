@@ -88,8 +88,7 @@ def test_segments_are_drawn_per_triangle_and_read_in_windows():
     segments = np.array([3, 3, 3, 3, 7, 7, 7, 7, 12, 20, 15])  # the triangle (8, 10, 9): 12, 15, 20
     backend = PyrenderBackend(faces, len(verts), (64, 64), segments=segments)
     try:
-        backend.set_body(verts, np.tile([0.0, 0.0, -1.0], (len(verts), 1)), np.full((len(verts), 3), 0.5, np.float32))
-        backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))
+        backend.set_body(verts, np.full(len(verts), 0.5, np.float32))
         colour = np.zeros((64, 64, 2), np.uint8)
         for _ in range(2):  # the first draw uploads the mesh; the second overwrites it in place
             backend.render_into(np.eye(4), (100.0, 100.0, 31.5, 31.5), colour)

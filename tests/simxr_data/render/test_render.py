@@ -24,6 +24,7 @@ from simxr_data.render.fisheye import assemble, camera_range, nearest_map
 from simxr_data.render.frame_inputs import resolve_frame
 from simxr_data.render.frame_renderer import FrameRenderer, head_poses, headset_mount
 from simxr_data.render.scene import Light
+from simxr_data.render.shading import vertex_luma
 from simxr_data.render.tiles import plan_cameras
 from simxr_data.rig import EYES_IN_HEAD_M, SHIPPED_RIGS, invert, load_rig
 from simxr_data.skeleton import JOINT_INDEX
@@ -53,7 +54,7 @@ def _render_spheres(camera, centres, radius):
     plan = plan_cameras([camera])[0]
     backend = PyrenderBackend(faces, len(verts), plan.size, parts)
     try:
-        backend.set_body(verts, verts * 0 + 1, np.ones((len(verts), 3), np.float32))
+        backend.set_body(verts, np.ones(len(verts), np.float32))
         W, H = plan.size
         atlas = np.zeros((len(plan.tiles) * H, W, 2), np.uint8)
         z = np.ones((len(plan.tiles) * H, W), np.float32)
@@ -101,12 +102,11 @@ def _tile_of_spheres(resolve: int, size=(252, 188)) -> np.ndarray:
     centres = [(-0.1, -0.05, 0.5), (0.08, 0.02, 0.4), (0.0, 0.1, 0.7)]
     verts = np.concatenate([unit.vertices * 0.06 + c for c in centres]).astype(np.float32)
     faces = np.concatenate([unit.faces + i * len(unit.vertices) for i in range(len(centres))])
-    colours = np.random.default_rng(0).uniform(size=verts.shape).astype(np.float32)
+    luma = np.random.default_rng(0).uniform(size=len(verts)).astype(np.float32)
     backend = PyrenderBackend(faces, len(verts), size, resolve=resolve, resolve_in_gl=True)
     try:
         assert backend.colour_size == (size[0] // resolve, size[1] // resolve)
-        backend.set_body(verts, verts * 0 + 1, colours)
-        backend.set_lighting((), (1.0, 1.0, 1.0), np.zeros(3))  # colour = albedo
+        backend.set_body(verts, luma)
         la = np.zeros((*backend.colour_size[::-1], 2), np.uint8)
         backend.render_into(np.eye(4), (200.0, 200.0, size[0] / 2 - 0.5, size[1] / 2 - 0.5), la)
     finally:
@@ -142,29 +142,68 @@ def test_resolve_runs_in_opengl_only_on_hardware_renderers():
             backend.close()
 
 
-def test_vertex_shader_lights_as_documented():
-    """A square facing the camera, lit by a directional and a point light plus ambient: the
-    drawn luma is that of albedo * (ambient + sum E max(n.l, 0) / d^2) (render/shading.py),
-    the coverage 255."""
+def _luma_by_hand(p, n, albedo, spec, lights, ambient, eye, shininess):
+    """One vertex lit as render/shading.py states it, in float64, light by light."""
+    diffuse, highlight = np.array(ambient, float), np.zeros(3)
+    view = (eye - p) / np.linalg.norm(eye - p)
+    for light in lights:
+        energy = np.array(light.colour) * light.intensity
+        if light.kind == "directional":
+            to_light, scale = -np.array(light.direction), 1.0
+        else:
+            d = np.array(light.position) - p
+            d2 = max(d @ d, 1e-4)
+            to_light, scale = d / np.sqrt(d2), 1.0 / d2
+            if light.kind == "spot":
+                lo, hi = np.cos(light.cone[1]), np.cos(light.cone[0])
+                t = np.clip((-to_light @ np.array(light.direction) - lo) / (hi - lo), 0, 1)
+                scale *= t * t * (3 - 2 * t)
+        ndotl = max(n @ to_light, 0.0) * scale
+        diffuse += ndotl * energy
+        if ndotl > 0:
+            h = (to_light + view) / np.linalg.norm(to_light + view)
+            highlight += max(n @ h, 0.0) ** shininess * scale * energy
+    colour = np.clip(albedo * diffuse + spec * highlight, 0, 1)
+    return colour @ np.array([0.299, 0.587, 0.114])
+
+
+def test_vertex_lighting_as_documented():
+    """vertex_luma (Lambert + Blinn-Phong, directional, point and spot lights, clamped, luma)
+    equals the formula of render/shading.py worked vertex by vertex."""
+    rng = np.random.default_rng(3)
+    p = rng.uniform(-1, 1, (200, 3))
+    n = rng.normal(size=(200, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    albedo, spec = rng.uniform(0, 1, (200, 3)), rng.uniform(0, 0.3, 200)
+    lights = (
+        Light("directional", (1.0, 0.5, 0.25), 1.0, direction=(0.6, 0.0, -0.8)),
+        Light("point", (1.0, 1.0, 1.0), 0.8, position=(0.3, 0.2, 1.5)),
+        Light("spot", (0.9, 1.0, 0.8), 2.0, direction=(0.0, 0.0, -1.0), position=(0.0, 0.1, 2.0), cone=(0.3, 0.7)),
+    )
+    eye = np.array([0.0, -0.5, 1.6])
+    got = vertex_luma(p, n, albedo, spec, lights, (0.1, 0.12, 0.1), eye, 12.0)
+    want = [_luma_by_hand(*a, lights, (0.1, 0.12, 0.1), eye, 12.0) for a in zip(p, n, albedo, spec)]
+    assert got.dtype == np.float32 and got.shape == (200,)
+    assert np.abs(got - want).max() < 1e-5 and 0.02 < np.mean(got) < 0.98  # neither black nor saturated
+
+
+def test_drawn_luma_is_the_vertices_luma():
+    """A square facing the camera with a luma gradient across it: each pixel shows the luma
+    interpolated between its vertices, the coverage 255."""
     verts = np.array([[-0.2, -0.2, 0.5], [0.2, -0.2, 0.5], [0.2, 0.2, 0.5], [-0.2, 0.2, 0.5]], np.float32)
     faces = np.array([[0, 2, 1], [0, 3, 2]])
-    normals = np.tile(np.float32([0.0, 0.0, -1.0]), (4, 1))
-    lights = (
-        Light("directional", (1.0, 0.5, 0.25), 1.0, direction=(0.6, 0.0, 0.8)),
-        Light("point", (1.0, 1.0, 1.0), 0.05, position=(0.0, 0.0, 0.0)),
-    )
-    backend = PyrenderBackend(faces, 4, (64, 64))
+    backend = PyrenderBackend(faces, 4, (96, 96))
     try:
-        backend.set_body(verts, normals, np.full((4, 3), 0.5, np.float32), np.zeros(4, np.float32))
-        backend.set_lighting(lights, (0.1, 0.1, 0.1), np.zeros(3))
-        la = np.zeros((64, 64, 2), np.uint8)
-        backend.render_into(np.eye(4), (100.0, 100.0, 31.5, 31.5), la)
+        backend.set_body(verts, np.float32([0.2, 0.8, 0.8, 0.2]))  # dark left, bright right
+        la = np.zeros((96, 96, 2), np.uint8)
+        backend.render_into(np.eye(4), (100.0, 100.0, 47.5, 47.5), la)
     finally:
         backend.close()
-    d2 = 0.2**2 + 0.2**2 + 0.5**2  # lit per vertex (every corner alike), interpolated between
-    expected = 0.5 * (0.1 + 0.8 * np.array([1.0, 0.5, 0.25]) + 0.05 * (0.5 / np.sqrt(d2)) / d2) * 255
-    assert np.abs(la[31:33, 31:33, 0] - expected @ np.array([0.299, 0.587, 0.114])).max() < 1.5
-    assert (la[31:33, 31:33, 1] == 255).all()
+    x = np.arange(96) - 47.5  # px from the centre; the square spans +-40 px
+    expected = (0.5 + 0.3 * x / 40.0) * 255
+    row = la[48, 10:86, 0].astype(float)
+    assert np.abs(row - expected[10:86]).max() < 1.5
+    assert (la[10:86, 10:86, 1] == 255).all() and (la[:6, :, 1] == 0).all() and (la[:, 90:, 1] == 0).all()
 
 
 @pytest.mark.parametrize("rig_name", SHIPPED_RIGS)
