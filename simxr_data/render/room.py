@@ -6,11 +6,13 @@ and ceiling of a turned box, and the blocks (turned boxes on the floor, by the
 slab method); the nearest hit is shaded, the rays that meet nothing see the
 background. The body is drawn over the result: it stands inside the room,
 nearer to the headset than any wall or block, so the room never hides it.
+The per-ray work (hits, surface frames, irradiance) is one compiled loop,
+:func:`.room_rays.cast`; the textures are evaluated here, point by point
+(:mod:`.textures`).
 
-Shading is in luma, as the body's (:mod:`.shading`): ``albedo * (ambient +
-sum_l E_l max(n.l, 0))``, clipped to [0, 1], with point and spot lights
-attenuated by 1/d^2 and spots by their cone. The main light (the one giving
-the most light at the pelvis) casts the body's shadow on the floor
+Shading is in luma, as the body's (:mod:`.shading`): albedo times the irradiance
+of :mod:`.room_rays`, clipped to [0, 1]. The main light (the one giving the
+most light at the pelvis) casts the body's shadow on the floor
 (:func:`floor_shadow`): the body's vertices projected along the light onto
 the floor, splatted into 2.5 cm cells, closed and softened; where the shadow
 lies the floor gets no light from it. Walls and blocks cast no shadows, and
@@ -33,14 +35,13 @@ import numpy as np
 
 from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
-from .lookup import lookup
+from .room_rays import CEILING, FLOOR, WALL_X, WALL_Y, cast, pack_lights, pack_room
 from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
 f32 = np.float32
 SHADOW_CELL_M = 0.025
 SHADOW_MAX_CELLS = 480  # a side; larger footprints get coarser cells
-FLOOR, CEILING, WALL_X, WALL_Y = 0, 1, 2, 3  # surface ids; block k is 4 + k
 
 
 @dataclass(frozen=True, eq=False)
@@ -122,129 +123,33 @@ def floor_shadow(vertices: np.ndarray, lights: tuple[Light, ...], at: np.ndarray
     return FloorShadow(coverage, (float(origin[0]), float(origin[1])), cell, k)
 
 
-def _turn(yaw: float, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """(x, y) turned by ``-yaw`` about z: world axes into a frame turned by ``yaw``."""
-    c, s = f32(np.cos(yaw)), f32(np.sin(yaw))
-    return c * x + s * y, c * y - s * x
-
-
-def _unturn(yaw: float, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    return _turn(-yaw, x, y)
-
-
 @dataclass(frozen=True, eq=False)
 class RoomHits:
-    """Where rays meet the room: ``t`` [N] (m along the ray; inf: nothing), ``surface``
-    [N] (surface id, see the module's constants), ``axis`` [N] (for blocks: the face's
-    axis in the block's frame, 0 x, 1 y, 2 top) and the hit points [3, N] (world)."""
+    """Where rays meet the room: ``t`` [N] (m along the ray; inf: nothing) and ``surface``
+    [N] (surface id, see the module's constants; -1: nothing)."""
 
     t: np.ndarray
     surface: np.ndarray
-    axis: np.ndarray
-    points: np.ndarray
+
+
+def _cast(room: Room, lights: tuple[Light, ...], ambient: float, shadow: FloorShadow | None, origins, rays, angles):
+    """:func:`.room_rays.cast` of the room and lights (origins [3, N] or [3, 1])."""
+    shell, blocks = pack_room(room)
+    rays = np.ascontiguousarray(rays, f32)
+    origins = np.ascontiguousarray(np.broadcast_to(np.asarray(origins, f32), rays.shape))
+    angles = np.ascontiguousarray(np.broadcast_to(np.asarray(angles, f32), rays.shape[1:]))
+    if shadow is not None and room.shadows:
+        grid, frame, light = shadow.coverage, np.array([*shadow.origin, shadow.cell], f32), shadow.light
+    else:
+        grid, frame, light = np.zeros((1, 1), f32), np.ones(3, f32), -1
+    return cast(origins, rays, angles, shell, blocks, pack_lights(lights), f32(ambient), grid, frame, light)
 
 
 def intersect(room: Room, origins: np.ndarray, rays: np.ndarray) -> RoomHits:
     """The first room surface along each ray: origins [3, N] or [3, 1] and unit directions
     [3, N] (world, m)."""
-    inf = f32(np.inf)
-    ox, oy, oz = (np.broadcast_to(o, rays.shape[1:]) for o in origins)
-    dx, dy, dz = rays
-    H = f32(room.height)
-    with np.errstate(divide="ignore", invalid="ignore", over="ignore"):
-        t_floor = np.where(dz < -1e-6, -oz / dz, inf)
-        # walls and ceiling in the room's frame
-        cx, cy = room.centre
-        rx, ry = _turn(room.yaw, ox - f32(cx), oy - f32(cy))
-        rdx, rdy = _turn(room.yaw, dx, dy)
-        e = [f32(v) for v in room.extent]
-        t_ceiling = np.where(dz > 1e-6, (H - oz) / dz, inf)
-        if room.ceiling:
-            inside = (np.abs(rx + t_ceiling * rdx - (e[0] - e[1]) / 2) <= (e[0] + e[1]) / 2) & (
-                np.abs(ry + t_ceiling * rdy - (e[2] - e[3]) / 2) <= (e[2] + e[3]) / 2
-            )
-            t_ceiling = np.where(inside, t_ceiling, inf)
-        else:
-            t_ceiling = np.full_like(t_floor, inf)
-        walls = []
-        for r, rd, (pos, neg), (has_pos, has_neg) in (
-            (rx, rdx, (e[0], e[1]), room.walls[:2]),
-            (ry, rdy, (e[2], e[3]), room.walls[2:]),
-        ):
-            t = np.where(rd > 0, (pos - r) / rd, (-neg - r) / rd)
-            present = np.where(rd > 0, has_pos, has_neg) & (rd != 0)
-            z = oz + t * dz
-            walls.append(np.where(present & (t > 0) & (z >= 0) & (z <= H), t, inf))
-        candidates = [t_floor, t_ceiling, *walls]
-        axes = []
-        for block in room.blocks:
-            t, axis = _box_entry(block, ox, oy, oz, dx, dy, dz)
-            candidates.append(t)
-            axes.append(axis)
-    stack = np.stack(candidates)
-    surface = np.argmin(stack, axis=0)
-    t = np.take_along_axis(stack, surface[None], 0)[0]
-    axis = np.zeros_like(surface)
-    for k, a in enumerate(axes):
-        sel = surface == 4 + k
-        axis[sel] = a[sel]
-    safe = np.where(np.isfinite(t), t, 0.0).astype(f32)
-    points = np.stack([ox + safe * dx, oy + safe * dy, oz + safe * dz])
-    return RoomHits(t, surface, axis, points)
-
-
-def _box_entry(block, ox, oy, oz, dx, dy, dz) -> tuple[np.ndarray, np.ndarray]:
-    """Where rays enter ``block`` (inf where they miss it or start inside) and the axis of
-    the face they enter by (0, 1: sides along the block's x, y; 2: the top)."""
-    bx, by = block.centre
-    lx, ly = _turn(block.yaw, ox - f32(bx), oy - f32(by))
-    ldx, ldy = _turn(block.yaw, dx, dy)
-    hx, hy, hz = (f32(s / 2) for s in block.size)
-    near, far = [], []
-    for o, d, lo, hi in ((lx, ldx, -hx, hx), (ly, ldy, -hy, hy), (oz, dz, f32(0.0), 2 * hz)):
-        inv = f32(1.0) / d
-        t1, t2 = (lo - o) * inv, (hi - o) * inv
-        near.append(np.fmin(t1, t2))
-        far.append(np.fmax(t1, t2))
-    near = np.stack(near)
-    t_in, t_out = near.max(0), np.min(far, axis=0)
-    hit = (t_in <= t_out) & (t_in > 1e-4)
-    return np.where(hit, t_in, f32(np.inf)), near.argmax(0)
-
-
-def surface_frame(room: Room, hits: RoomHits, rays: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Unit normals [3, N] (world, facing the ray) and texture coordinates u, v [N] (m) of
-    the hit points."""
-    p, s = hits.points, hits.surface
-    normal = np.zeros_like(p)
-    u, v = p[0].copy(), p[1].copy()  # floor and ceiling: world x, y
-    normal[2] = np.where(s == CEILING, -1.0, 1.0)
-    cx, cy = room.centre
-    rx, ry = _turn(room.yaw, p[0] - f32(cx), p[1] - f32(cy))
-    rdx, rdy = _turn(room.yaw, rays[0], rays[1])
-    for sid, along, dirn, local in ((WALL_X, ry, rdx, (1.0, 0.0)), (WALL_Y, rx, rdy, (0.0, 1.0))):
-        sel = s == sid
-        sign = -np.sign(dirn[sel])
-        nx, ny = _unturn(room.yaw, sign * f32(local[0]), sign * f32(local[1]))
-        normal[0, sel], normal[1, sel], normal[2, sel] = nx, ny, 0.0
-        u[sel], v[sel] = along[sel], p[2, sel]
-    for k, block in enumerate(room.blocks):
-        sel = s == 4 + k
-        if not sel.any():
-            continue
-        bx, by = block.centre
-        lx, ly = _turn(block.yaw, p[0, sel] - f32(bx), p[1, sel] - f32(by))
-        ldx, ldy = _turn(block.yaw, rays[0, sel], rays[1, sel])
-        a = hits.axis[sel]
-        local = np.zeros((3, int(sel.sum())), f32)
-        local[0] = np.where(a == 0, -np.sign(ldx), 0.0)
-        local[1] = np.where(a == 1, -np.sign(ldy), 0.0)
-        local[2] = np.where(a == 2, 1.0, 0.0)
-        nx, ny = _unturn(block.yaw, local[0], local[1])
-        normal[0, sel], normal[1, sel], normal[2, sel] = nx, ny, local[2]
-        u[sel] = np.where(a == 0, ly, lx)
-        v[sel] = np.where(a == 2, ly, p[2, sel])
-    return normal, u, v
+    t, surface, *_ = _cast(room, (), 0.0, None, origins, rays, 0.0)
+    return RoomHits(t, surface)
 
 
 def _textures(room: Room) -> list[tuple[Texture, list[int]]]:
@@ -265,55 +170,14 @@ def shade_room(
     """Luma [N] float32 of the room seen along rays [3, N] from origins [3, N] or [3, 1]
     (world, m), each ray a pixel ``pixel_angle`` rad wide, and whether it met the room [N]
     (luma 0 where not). ``ambient``: the ambient light's luma."""
-    hits = intersect(room, origins, rays)
-    hit = np.isfinite(hits.t)
-    luma = np.zeros(hits.t.shape, f32)
-    if not hit.any():
-        return luma, hit
-    sub = RoomHits(hits.t[hit], hits.surface[hit], hits.axis[hit], hits.points[:, hit])
-    d = rays[:, hit]
-    normal, u, v = surface_frame(room, sub, d)
-    facing = np.maximum(np.abs(_dot(normal, d)), f32(0.05))
-    footprint = sub.t * np.broadcast_to(np.asarray(pixel_angle, f32), hit.shape)[hit] / facing
-    albedo = np.empty(sub.t.shape, f32)
+    _, surface, u, v, footprint, light = _cast(room, lights, ambient, shadow, origins, rays, pixel_angle)
+    luma = np.zeros(surface.shape, f32)
     for tex, ids in _textures(room):
-        sel = np.isin(sub.surface, ids)
-        if sel.any():
-            albedo[sel] = texture_albedo(tex, u[sel], v[sel], footprint[sel])
-    light = np.full(sub.t.shape, f32(ambient))
-    on_floor = sub.surface == FLOOR
-    p = sub.points
-    for k, lt in enumerate(lights):
-        energy = f32(light_luma(lt))
-        if lt.kind == "directional":
-            to_light = -np.asarray(lt.direction, f32)[:, None]
-            e = np.full(sub.t.shape, energy)
-        else:
-            off = np.asarray(lt.position, f32)[:, None] - p
-            dist2 = np.maximum(_dot(off, off), f32(1e-4))
-            to_light = off / np.sqrt(dist2)
-            e = energy / dist2
-            if lt.kind == "spot":
-                cos = -np.einsum("in,i->n", to_light, np.asarray(lt.direction, f32))
-                e = e * _smoothstep(np.cos(lt.cone[1]), np.cos(lt.cone[0]), cos).astype(f32)
-        lambert = np.maximum(_dot(normal, to_light), f32(0.0))
-        if shadow is not None and shadow.light == k and room.shadows:
-            lambert = np.where(on_floor, lambert * (f32(1.0) - _shadow_at(shadow, p[0], p[1])), lambert)
-        light += e * lambert
-    luma[hit] = np.clip(albedo * light, 0.0, 1.0)
-    return luma, hit
-
-
-def _dot(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """Per-column dot products of [3, N] arrays (b may be [3, 1])."""
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-def _shadow_at(shadow: FloorShadow, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The shadow's coverage at world floor points (x, y) [N] (bilinear; 0 outside its grid)."""
-    mx = (x - f32(shadow.origin[0])) * f32(1 / shadow.cell)
-    my = (y - f32(shadow.origin[1])) * f32(1 / shadow.cell)
-    return lookup(shadow.coverage, mx, my)
+        sel = np.flatnonzero(surface == ids[0]) if len(ids) == 1 else np.flatnonzero(np.isin(surface, ids))
+        if len(sel):
+            luma[sel] = texture_albedo(tex, u[sel], v[sel], footprint[sel]) * light[sel]
+    np.clip(luma, 0.0, 1.0, out=luma)
+    return luma, surface >= 0
 
 
 def pixel_angles(rays: np.ndarray) -> np.ndarray:
