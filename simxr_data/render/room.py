@@ -35,7 +35,7 @@ import numpy as np
 
 from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
-from .room_rays import CEILING, FLOOR, WALL_X, WALL_Y, cast, pack_lights, pack_room
+from .room_rays import CEILING, FLOOR, WALL_X, WALL_Y, cast, pack_lights, pack_room, project_to_floor, splat
 from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
@@ -92,21 +92,19 @@ def floor_shadow(vertices: np.ndarray, lights: tuple[Light, ...], at: np.ndarray
     if k is None:
         return None
     light = lights[k]
-    v = vertices[::2]  # every other vertex: about 1.5 cm apart on the body, under a 2.5 cm cell
-    v = v[v[:, 2] > 0.0]
+    # every other vertex: about 1.5 cm apart on the body, under a 2.5 cm cell
     if light.kind == "directional":
         d = np.asarray(light.direction, float)
         if d[2] > -0.15:
             return None
-        flat = v[:, :2] - (v[:, 2:3] / d[2]) * d[:2]
         stretch = 1.0 / -d[2]
     else:
-        p = np.asarray(light.position, float)
-        if p[2] < v[:, 2].max() + 0.05:
+        d = np.asarray(light.position, float)
+        top = float(vertices[::2, 2].max())
+        if d[2] < top + 0.05:
             return None
-        flat = p[:2] + (v[:, :2] - p[:2]) * (p[2] / (p[2] - v[:, 2]))[:, None]
-        stretch = float(p[2] / (p[2] - v[:, 2].max()))
-    flat = flat[np.linalg.norm(flat - at[:2], axis=1) < 8.0]
+        stretch = float(d[2] / (d[2] - top))
+    flat = project_to_floor(vertices, light.kind == "directional", d, float(at[0]), float(at[1]), 8.0)
     if not len(flat):
         return None
     lo, hi = flat.min(0), flat.max(0)
@@ -114,8 +112,7 @@ def floor_shadow(vertices: np.ndarray, lights: tuple[Light, ...], at: np.ndarray
     origin = lo - 8 * cell
     size = np.ceil((hi - origin) / cell).astype(int) + 9
     grid = np.zeros((size[1], size[0]), np.uint8)
-    ij = np.rint((flat - origin) / cell).astype(int)
-    grid[ij[:, 1], ij[:, 0]] = 255
+    splat(grid, flat, float(origin[0]), float(origin[1]), cell)
     r = int(np.clip(np.ceil(0.6 * stretch * SHADOW_CELL_M / cell), 1, 4))
     kernel = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1, 2 * r + 1))
     grid = cv2.morphologyEx(grid, cv2.MORPH_CLOSE, kernel)

@@ -1,10 +1,13 @@
-"""The room's rays, one compiled loop: where each meets the room and the light it finds there.
+"""The room's rays, compiled: where each meets the room and the light it finds there.
 
 :func:`cast` is the per-ray work of :mod:`.room` (first hit, surface frame,
 irradiance), compiled with numba: a ray meets a dozen planes and boxes, and as
 array code the same work made some sixty passes over every ray's numbers
 (about 6 ms a frame for four cameras; compiled, a few tenths of that). The room
 and the lights arrive as plain arrays (:func:`pack_room`, :func:`pack_lights`).
+:func:`project_to_floor` and :func:`splat` are the per-vertex work of the
+body's shadow (:func:`.room.floor_shadow`): its vertices sent along the light
+onto the floor, and the floor cells they land in.
 
 Geometry, all float32, world frame (z up, m): the floor is z = 0; the walls
 are the sides of a box turned by the room's yaw about z around its centre, at
@@ -199,3 +202,38 @@ def _bilinear(image, x, y):
             if 0 <= j < h and 0 <= i < w:
                 total += wx * wy * image[j, i]
     return total
+
+
+# ------------------------------------------------------------------ the body's shadow
+@numba.njit(cache=True, nogil=True)
+def project_to_floor(vertices, directional, light, at_x, at_y, reach):
+    """Every other vertex of ``vertices`` [V, 3] (world, m) above the floor, projected along
+    the light onto it: along ``light`` (direction, pointing down) if ``directional``, else
+    from the point ``light``. Returns the floor points [M, 2] float64 within ``reach`` (m)
+    of (at_x, at_y); arithmetic in float64."""
+    out = np.empty((vertices.shape[0] // 2 + 1, 2))
+    m = 0
+    for i in range(0, vertices.shape[0], 2):
+        x, y, z = np.float64(vertices[i, 0]), np.float64(vertices[i, 1]), np.float64(vertices[i, 2])
+        if not z > 0.0:
+            continue
+        if directional:
+            s = z / light[2]
+            fx, fy = x - s * light[0], y - s * light[1]
+        else:
+            s = light[2] / (light[2] - z)
+            fx, fy = light[0] + (x - light[0]) * s, light[1] + (y - light[1]) * s
+        if np.sqrt((fx - at_x) ** 2 + (fy - at_y) ** 2) < reach:
+            out[m, 0], out[m, 1] = fx, fy
+            m += 1
+    return out[:m]
+
+
+@numba.njit(cache=True, nogil=True)
+def splat(grid, points, origin_x, origin_y, cell):
+    """Set the cells of ``grid`` [H, W] uint8 (rows along y) that the floor points [M, 2]
+    (m) fall in to 255: cell (r, c) is centred at ``origin + (c, r) * cell``."""
+    for i in range(points.shape[0]):
+        c = int(np.rint((points[i, 0] - origin_x) / cell))
+        r = int(np.rint((points[i, 1] - origin_y) / cell))
+        grid[r, c] = 255
