@@ -11,11 +11,11 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   start-up - importing torch, loading Anny, an OpenGL context - excluded) and
   camera images/s (frames x cameras);
 * the breakdown of worker time by stage (summed over workers): posing,
-  shading (uploading the vertex buffer and the lights), rasterising
+  shading (lighting the body's vertices, writing the vertex buffer), rasterising
   (everything inside pyrender/OpenGL and the choice of what to draw: culling
-  parts and finding each tile's footprint, drawing tiles with the per-vertex
-  lighting of the vertex shader, the supersampling resolve of the tiles where
-  it runs in OpenGL - on GPUs, not on llvmpipe - reading pixels), remapping
+  parts and finding each tile's footprint, drawing tiles, the supersampling
+  resolve of the tiles where it runs in OpenGL - on GPUs, not on llvmpipe -
+  reading pixels), remapping
   (shrinking the tiles' footprints on the CPU, tiles -> exact fisheye,
   background), randomising (draws,
   materials, backgrounds, sensor model), labels, encoding (PNG), writing
