@@ -35,7 +35,7 @@ import numpy as np
 
 from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
-from .room_rays import CEILING, FLOOR, WALL_X, WALL_Y, cast, pack_lights, pack_room, project_to_floor, splat
+from .room_rays import CEILING, FLOOR, WALL_X, WALL_Y, cast, pack_lights, pack_room, project_to_floor, splat, warm_up
 from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
@@ -193,6 +193,7 @@ class RoomCameras:
     """
 
     def __init__(self, rig_out, scale: int = 2):
+        warm_up()
         self.labels = rig_out.labels
         self._sizes, self._rays, self._valid, self._angles = [], [], [], []
         #: per camera, the rays [3, h / scale, w / scale] of every block (camera frame; the optical

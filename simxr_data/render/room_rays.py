@@ -181,7 +181,9 @@ def cast(origins, rays, angles, shell, blocks, lights, ambient, shadow, shadow_f
                     scale *= x * x * (np.float32(3.0) - np.float32(2.0) * x)
             lambert = max(nx * lx + ny * ly + nz * lz, zero)
             if k == shadow_light and sid == FLOOR:
-                lambert *= one - _bilinear(shadow, (px - shadow_frame[0]) / shadow_frame[2], (py - shadow_frame[1]) / shadow_frame[2])
+                lambert *= one - _bilinear(
+                    shadow, (px - shadow_frame[0]) / shadow_frame[2], (py - shadow_frame[1]) / shadow_frame[2]
+                )
             e += energy * scale * lambert
         t_out_[i], surface[i] = best, sid
         u_out[i], v_out[i] = u, v
@@ -237,3 +239,34 @@ def splat(grid, points, origin_x, origin_y, cell):
         c = int(np.rint((points[i, 0] - origin_x) / cell))
         r = int(np.rint((points[i, 1] - origin_y) / cell))
         grid[r, c] = 255
+
+
+def warm_up() -> None:
+    """Load (or, the first time after an install, compile: seconds) the compiled loops of the
+    room and of the lattice noise, so that the first frame does not pay for it."""
+    from ..randomize.noise import value_noise_2d, value_noise_3d
+
+    z = np.zeros(1, f32)
+    value_noise_2d(z, z, 0)
+    value_noise_3d(z, z, z, 0)
+    rays = np.array([[0.0], [0.0], [-1.0]], f32)
+    shell = np.array([0, 0, 1, 0, 1, 1, 1, 1, 2, 1, 15], f32)
+    cast(
+        rays * 0,
+        rays,
+        z,
+        shell,
+        np.zeros((0, 7), f32),
+        np.zeros((0, 12), f32),
+        f32(0),
+        np.zeros((1, 1), f32),
+        np.ones(3, f32),
+        -1,
+    )
+    splat(
+        np.zeros((1, 1), np.uint8),
+        project_to_floor(np.ones((2, 3), f32), True, np.array([0.0, 0.0, -1.0]), 0.0, 0.0, 8.0),
+        1.0,
+        1.0,
+        1.0,
+    )
