@@ -152,6 +152,91 @@ def test_rays_meet_the_nearest_room_surface():
     assert turned.t[1] == pytest.approx(math.sqrt(2), abs=1e-4)  # the +x wall, turned by 45 degrees
 
 
+def _irradiance_by_hand(point, normal, lights, ambient):
+    """Luma irradiance at a point with a unit normal, as render/room_rays.py states it (float64)."""
+    e = ambient
+    for lt in lights:
+        energy = float(np.dot([0.299, 0.587, 0.114], lt.colour)) * lt.intensity
+        if lt.kind == "directional":
+            to_light, scale = -np.array(lt.direction), 1.0
+        else:
+            d = np.array(lt.position) - point
+            d2 = max(d @ d, 1e-4)
+            to_light, scale = d / math.sqrt(d2), 1.0 / d2
+            if lt.kind == "spot":
+                lo, hi = math.cos(lt.cone[1]), math.cos(lt.cone[0])
+                t = min(max((-to_light @ np.array(lt.direction) - lo) / (hi - lo), 0.0), 1.0)
+                scale *= t * t * (3 - 2 * t)
+        e += energy * scale * max(normal @ to_light, 0.0)
+    return e
+
+
+def test_room_rays_find_the_surface_frame_and_the_light_there():
+    """The compiled ray cast (render/room_rays.py): texture coordinates, footprints and the
+    irradiance at hits on the floor, a wall turned by 30 degrees, and a turned block's
+    top and side, against the formulas worked by hand."""
+    from simxr_data.render.room_rays import cast, pack_lights, pack_room
+
+    yaw = math.radians(30)
+    table = Block((0.8, -0.3), 0.4, (0.6, 0.4, 0.7), Texture("planks", 0.4, 0.2, 0.1))
+    room = _room(yaw=yaw, extent=(2.0, 1.5, 2.5, 3.0), blocks=(table,))
+    lights = (
+        Light("directional", (1.0, 0.9, 0.8), 0.7, direction=tuple(_unit([[0.3], [0.2], [-1.0]]).ravel())),
+        Light("point", (1.0, 1.0, 1.0), 1.5, position=(0.2, 0.4, 2.2)),
+        Light("spot", (0.8, 1.0, 1.0), 3.0, direction=(0.0, 0.0, -1.0), position=(0.6, -0.2, 2.3), cone=(0.3, 0.9)),
+    )
+    eye = np.array([0.0, 0.0, 1.6])
+    wall_normal = np.array([math.cos(yaw), math.sin(yaw), 0.0])  # the +x wall's normal, outward
+    block_top = np.array([*table.centre, table.size[2]])
+    side_point = np.array(table.centre) - 0.2 * np.array([math.cos(0.4), math.sin(0.4)])  # -x side, middle
+    targets = np.stack(
+        [
+            [0.5, 0.7, 0.0],  # floor
+            eye + 3.0 * wall_normal - 0.6 * np.array([0.0, 0.0, 1.0]),  # towards the +x wall, below the eye
+            block_top + [0.05, -0.05, 0.0],
+            [side_point[0], side_point[1], 0.35],
+        ]
+    )
+    rays = _unit((targets - eye).T)
+    origins = np.repeat(eye[:, None], 4, 1).astype(np.float32)
+    angles = np.full(4, 0.01, np.float32)
+    shell, blocks = pack_room(room)
+    t, surface, u, v, footprint, light = cast(
+        origins,
+        rays.astype(np.float32),
+        angles,
+        shell,
+        blocks,
+        pack_lights(lights),
+        np.float32(0.05),
+        np.zeros((1, 1), np.float32),
+        np.ones(3, np.float32),
+        -1,
+    )
+    assert list(surface) == [FLOOR, WALL_X, 4, 4]
+    points = eye[:, None] + rays * t
+    assert np.abs(points[:, 0] - targets[0]).max() < 1e-5 and (u[0], v[0]) == pytest.approx((0.5, 0.7), abs=1e-5)
+    # the wall point in the room's frame: x = extent 2.0, u = its y, v = its height
+    q = points[:, 1]  # the room is centred on the origin
+    rx, ry = q[0] * math.cos(yaw) + q[1] * math.sin(yaw), q[1] * math.cos(yaw) - q[0] * math.sin(yaw)
+    assert rx == pytest.approx(2.0, abs=1e-5) and (u[1], v[1]) == pytest.approx((ry, q[2]), abs=1e-5)
+    assert points[2, 2] == pytest.approx(0.7, abs=1e-5)  # the block's top; its u, v: block x, y
+    lx, ly = (points[:2, 2] - table.centre) @ np.array(
+        [[math.cos(0.4), -math.sin(0.4)], [math.sin(0.4), math.cos(0.4)]]
+    )
+    assert (u[2], v[2]) == pytest.approx((lx, ly), abs=1e-5)
+    normals = [
+        np.array([0.0, 0.0, 1.0]),
+        -wall_normal,
+        np.array([0.0, 0.0, 1.0]),
+        -np.array([math.cos(0.4), math.sin(0.4), 0.0]),
+    ]
+    for k, n in enumerate(normals):
+        assert light[k] == pytest.approx(_irradiance_by_hand(points[:, k], n, lights, 0.05), rel=1e-4), k
+        facing = max(abs(n @ rays[:, k]), 0.05)
+        assert footprint[k] == pytest.approx(t[k] * 0.01 / facing, rel=1e-4)
+
+
 def test_the_body_shadows_the_floor():
     """Under a light from above the floor beneath a body is darker than the floor beside it."""
     rng = np.random.default_rng(0)
