@@ -177,6 +177,18 @@ def shade_room(
     return luma, surface >= 0
 
 
+def _rim(valid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The invalid blocks next to valid ones (flat indices [R]) and the flat indices [R, 9] of
+    their 3x3 neighbourhoods, ``valid.size`` where a neighbour falls outside the image."""
+    h, w = valid.shape
+    near = cv2.dilate(valid.astype(np.uint8), np.ones((3, 3), np.uint8)).astype(bool) & ~valid
+    rows, cols = np.nonzero(near)
+    dr, dc = np.divmod(np.arange(9), 3)
+    r, c = rows[:, None] + dr - 1, cols[:, None] + dc - 1
+    inside = (r >= 0) & (r < h) & (c >= 0) & (c < w)
+    return rows * w + cols, np.where(inside, r * w + c, valid.size)
+
+
 def pixel_angles(rays: np.ndarray) -> np.ndarray:
     """The angle (rad) between each pixel's ray and its right-hand (else left-hand) neighbour's,
     [h, w] float32 from rays [h, w, 3]: the pixel's angular size, for texture filtering."""
@@ -195,7 +207,9 @@ class RoomCameras:
     def __init__(self, rig_out, scale: int = 2):
         warm_up()
         self.labels = rig_out.labels
-        self._sizes, self._rays, self._valid, self._angles = [], [], [], []
+        self._sizes, self._rays, self._angles, self._shapes = [], [], [], []
+        self._filled: list[np.ndarray] = []  # flat indices of the valid blocks
+        self._rims: list[tuple[np.ndarray, np.ndarray]] = []  # rim blocks, their 3x3 neighbourhoods
         #: per camera, the rays [3, h / scale, w / scale] of every block (camera frame; the optical
         #: axis where invalid), for what else is looked up per block (the background)
         self.block_rays: list[np.ndarray] = []
@@ -206,7 +220,9 @@ class RoomCameras:
             rays, valid = valid_pixels_and_rays(c.camera, np.stack([u, v], -1))
             rays = np.where(valid[..., None], rays, [0.0, 0.0, 1.0])
             self._sizes.append((w, h))
-            self._valid.append(valid)
+            self._shapes.append(valid.shape)
+            self._filled.append(np.flatnonzero(valid))
+            self._rims.append(_rim(valid))
             self._rays.append(np.ascontiguousarray(rays[valid].T.astype(f32)))  # [3, n]
             self._angles.append(pixel_angles(rays)[valid])
             self.block_rays.append(np.ascontiguousarray(rays.transpose(2, 0, 1).astype(f32)))
@@ -231,17 +247,16 @@ class RoomCameras:
             np.concatenate(self._angles),
         )
         out, start = [], 0
-        kernel = np.ones((3, 3), np.uint8)
-        for valid, size in zip(self._valid, self._sizes):
-            n = int(valid.sum())
-            lum, cover = np.zeros(valid.shape, f32), np.zeros(valid.shape, f32)
-            lum[valid], cover[valid] = luma[start : start + n], hit[start : start + n]
+        for filled, (rim, around), shape, size in zip(self._filled, self._rims, self._shapes, self._sizes):
+            n = len(filled)
+            blocks = np.zeros((shape[0] * shape[1] + 1, 2), f32)  # luma, coverage; the last row stays 0
+            blocks[filled, 0], blocks[filled, 1] = luma[start : start + n], hit[start : start + n]
             start += n
-            # blocks just outside the valid region take a neighbour's value, so that upsampling
-            # does not darken the region's rim
-            lum = np.where(valid, lum, cv2.dilate(lum, kernel))
-            cover = np.where(valid, cover, cv2.dilate(cover, kernel))
-            out.append((self._to_size(lum, size), self._to_size(cover, size)))
+            # blocks just outside the valid region take their neighbours' largest values, so
+            # that upsampling does not darken the region's rim (a 3x3 dilation of the rim alone)
+            blocks[rim] = blocks[around].max(axis=1)
+            both = self._to_size(blocks[:-1].reshape(*shape, 2), size)
+            out.append((both[..., 0], both[..., 1]))
         return out
 
     @staticmethod
