@@ -164,6 +164,13 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
     help="Residual: reward minus this x applied residual force / body weight (use with --learn-residual-scale).",
 )
 @click.option(
+    "--init-log-std",
+    default=-1.0,
+    show_default=True,
+    type=float,
+    help="Residual: exploration at the start, the log standard deviation per unit of network output.",
+)
+@click.option(
     "--critic-warmup",
     default=5,
     show_default=True,
@@ -191,6 +198,7 @@ def train_imitator_command(
     action_scale,
     learn_residual_scale,
     residual_cost,
+    init_log_std,
     critic_warmup,
     lr,
     seed,
@@ -202,7 +210,15 @@ def train_imitator_command(
 
     from tqdm import tqdm
 
-    residual_only = ("minutes", "residual", "gains", "action_scale", "learn_residual_scale", "residual_cost")
+    residual_only = (
+        "minutes",
+        "residual",
+        "gains",
+        "action_scale",
+        "learn_residual_scale",
+        "residual_cost",
+        "init_log_std",
+    )
     ctx = click.get_current_context()
     given = [n for n in (*residual_only, "critic_warmup") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
     if kind == "ppo" and given:
@@ -223,7 +239,11 @@ def train_imitator_command(
             lr=lr or RESIDUAL_PPO.lr,
         )
         policy = ResidualConfig(
-            action_scale=action_scale, learn_residual_scale=learn_residual_scale, residual_bound=residual, gains=gains
+            action_scale=action_scale,
+            learn_residual_scale=learn_residual_scale,
+            residual_bound=residual,
+            gains=gains,
+            init_log_std=init_log_std,
         )
         dataset = {"library": str(library), "split": split, "feasible_only": feasible_only}
         _train_residual(
