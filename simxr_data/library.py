@@ -8,8 +8,10 @@ Layout::
 
 Every entry is a *sequence*: importers resample clips to 30 fps and split them
 into pieces of at most 450 frames before adding them. The train/test split is
-by sequence, 8:2, from a seeded permutation of the sorted ids, recomputed
-whenever the library changes (the same ids and seed always give the same split).
+by sequence, 8:2, from a seeded permutation of the sorted ids of the sequences
+one import adds; sequences already in the library keep their side when it is
+extended (:meth:`MotionLibrary.resplit` draws the whole library anew). The same
+imports with the same seed always give the same split.
 
 Writes are atomic: clips are written under temporary names and renamed, then
 the index is rewritten under a temporary name and renamed. A clip file that is
@@ -239,25 +241,33 @@ class MotionLibrary:
                 if tmp.exists():
                     tmp.unlink()
         if new_rows:
+            # sequences already in the library keep their side (also when their source changed):
+            # a model trained on the train split never finds its training data in the test split
+            # of the extended library; the new ones are split 8:2 among themselves
+            split = assign_split([i for i in new_rows if i not in existing], self.split_seed)
+            for i, r in new_rows.items():
+                r["split"] = existing[i]["split"] if i in existing else split[i]
             rows = [r for i, r in existing.items() if i not in new_rows] + list(new_rows.values())
             self._write_rows(rows)
         return len(new_rows), skipped
 
-    def _write_rows(self, rows: list[dict]) -> None:
+    def _write_rows(self, rows: list[dict], resplit: bool = False) -> None:
+        """Write the index of ``rows``; with ``resplit`` the split of all of them drawn anew."""
         rows = sorted(rows, key=lambda r: r["id"])
         for r in rows:  # rows of a version-1 index gain the feasibility columns
             if r.get("feasible") is None:
                 r.update(feasibility_columns(clip_feasibility(MotionClip.load(self.root / r["file"]))))
-        split = assign_split([r["id"] for r in rows], self.split_seed)
-        for r in rows:
-            r["split"] = split[r["id"]]
+        if resplit:
+            split = assign_split([r["id"] for r in rows], self.split_seed)
+            for r in rows:
+                r["split"] = split[r["id"]]
         table = pa.Table.from_pylist(rows, schema=INDEX_SCHEMA)
         self._table = _write_table(self.index_path, table, self.split_seed)
 
     def resplit(self, seed: int) -> None:
         """Recompute the train/test split with another seed."""
         self.split_seed = seed
-        self._write_rows(list(self.rows()))
+        self._write_rows(list(self.rows()), resplit=True)
 
 
 def feasibility_columns(flags: list[FeasibilityFlag]) -> dict:

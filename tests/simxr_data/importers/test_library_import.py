@@ -83,6 +83,25 @@ def test_split_seed_changes_split(tmp_path):
     assert MotionLibrary(tmp_path / "a").split_seed == 7
 
 
+def test_extending_a_library_keeps_the_split_of_its_sequences(tmp_path):
+    """A second import into a library splits its own sequences 8:2 and moves none of the
+    sequences already there to the other side; resplit draws them all again."""
+    first = BuiltinSpec(activities=("walk", "wave", "box", "squat", "reach"), clips_per_activity=2, duration=4.0)
+    import_motions("builtin", tmp_path / "lib", builtin=first, progress=False)
+    before = {r["id"]: r["split"] for r in MotionLibrary(tmp_path / "lib").rows()}
+    more = BuiltinSpec(activities=("jog", "kick", "lunge", "turn", "point"), clips_per_activity=2, duration=4.0)
+    import_motions("builtin", tmp_path / "lib", builtin=more, progress=False)
+    lib = MotionLibrary(tmp_path / "lib")
+    after = {r["id"]: r["split"] for r in lib.rows()}
+    assert len(after) == 20 and {i: after[i] for i in before} == before
+    added = [after[i] for i in after if i not in before]
+    assert len(added) == 10 and added.count("test") == 2
+    # resplit draws all twenty together
+    lib.resplit(lib.split_seed)
+    redrawn = {r["id"]: r["split"] for r in MotionLibrary(tmp_path / "lib").rows()}
+    assert list(redrawn.values()).count("test") == 4 and redrawn == assign_split(list(redrawn), lib.split_seed)
+
+
 # ---------------------------------------------------------------- AMASS
 def _write_amass(path: Path, poses: np.ndarray, trans: np.ndarray, fps_key="mocap_framerate", **extra):
     np.savez(path, poses=poses, trans=trans, **{fps_key: np.array(60.0)}, **extra)
