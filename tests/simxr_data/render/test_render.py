@@ -28,6 +28,7 @@ from simxr_data.render.shading import vertex_luma
 from simxr_data.render.tiles import plan_cameras
 from simxr_data.rig import EYES_IN_HEAD_M, SHIPPED_RIGS, invert, load_rig
 from simxr_data.skeleton import JOINT_INDEX
+from tests.simxr_data.render.lights_by_hand import light_at
 
 
 @pytest.fixture(scope="module")
@@ -148,16 +149,7 @@ def _luma_by_hand(p, n, albedo, spec, lights, ambient, eye, shininess):
     view = (eye - p) / np.linalg.norm(eye - p)
     for light in lights:
         energy = np.array(light.colour) * light.intensity
-        if light.kind == "directional":
-            to_light, scale = -np.array(light.direction), 1.0
-        else:
-            d = np.array(light.position) - p
-            d2 = max(d @ d, 1e-4)
-            to_light, scale = d / np.sqrt(d2), 1.0 / d2
-            if light.kind == "spot":
-                lo, hi = np.cos(light.cone[1]), np.cos(light.cone[0])
-                t = np.clip((-to_light @ np.array(light.direction) - lo) / (hi - lo), 0, 1)
-                scale *= t * t * (3 - 2 * t)
+        to_light, scale = light_at(light, p)
         ndotl = max(n @ to_light, 0.0) * scale
         diffuse += ndotl * energy
         if ndotl > 0:

@@ -22,6 +22,7 @@ from simxr_data.render.room import CEILING, FLOOR, WALL_X, floor_shadow, interse
 from simxr_data.render.scene import Background, Block, Light, Room, Texture
 from simxr_data.render.textures import texture_albedo
 from simxr_data.rig import load_rig
+from tests.simxr_data.render.lights_by_hand import light_at
 
 
 def _unit(v) -> np.ndarray:
@@ -157,16 +158,7 @@ def _irradiance_by_hand(point, normal, lights, ambient):
     e = ambient
     for lt in lights:
         energy = float(np.dot([0.299, 0.587, 0.114], lt.colour)) * lt.intensity
-        if lt.kind == "directional":
-            to_light, scale = -np.array(lt.direction), 1.0
-        else:
-            d = np.array(lt.position) - point
-            d2 = max(d @ d, 1e-4)
-            to_light, scale = d / math.sqrt(d2), 1.0 / d2
-            if lt.kind == "spot":
-                lo, hi = math.cos(lt.cone[1]), math.cos(lt.cone[0])
-                t = min(max((-to_light @ np.array(lt.direction) - lo) / (hi - lo), 0.0), 1.0)
-                scale *= t * t * (3 - 2 * t)
+        to_light, scale = light_at(lt, point)
         e += energy * scale * max(normal @ to_light, 0.0)
     return e
 
