@@ -16,7 +16,7 @@ grep -qx '/.device/' .git/info/exclude 2>/dev/null || echo '/.device/' >> .git/i
 PY=${PYTHON:-python3}
 
 # what the image ('cuda': torch, numpy, scipy, opencv, pyarrow, pyyaml, click, tqdm, matplotlib,
-# pillow, imageio, networkx, six, requests, protobuf) lacks; protobuf too, for the version the
+# pillow, imageio, networkx, six, requests, protobuf, numba) lacks; protobuf too, for the version the
 # Foxglove schemas were generated against
 "$PY" -m pip download -q --no-deps --only-binary=:all: --python-version 3.12 --implementation cp \
   --platform manylinux_2_28_x86_64 --platform manylinux_2_17_x86_64 --platform manylinux2014_x86_64 \
