@@ -3,8 +3,10 @@
 ``evaluate_imitator(clips, spec)`` rolls every clip (a 30 fps MotionClip) from
 its first frame, in ``workers`` processes, and returns an
 :class:`ImitationTable`: success rates under SimXR's and PHC's rules,
-G-MPJPE, device-relative MPJPE, PA-MPJPE, acc and vel errors over all
-sequences and over the successful ones (SimXR rule), on the 11 evaluation
+G-MPJPE, device-relative MPJPE, PA-MPJPE, acc and vel errors (against the
+reference, and against the reference as the plan smooths it: the clips' own
+30 fps jitter sets a floor under the first) over all sequences and over the
+successful ones (SimXR rule), on the 11 evaluation
 joints and on all 24, and the mean residual force as a fraction of body weight.
 Failed sequences are scored two ways, both labelled: until they stop (the
 first rows), and PHC's way (every frame, the humanoid reset to the reference
@@ -118,6 +120,9 @@ class TableRow:
     vel: float
     residual_force: float
     residual_torque: float
+    # acc and vel against the reference as the plan smooths it (nan where not computed: PHC rows)
+    acc_plan: float = float("nan")
+    vel_plan: float = float("nan")
 
 
 @dataclass
@@ -151,15 +156,17 @@ class ImitationTable:
     def to_markdown(self) -> str:
         head = (
             "| set | seq | frames | Succ SimXR | Succ PHC | G-MPJPE | MPJPE | PA-MPJPE | acc | vel "
-            "| residual F / mg | residual T / mg m |"
+            "| acc (plan) | vel (plan) | residual F / mg | residual T / mg m |"
         )
-        lines = [f"{self.imitator} on {self.source}", "", head, "|" + "---|" * 12]
+        lines = [f"{self.imitator} on {self.source}", "", head, "|" + "---|" * 14]
         for r in self.rows:
+            plan = "| - | - " if np.isnan(r.acc_plan) else f"| {r.acc_plan:.2f} | {r.vel_plan:.2f} "
             lines.append(
                 f"| {r.label} | {r.sequences} | {r.frames} | {100 * r.succ_simxr:.1f} % | {100 * r.succ_phc:.1f} % "
                 f"| {r.g_mpjpe:.1f} | {r.mpjpe:.1f} | {r.pa_mpjpe:.1f} | {r.acc:.2f} | {r.vel:.2f} "
-                f"| {r.residual_force:.3f} | {r.residual_torque:.3f} |"
+                f"{plan}| {r.residual_force:.3f} | {r.residual_torque:.3f} |"
             )
+        lines += ["", "acc, vel: against the reference; (plan): against the reference as the plan smooths it"]
         if self.failures:
             lines += ["", "failed (SimXR rule): " + ", ".join(self.failures)]
         return "\n".join(lines)
@@ -169,10 +176,13 @@ def _row(label: str, results: list[EpisodeResult], all_joints: bool = False, phc
     if not results:
         nan = float("nan")
         return TableRow(label, 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan)
+    plan = None
     if phc:
         summary = aggregate([r.errors_phc_all if all_joints else r.errors_phc for r in results])
     else:
         summary = aggregate([r.errors_all if all_joints else r.errors for r in results])
+        smoothed = [r.errors_plan_all if all_joints else r.errors_plan for r in results]
+        plan = aggregate(smoothed) if all(e is not None for e in smoothed) else None
     steps = np.array([max(r.simulated - 1, 1) for r in results], dtype=np.float64)
 
     def stat(key: str) -> float:
@@ -191,6 +201,8 @@ def _row(label: str, results: list[EpisodeResult], all_joints: bool = False, phc
         summary["vel"],
         stat("residual_force"),
         stat("residual_torque"),
+        plan["acc"] if plan else float("nan"),
+        plan["vel"] if plan else float("nan"),
     )
 
 

@@ -35,6 +35,9 @@ class EpisodeResult:
     errors_all: SequenceErrors  # on all 24 joints
     errors_phc: SequenceErrors | None = None  # every frame, reset after falls (11 joints)
     errors_phc_all: SequenceErrors | None = None  # the same on 24 joints
+    # against the reference as the plan smooths it (ReferenceMotion.plan_body_pos): 11, 24 joints
+    errors_plan: SequenceErrors | None = None
+    errors_plan_all: SequenceErrors | None = None
     stats: dict[str, float] = field(default_factory=dict)  # imitator figures (residual use, ...)
     seconds: float = 0.0  # wall time of the rollout
 
@@ -68,6 +71,7 @@ def rollout(
     seconds = time.perf_counter() - start
     sim = np.stack(positions)
     gt = reference.body_pos[: sim.shape[0]]
+    plan = None if reference.plan_body_pos is None else reference.plan_body_pos[: sim.shape[0]]
     tracker = env.tracker
     completed = sim.shape[0] == reference.num_frames
     result = EpisodeResult(
@@ -78,6 +82,8 @@ def rollout(
         phc_success=tracker.phc_success and completed,
         errors=sequence_errors(sim, gt),
         errors_all=sequence_errors(sim, gt, ALL_JOINTS),
+        errors_plan=None if plan is None else sequence_errors(sim, plan),
+        errors_plan_all=None if plan is None else sequence_errors(sim, plan, ALL_JOINTS),
         stats=imitator.stats(),
         seconds=seconds,
     )

@@ -14,6 +14,10 @@ rate, which must be the control rate, 30 fps):
   (m/s) and angular velocities [T, 24, 3] (rad/s) from MuJoCo's kinematics of
   (qpos, qvel), so a humanoid reset to a frame reads out exactly that frame;
   all in the world frame;
+* ``plan_body_pos`` [T, 24, 3] (m): the body positions of ``plan_qpos`` (MuJoCo's
+  kinematics), the reference as the plan smooths it; metrics compare velocities
+  and accelerations with it too, since the clips' own 30 fps jitter sets a floor
+  under those against the raw reference;
 * the headset pose [T, 4, 4] (``T_world_headset = T_world_head @ T_head_headset``)
   when a rig mount is given.
 
@@ -84,6 +88,7 @@ class ReferenceMotion:
     body_angvel: np.ndarray
     headset: np.ndarray | None = None
     T_head_headset: np.ndarray | None = None  # [4, 4] the mount the headset poses were made with
+    plan_body_pos: np.ndarray | None = None  # [T, 24, 3] body positions of plan_qpos (module doc)
 
     @property
     def num_frames(self) -> int:
@@ -159,7 +164,7 @@ class ReferenceMotion:
         sigma = DEFAULT_SMOOTH_SIGMA if smooth_sigma is None else smooth_sigma
         plan_qpos, qvel, qacc = plan_trajectory(humanoid, qpos, fps, sigma, ground_plan)
         pos, rot = skeleton.forward_kinematics_rotmat(qpos[:, :3], local)
-        linvel, angvel = _body_velocities(humanoid, qpos, qvel)
+        linvel, angvel, plan_pos = _body_readouts(humanoid, qpos, qvel, plan_qpos)
         headset = None
         if T_head_headset is not None:
             T_world_head = np.tile(np.eye(4), (qpos.shape[0], 1, 1))
@@ -180,6 +185,7 @@ class ReferenceMotion:
             body_angvel=angvel,
             headset=headset,
             T_head_headset=None if T_head_headset is None else np.asarray(T_head_headset, dtype=np.float64),
+            plan_body_pos=plan_pos,
         )
 
     @classmethod
@@ -206,13 +212,16 @@ class ReferenceMotion:
         )
 
 
-def _body_velocities(humanoid: Humanoid, qpos: np.ndarray, qvel: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Body linear and angular velocities [T, 24, 3] (world) that MuJoCo's kinematics
-    give for (qpos, qvel): what the simulation reads out in that state."""
+def _body_readouts(
+    humanoid: Humanoid, qpos: np.ndarray, qvel: np.ndarray, plan_qpos: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Body linear and angular velocities [T, 24, 3] (world) that MuJoCo's kinematics give
+    for (qpos, qvel), what the simulation reads out in that state, and the body positions
+    [T, 24, 3] of ``plan_qpos``."""
     model = humanoid.model
     data = mujoco.MjData(model)
     lin = np.empty((qpos.shape[0], NUM_JOINTS, 3))
-    ang = np.empty_like(lin)
+    ang, plan_pos = np.empty_like(lin), np.empty_like(lin)
     for t in range(qpos.shape[0]):
         data.qpos[:] = qpos[t]
         data.qvel[:] = qvel[t]
@@ -221,7 +230,10 @@ def _body_velocities(humanoid: Humanoid, qpos: np.ndarray, qvel: np.ndarray) -> 
         mujoco.mj_comVel(model, data)
         state = read_state(model, data)
         lin[t], ang[t] = state.body_linvel, state.body_angvel
-    return lin, ang
+        data.qpos[:] = plan_qpos[t]
+        mujoco.mj_kinematics(model, data)
+        plan_pos[t] = read_state(model, data).body_pos
+    return lin, ang, plan_pos
 
 
 def _check(name: str, trans: np.ndarray, quats: np.ndarray, fps: float) -> None:

@@ -317,6 +317,11 @@ def test_tracks_a_cmu_walk(env, teacher, cmu_dir):
     _, res = rollout(env, teacher, ref)
     assert res.simxr_success and res.phc_success
     assert res.errors.g_mpjpe.mean() <= GMPJPE_TARGET
+    # the plan's bodies are the clip smoothed: the clip's 30 fps jitter is not in them, so the
+    # humanoid's accelerations are nearer the plan's than the clip's
+    jitter = [np.abs(np.diff(x, 2, axis=0)).mean() for x in (ref.body_pos, ref.plan_body_pos)]
+    assert jitter[1] < 0.8 * jitter[0] and np.abs(ref.plan_body_pos - ref.body_pos).mean() < 0.005
+    assert res.errors_plan.acc.mean() < res.errors.acc.mean()
 
 
 @pytest.mark.xfail(
@@ -347,6 +352,7 @@ def test_imitation_table(env, tmp_path):
     assert row.sequences == 2 and row.frames == 2 * 60
     assert 0.0 <= row.succ_simxr <= 1.0 and row.g_mpjpe > 0 and 0 < row.residual_force <= 0.1
     assert "G-MPJPE" in table.to_markdown() and len(table.episodes) == 2
+    assert 0 < row.acc_plan and 0 < row.vel_plan  # against the smoothed reference
     # the same rows from two worker processes (simxr_data.pool.run_jobs)
     pooled = evaluate_imitator(clips, ImitatorSpec("tracking", 0.1), workers=2, progress=False)
     assert pooled.rows[0].g_mpjpe == row.g_mpjpe and pooled.rows[0].succ_simxr == row.succ_simxr
