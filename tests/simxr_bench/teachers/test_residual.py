@@ -167,9 +167,10 @@ def test_commands_train_and_evaluate(tmp_path):
     runner = CliRunner()
     train = ["train", "imitator", "--kind", "residual", "--motions", str(lib), "--split", "all", "--out", str(ckpt)]
     small = ["--iterations", "2", "--envs", "2", "--workers", "0", "--steps", "4", "--critic-warmup", "1", "--quiet"]
-    res = runner.invoke(main, train + small)
+    res = runner.invoke(main, [*train, *small, "--init-log-std", "-2.5"])
     assert res.exit_code == 0, res.output
     assert "2 iterations, 16 samples" in res.output and ResidualCheckpoint.load(ckpt).iteration == 2
+    assert ResidualCheckpoint.load(ckpt).config.init_log_std == -2.5
     res = runner.invoke(main, [*train, *small, "--resume"])
     assert res.exit_code == 0, res.output
     assert ResidualCheckpoint.load(ckpt).iteration == 4
