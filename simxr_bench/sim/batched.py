@@ -33,7 +33,7 @@ _REF_FIELDS = ("body_pos", "body_rot", "body_linvel", "body_angvel", "plan_qpos"
 
 @dataclass(frozen=True)
 class RefBatch:
-    """Reference frames of a batch (fields of ReferenceFrame stacked over environments)."""
+    """Reference frames of a batch (fields of TargetFrame stacked over environments)."""
 
     body_pos: np.ndarray
     body_rot: np.ndarray

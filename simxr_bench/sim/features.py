@@ -160,7 +160,7 @@ def headset_tracking_feature(
 
 def imitation_observation(state, ref) -> np.ndarray:
     """[..., 934]: proprioception of ``state`` (a SimState) and the goal towards ``ref``
-    (a ReferenceFrame or any object with body_pos, body_rot, body_linvel, body_angvel)."""
+    (a TargetFrame or any object with body_pos, body_rot, body_linvel, body_angvel)."""
     proprio = proprioception(state.body_pos, state.body_rot, state.body_linvel, state.body_angvel)
     goal = imitation_goal(
         state.body_pos,

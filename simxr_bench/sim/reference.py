@@ -56,8 +56,14 @@ DEFAULT_SMOOTH_SIGMA = 1.0  # frames
 
 
 @dataclass(frozen=True)
-class ReferenceFrame:
-    """One reference frame (see :class:`ReferenceMotion` for units and frames)."""
+class TargetFrame:
+    """One frame for an imitator to reach (see :class:`ReferenceMotion` for units and frames).
+
+    Teachers get them from a reference motion (:meth:`ReferenceMotion.frame`: privileged,
+    the motion itself). A method that tracks its own estimate builds them from what it
+    predicted from the headset (KinPoly-v, :mod:`simxr_bench.policies.kinpoly_v.policy`;
+    ``index`` -1 there): the type says what an imitator needs, not where it came from.
+    """
 
     index: int
     qpos: np.ndarray  # [76]
@@ -94,7 +100,7 @@ class ReferenceMotion:
     def num_frames(self) -> int:
         return self.qpos.shape[0]
 
-    def frame(self, t: int) -> ReferenceFrame:
+    def frame(self, t: int) -> TargetFrame:
         """Frame ``t`` (0 <= t < num_frames): views of the arrays, made once per frame
         and kept (a control loop asks for every frame)."""
         if not 0 <= t < self.num_frames:
@@ -105,7 +111,7 @@ class ReferenceMotion:
             object.__setattr__(self, "_frames", frames)
         frame = frames[t]
         if frame is None:
-            frame = frames[t] = ReferenceFrame(
+            frame = frames[t] = TargetFrame(
                 t,
                 self.qpos[t],
                 self.qvel[t],

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..sim.reference import ReferenceFrame
+from ..sim.reference import TargetFrame
 from ..sim.state import SimState
 
 
@@ -34,7 +34,7 @@ class Imitator(abc.ABC):
         """Forget per-episode memory (default: none)."""
 
     @abc.abstractmethod
-    def act(self, state: SimState, reference_next: ReferenceFrame) -> Action:
+    def act(self, state: SimState, reference_next: TargetFrame) -> Action:
         """The command that should bring ``state`` to ``reference_next`` in one step."""
 
     def stats(self) -> dict[str, float]:

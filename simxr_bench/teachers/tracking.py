@@ -34,7 +34,7 @@ import mujoco
 import numpy as np
 
 from ..sim.humanoid import HINGE_DOF, HINGE_QPOS, Humanoid, humanoid_for
-from ..sim.reference import ReferenceFrame
+from ..sim.reference import TargetFrame
 from ..sim.spec import SUBSTEPS
 from ..sim.state import SimState
 from .base import Action, Imitator
@@ -197,7 +197,7 @@ class TrackingController(Imitator):
             "residual_saturated": self.log.saturated_steps / n,
         }
 
-    def act(self, state: SimState, reference_next: ReferenceFrame) -> Action:
+    def act(self, state: SimState, reference_next: TargetFrame) -> Action:
         h, g = self.h, self.gains
         # 1. plan
         a = step_acceleration(

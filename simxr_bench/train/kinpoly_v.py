@@ -58,7 +58,7 @@ from ..policies.kinpoly_v.pose import (
 )
 from ..policies.simxr.policy import student_inputs
 from ..sim.batched import BatchedEnv, RefBatch
-from ..sim.reference import ReferenceFrame
+from ..sim.reference import TargetFrame
 from ..sim.success import Termination
 from .distill import DistillConfig, DistillTrainer
 from .replay import FIELDS as REPLAY_FIELDS
@@ -116,10 +116,10 @@ def kinpoly_loss(
     return total, {k: float(v.detach().mean()) for k, v in terms.items()}
 
 
-def true_frame(ref: RefBatch, i: int) -> ReferenceFrame:
+def true_frame(ref: RefBatch, i: int) -> TargetFrame:
     """Environment ``i``'s reference frame of a gathered batch (``qpos`` is the plan's pose:
     the batch carries no other); privileged, for the teacher-mix warm-up only."""
-    return ReferenceFrame(
+    return TargetFrame(
         -1,
         ref.plan_qpos[i],
         ref.qvel[i],

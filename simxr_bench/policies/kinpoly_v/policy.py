@@ -5,7 +5,7 @@ Each control step, per environment:
 1. the estimator predicts the next frame's pose and velocity from SimXR's inputs
    (:meth:`KinPolyVPolicy.predict`; the same
    :func:`~simxr_bench.policies.simxr.policy.student_inputs` as SimXR);
-2. the prediction becomes a :class:`~simxr_bench.sim.reference.ReferenceFrame`
+2. the prediction becomes a :class:`~simxr_bench.sim.reference.TargetFrame`
    (:meth:`KinPolyVPolicy.reference_frames`): ``qpos`` and ``plan_qpos`` the
    predicted pose, ``qvel`` the predicted velocity (predicted directly, as the
    SimXR paper's KinPoly-v; finite differences of poses made its imitator fall),
@@ -37,7 +37,7 @@ import torch
 from simxr_data.skeleton import DEFAULT_SKELETON, Skeleton
 
 from ...sim.humanoid import Humanoid, humanoid_for
-from ...sim.reference import ReferenceFrame
+from ...sim.reference import TargetFrame
 from ...sim.state import SimState, read_state
 from ...teachers.base import Action, Imitator
 from ..base import Observation, Policy
@@ -62,7 +62,7 @@ class _Slot:
 
     def frame(
         self, qpos: np.ndarray, qvel: np.ndarray, sim_qvel: np.ndarray, T_head_headset: np.ndarray
-    ) -> ReferenceFrame:
+    ) -> TargetFrame:
         """The reference frame of a predicted (qpos [76], qvel [75]) (module doc, step 2)."""
         m, d = self.humanoid.model, self.data
         d.qpos[:] = qpos
@@ -74,7 +74,7 @@ class _Slot:
         previous = sim_qvel if self.prev_qvel is None else self.prev_qvel
         qacc = (qvel - previous) / self.humanoid.control_dt
         self.prev_qvel = qvel.copy()
-        return ReferenceFrame(
+        return TargetFrame(
             -1,
             body.qpos,
             body.qvel,
@@ -118,13 +118,13 @@ class KinPolyVPolicy(Policy):
         change = self.model.predict(proprio, head, images).double().cpu().numpy()
         return current_pose(state) + change
 
-    def reference_frames(self, obs: Observation, poses: np.ndarray) -> list[ReferenceFrame]:
-        """One :class:`ReferenceFrame` per environment of predicted poses [B, 222] (module doc)."""
+    def reference_frames(self, obs: Observation, poses: np.ndarray) -> list[TargetFrame]:
+        """One :class:`TargetFrame` per environment of predicted poses [B, 222] (module doc)."""
         slots = self._fit(obs.state)
         qpos, qvel = to_qpos_qvel(poses, obs.state)
         return [slot.frame(qpos[i], qvel[i], obs.state.qvel[i], obs.T_head_headset[i]) for i, slot in enumerate(slots)]
 
-    def track(self, obs: Observation, frames: list[ReferenceFrame]) -> Action:
+    def track(self, obs: Observation, frames: list[TargetFrame]) -> Action:
         """The teacher's batched action towards ``frames`` from the simulated states."""
         slots = self._fit(obs.state)
         n = len(frames)

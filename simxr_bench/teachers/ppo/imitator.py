@@ -8,7 +8,7 @@ import numpy as np
 
 from ...sim.features import imitation_observation
 from ...sim.humanoid import Humanoid
-from ...sim.reference import ReferenceFrame
+from ...sim.reference import TargetFrame
 from ...sim.state import SimState
 from ..base import Action, Imitator
 from .policy import Checkpoint, pd_targets
@@ -28,7 +28,7 @@ class PPOImitator(Imitator):
     def load(cls, path: str | Path, humanoid: Humanoid | None = None) -> PPOImitator:
         return cls(Checkpoint.load(path), humanoid)
 
-    def act(self, state: SimState, reference_next: ReferenceFrame) -> Action:
+    def act(self, state: SimState, reference_next: TargetFrame) -> Action:
         obs = imitation_observation(state, reference_next)[None].astype(np.float32)
         action = self.model.act(obs, deterministic=True)[0][0].astype(np.float64)
         return Action(pd_targets(self.checkpoint.config, action, reference_next.plan_qpos))

@@ -24,7 +24,7 @@ from simxr_data.skeleton import Skeleton
 from ...sim.batched import RefBatch
 from ...sim.features import imitation_observation
 from ...sim.humanoid import Humanoid, humanoid_for
-from ...sim.reference import ReferenceFrame
+from ...sim.reference import TargetFrame
 from ...sim.state import SimState
 from ..base import Action, Imitator
 from ..ppo.policy import ActorCritic
@@ -72,7 +72,7 @@ class ResidualControllers:
         else:
             ctrl.reset()
 
-    def act(self, states: list[SimState], refs_next: list[ReferenceFrame], outputs: np.ndarray) -> ResidualActions:
+    def act(self, states: list[SimState], refs_next: list[TargetFrame], outputs: np.ndarray) -> ResidualActions:
         """The commands of network outputs [N, act_dim] for each environment's state and next
         reference frame (module doc). Outputs of zero give the controllers' actions exactly."""
         scale = bound_scale(self.config, outputs)
@@ -98,13 +98,13 @@ class ResidualControllers:
         return self.controllers[0].stats()
 
 
-def stack_frames(frames: list[ReferenceFrame]) -> RefBatch:
+def stack_frames(frames: list[TargetFrame]) -> RefBatch:
     """Reference frames stacked along a new leading axis."""
     return RefBatch(**{f: np.stack([getattr(fr, f) for fr in frames]) for f in _REF_FIELDS})
 
 
 def act_batch(
-    model: ActorCritic, controllers: ResidualControllers, states: list[SimState], refs_next: list[ReferenceFrame]
+    model: ActorCritic, controllers: ResidualControllers, states: list[SimState], refs_next: list[TargetFrame]
 ) -> ResidualActions:
     """The mean (deterministic) commands for N environments: one network forward for all."""
     if len(states) == 1:
@@ -141,7 +141,7 @@ class ResidualImitator(Imitator):
     def reset(self) -> None:
         self.controllers.reset(0)
 
-    def act(self, state: SimState, reference_next: ReferenceFrame) -> Action:
+    def act(self, state: SimState, reference_next: TargetFrame) -> Action:
         out = act_batch(self.model, self.controllers, [state], [reference_next])
         return Action(out.pd_targets[0], out.controller[0].residual)
 
