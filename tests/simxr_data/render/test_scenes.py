@@ -229,6 +229,22 @@ def test_room_rays_find_the_surface_frame_and_the_light_there():
         assert footprint[k] == pytest.approx(t[k] * 0.01 / facing, rel=1e-4)
 
 
+def test_rim_blocks_take_their_neighbours_largest_value():
+    """RoomCameras fills the blocks just outside a camera's valid region by a precomputed
+    gather (render/room.py _rim): what a 3x3 dilation gives there, zeros further out."""
+    from simxr_data.render.room import _rim
+
+    rng = np.random.default_rng(4)
+    yy, xx = np.mgrid[:30, :40]
+    valid = (xx - 19.5) ** 2 + (yy - 14.5) ** 2 * 1.6 < 21.0**2  # touches the image sides
+    values = np.where(valid, rng.uniform(0.1, 1.0, valid.shape), 0.0).astype(np.float32)
+    rim, around = _rim(valid)
+    flat = np.append(values.ravel(), 0.0)
+    flat[rim] = flat[around].max(axis=1)
+    expected = np.where(valid, values, cv2.dilate(values, np.ones((3, 3), np.uint8)))
+    assert len(rim) > 50 and np.array_equal(flat[:-1].reshape(valid.shape), expected)
+
+
 def test_the_body_shadows_the_floor():
     """Under a light from above the floor beneath a body is darker than the floor beside it."""
     rng = np.random.default_rng(0)
