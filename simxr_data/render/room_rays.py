@@ -244,9 +244,10 @@ def splat(grid, points, origin_x, origin_y, cell):
 def warm_up() -> None:
     """Load (or, the first time after an install, compile: seconds) the compiled loops of the
     room and of the lattice noise, so that the first frame does not pay for it."""
-    from ..randomize.noise import value_noise_2d, value_noise_3d
+    from ..randomize.noise import lattice_hash, value_noise_2d, value_noise_3d
 
     z = np.zeros(1, f32)
+    lattice_hash(0, np.zeros(1, np.int64))
     value_noise_2d(z, z, 0)
     value_noise_3d(z, z, z, 0)
     rays = np.array([[0.0], [0.0], [-1.0]], f32)
