@@ -27,7 +27,7 @@ from ..policies.simxr.policy import as_tensors, student_inputs
 from ..sim.batched import BatchedEnv
 from ..sim.features import PROPRIO_DIM
 from ..sim.success import Termination
-from ..teachers.ppo.reward import imitation_reward
+from ..teachers.ppo.task import step_reward
 from ..teachers.ppo.trainer import advantages, ppo_loss
 from .distill import DistillConfig, DistillTrainer
 
@@ -120,18 +120,7 @@ class StudentPPOTrainer(DistillTrainer):
             act, logp, value = act.cpu(), logp.cpu(), value.cpu()
             pd, _ = decode(act.double().numpy(), step.state, step.weight)
             nxt = env.step(pd)
-            s, r = nxt.state, nxt.ref
-            rew = imitation_reward(
-                s.body_pos,
-                s.body_rot,
-                s.body_linvel,
-                s.body_angvel,
-                r.body_pos,
-                r.body_rot,
-                r.body_linvel,
-                r.body_angvel,
-                nxt.power,
-            )
+            rew = step_reward(nxt)
             length += 1
             done = nxt.done | (length >= cfg.episode_length)
             for k, v in zip(

@@ -34,7 +34,7 @@ from ..cameras import CameraModel
 from ..cameras.rotate import turn_camera, turn_rotation
 from ..errors import InputError
 from ..rotations import rotmat_to_quat
-from ..skeleton import DEFAULT_SKELETON, JOINT_INDEX
+from ..skeleton import DEFAULT_SKELETON, JOINT_INDEX, JOINT_NAMES
 from .vignetting import VignettingProfile
 
 SHIPPED_RIGS: tuple[str, ...] = ("quest2", "aria", "unrealego")
@@ -184,20 +184,7 @@ def upright_rig(rig: Rig) -> tuple[Rig, dict[str, int]]:
 
 # ------------------------------------------------------------------ body check
 # trunk and legs (the arms move everywhere; the neck is too close to the cameras)
-_BODY_JOINTS = (
-    "Pelvis",
-    "L_Hip",
-    "L_Knee",
-    "L_Ankle",
-    "L_Toe",
-    "R_Hip",
-    "R_Knee",
-    "R_Ankle",
-    "R_Toe",
-    "Torso",
-    "Spine",
-    "Chest",
-)
+_BODY_JOINTS = JOINT_NAMES[: JOINT_NAMES.index("Neck")]  # Pelvis to Chest: the trunk and legs
 
 
 def body_view_angle(T_head_camera: np.ndarray) -> float:
