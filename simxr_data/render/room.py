@@ -35,7 +35,19 @@ import numpy as np
 
 from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
-from .room_rays import CEILING, FLOOR, WALL_X, WALL_Y, cast, pack_lights, pack_room, project_to_floor, splat, warm_up
+from .room_rays import (
+    CEILING,
+    FLOOR,
+    WALL_X,
+    WALL_Y,
+    cast,
+    light_luma,
+    pack_lights,
+    pack_room,
+    project_to_floor,
+    splat,
+    warm_up,
+)
 from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
@@ -54,11 +66,6 @@ class FloorShadow:
     origin: tuple[float, float]
     cell: float
     light: int
-
-
-def light_luma(light: Light) -> float:
-    """The light's luma energy (colour luma times intensity)."""
-    return float(np.dot(LUMA_WEIGHTS, light.colour)) * float(light.intensity)
 
 
 def main_light(lights: tuple[Light, ...], at: np.ndarray) -> int | None:

@@ -32,6 +32,7 @@ from __future__ import annotations
 import numba
 import numpy as np
 
+from ..randomize.colour import LUMA_WEIGHTS
 from .scene import LIGHT_KINDS, Light, Room
 
 f32 = np.float32
@@ -54,15 +55,17 @@ def pack_room(room: Room) -> tuple[np.ndarray, np.ndarray]:
     return shell, blocks
 
 
+def light_luma(light: Light) -> float:
+    """The light's luma energy (colour luma times intensity)."""
+    return float(np.dot(LUMA_WEIGHTS, light.colour)) * float(light.intensity)
+
+
 def pack_lights(lights: tuple[Light, ...]) -> np.ndarray:
     """The lights as [L, 12] float32 rows: kind (index in ``LIGHT_KINDS``), luma energy
-    (colour luma x intensity), direction (3), position (3), cos outer, cos inner, 0, 0."""
-    from ..randomize.colour import LUMA_WEIGHTS
-
+    (:func:`light_luma`), direction (3), position (3), cos outer, cos inner, 0, 0."""
     rows = np.zeros((len(lights), 12), f32)
     for k, lt in enumerate(lights):
-        energy = float(np.dot(LUMA_WEIGHTS, lt.colour)) * float(lt.intensity)
-        rows[k, :8] = [LIGHT_KINDS.index(lt.kind), energy, *lt.direction, *lt.position]
+        rows[k, :8] = [LIGHT_KINDS.index(lt.kind), light_luma(lt), *lt.direction, *lt.position]
         rows[k, 8:10] = np.cos(lt.cone[1]), np.cos(lt.cone[0])
     return rows
 
