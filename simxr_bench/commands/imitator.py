@@ -128,6 +128,21 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
 @ray_option("the simulation workers", "The same results as local processes.")
 @click.option(
+    "--engine",
+    type=click.Choice(["mujoco", "warp"]),
+    default="mujoco",
+    show_default=True,
+    help="Physics: MuJoCo C in --workers processes, or MuJoCo Warp (--kind ppo; pip install 'simxr[warp]').",
+)
+@click.option("--device", help="The warp engine's device: cuda:0, cpu [a GPU where there is one].")
+@click.option(
+    "--minibatch",
+    default=512,
+    show_default=True,
+    type=click.IntRange(1),
+    help="Samples per PPO gradient step (--kind ppo).",
+)
+@click.option(
     "--steps", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per iteration."
 )
 @click.option(
@@ -192,6 +207,9 @@ def train_imitator_command(
     envs,
     workers,
     ray,
+    engine,
+    device,
+    minibatch,
     steps,
     residual,
     gains,
@@ -224,6 +242,15 @@ def train_imitator_command(
     if kind == "ppo" and given:
         flags = ", ".join("--" + n.replace("_", "-") for n in given)
         raise click.UsageError(f"{flags}: only for --kind residual")
+    ppo_only = [n for n in ("engine", "device", "minibatch") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
+    if kind == "residual" and ppo_only:
+        raise click.UsageError(", ".join("--" + n for n in ppo_only) + ": only for --kind ppo")
+    if engine == "warp":
+        if ray is not None or ctx.get_parameter_source("workers") != ParameterSource.DEFAULT:
+            raise click.UsageError("--engine warp steps every environment in one process: no --workers, no --ray")
+        workers = 0
+    elif device is not None:
+        raise click.UsageError("--device: only with --engine warp")
     clips = dict(_clips(library, split, feasible_only)[0])
     if kind == "residual":
         from ..teachers.residual.config import RESIDUAL_PPO, ResidualConfig, ResidualTraining
@@ -251,23 +278,34 @@ def train_imitator_command(
         )
         return
     from ..teachers.ppo.policy import Checkpoint
-    from ..teachers.ppo.trainer import PPOConfig, PPOTrainer
+    from ..teachers.ppo.trainer import PPOConfig, ppo_trainer
 
     ckpt = Checkpoint.load(out) if resume and out.exists() else None
-    cfg = PPOConfig(iterations=iterations, num_envs=envs, workers=workers, steps_per_env=steps, seed=seed, ray=ray)
+    cfg = PPOConfig(
+        iterations=iterations,
+        num_envs=envs,
+        workers=workers,
+        steps_per_env=steps,
+        minibatch=minibatch,
+        seed=seed,
+        ray=ray,
+        engine=engine,
+        device=device,
+    )
     if lr is not None:
         cfg = replace(cfg, lr=lr)
-    bar = tqdm(total=iterations, desc="ppo", unit="it", disable=quiet)
+    bar = tqdm(total=iterations, desc=f"ppo ({engine})", unit="it", disable=quiet)
 
     def show(log) -> None:
         bar.set_postfix(reward=f"{log.mean_reward:.3f}", ep_len=f"{log.mean_episode_length:.1f}")
         bar.update()
 
-    ckpt = PPOTrainer(clips, cfg, checkpoint=ckpt).train(out, progress=show)
+    ckpt = ppo_trainer(clips, cfg, checkpoint=ckpt).train(out, progress=show)
     bar.close()
     first, last = ckpt.history[0], ckpt.history[-1]
+    samples, seconds = sum(h["env_steps"] for h in ckpt.history), sum(h["seconds"] for h in ckpt.history)
     click.echo(
-        f"{out}: {ckpt.iteration} iterations; reward/step {first['mean_reward']:.3f} -> "
+        f"{out}: {ckpt.iteration} iterations, {samples} samples at {samples / seconds:.0f}/s; reward/step {first['mean_reward']:.3f} -> "
         f"{last['mean_reward']:.3f}, episode length {first['mean_episode_length']:.1f} -> "
         f"{last['mean_episode_length']:.1f} frames"
     )

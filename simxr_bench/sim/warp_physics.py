@@ -14,11 +14,13 @@ MuJoCo C with the same :func:`warp_spec` model, as ``benchmarks/bench_warp.py``
 does.
 
 A control step is the simulator's (:mod:`.env`): ``SUBSTEPS`` physics steps with
-the actuators' PD targets (``ctrl``, hinge angles in rad) held. On a GPU the
-substeps are captured once as a CUDA graph and replayed per control step.
-:meth:`WarpHumanoids.torch_views` gives torch tensors sharing Warp's memory
-(``qpos``, ``qvel``, ``ctrl``), so a policy on the same device reads states and
-writes actions without copies.
+the actuators' PD targets (``ctrl``, hinge angles in rad) held, then the
+kinematics and the bodies' velocities of the state reached (as the CPU
+environment's closing ``mj_step1``: ``xpos``, ``xquat``, ``cvel``, ``subtree_com``
+then describe ``qpos`` / ``qvel``). On a GPU the control step is captured once as a
+CUDA graph and replayed. :meth:`WarpHumanoids.torch_views` gives torch tensors
+sharing Warp's memory, so a policy on the same device reads states and writes
+actions without copies.
 """
 
 from __future__ import annotations
@@ -34,6 +36,9 @@ from simxr_data.skeleton import Skeleton
 from .humanoid import Humanoid
 from .spec import DEFAULT_SPEC, SUBSTEPS, HumanoidSpec
 
+IMITATION_NCONMAX = 48  # contacts per world: enough for a humanoid lying on the floor
+IMITATION_NJMAX = 256  # constraint rows per world (4 per pyramidal contact, plus joint limits)
+
 
 def warp_spec(spec: HumanoidSpec = DEFAULT_SPEC) -> HumanoidSpec:
     """``spec`` with the solver settings MuJoCo Warp supports (Newton, sparse Jacobian)."""
@@ -46,12 +51,16 @@ def _import_warp():
         import warp
     except ImportError:
         raise InputError(None, "the warp engine needs MuJoCo Warp: pip install 'simxr[warp]'") from None
+    warp.config.log_level = warp.LOG_WARNING  # no banner or module-load lines on stdout (a command's output is its own)
     return warp, mujoco_warp
 
 
 class WarpHumanoids:
     """``num_worlds`` humanoids on MuJoCo Warp (module doc). ``device``: a Warp device
-    ("cuda:0", "cpu"; default: Warp's preferred one, a GPU where there is one)."""
+    ("cuda:0", "cpu"; default: Warp's preferred one, a GPU where there is one).
+    ``nconmax`` / ``njmax``: contacts and constraint rows allocated per world (default:
+    MuJoCo Warp's, from the rest pose; a fallen humanoid needs more, see
+    :data:`IMITATION_NCONMAX`)."""
 
     def __init__(
         self,
@@ -59,6 +68,8 @@ class WarpHumanoids:
         skeleton: Skeleton | None = None,
         spec: HumanoidSpec = DEFAULT_SPEC,
         device: str | None = None,
+        nconmax: int | None = None,
+        njmax: int | None = None,
     ):
         if num_worlds < 1:
             raise ValueError("num_worlds must be at least 1")
@@ -71,7 +82,7 @@ class WarpHumanoids:
         mujoco.mj_forward(m, rest)
         with self.wp.ScopedDevice(self.device):
             self.model = self.mjw.put_model(m)
-            self.data = self.mjw.put_data(m, rest, nworld=num_worlds)
+            self.data = self.mjw.put_data(m, rest, nworld=num_worlds, nconmax=nconmax, njmax=njmax)
         self._graph = None
         self._warm = False
 
@@ -91,14 +102,27 @@ class WarpHumanoids:
         """(qpos [N, nq], qvel [N, nv]) as numpy arrays (a copy from the device)."""
         return self.data.qpos.numpy().copy(), self.data.qvel.numpy().copy()
 
-    def torch_views(self) -> dict:
-        """``qpos``, ``qvel``, ``ctrl`` as torch tensors on the device, sharing Warp's memory."""
-        return {k: self.wp.to_torch(getattr(self.data, k)) for k in ("qpos", "qvel", "ctrl")}
+    def torch_views(self, names: tuple[str, ...] = ("qpos", "qvel", "ctrl")) -> dict:
+        """Fields of the data (default ``qpos``, ``qvel``, ``ctrl``) as torch tensors on the
+        device sharing Warp's memory: [N, ...], a vector field with a last axis of its size
+        (``xpos`` [N, nbody, 3], ``xquat`` [N, nbody, 4] w x y z, ``cvel`` [N, nbody, 6]
+        angular then linear)."""
+        return {k: self.wp.to_torch(getattr(self.data, k)) for k in names}
+
+    def forward(self) -> None:
+        """Recompute every world's derived quantities from its ``qpos`` / ``qvel`` / ``ctrl``
+        (after writing states through :meth:`torch_views`)."""
+        with self.wp.ScopedDevice(self.device):
+            self.mjw.forward(self.model, self.data)
 
     # ------------------------------------------------------------ stepping
     def _substeps(self) -> None:
         for _ in range(SUBSTEPS):
             self.mjw.step(self.model, self.data)
+        # the readouts of the state reached (mj_step leaves those of the state it started from)
+        self.mjw.kinematics(self.model, self.data)
+        self.mjw.com_pos(self.model, self.data)
+        self.mjw.com_vel(self.model, self.data)
 
     def control_step(self, ctrl: np.ndarray | None = None) -> None:
         """One control step: ``ctrl`` [N, 69] PD targets (rad; None: keep those set, e.g. through
@@ -124,4 +148,4 @@ class WarpHumanoids:
         self.wp.synchronize_device(self.device)
 
 
-__all__ = ["WarpHumanoids", "warp_spec"]
+__all__ = ["IMITATION_NCONMAX", "IMITATION_NJMAX", "WarpHumanoids", "warp_spec"]

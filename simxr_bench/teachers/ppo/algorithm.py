@@ -1,7 +1,8 @@
 """PPO's pieces shared by the imitators' trainers: rollout storage, GAE, the clipped update.
 
 A trainer collects ``S`` control steps of ``N`` environments into a
-:class:`Rollout` (arrays [S, N, ...]), closes it with the values after the last
+:class:`Rollout` (arrays [S, N, ...]: numpy arrays, or torch tensors on the
+simulation's device for the GPU-resident trainer), closes it with the values after the last
 step (:meth:`Rollout.finish`: GAE advantages and returns) and runs
 :func:`ppo_update` on an actor-critic with a running observation normaliser
 (``norm``), a Gaussian ``distribution(obs)`` and a ``value(obs)`` head, such as
@@ -35,9 +36,11 @@ def advantages(
     rew: np.ndarray, val: np.ndarray, done: np.ndarray, last_val: np.ndarray, gamma: float, lam: float
 ) -> np.ndarray:
     """GAE(gamma, lambda) advantages [S, N] of rewards, values and done flags [S, N]
-    (done[t]: the episode ended after step t) and the values after the last step [N]."""
-    adv = np.zeros_like(rew)
-    gae = np.zeros(rew.shape[1], dtype=rew.dtype)
+    (done[t]: the episode ended after step t) and the values after the last step [N];
+    numpy arrays or torch tensors (the result is of the same kind)."""
+    zeros_like = torch.zeros_like if isinstance(rew, torch.Tensor) else np.zeros_like
+    adv = zeros_like(rew)
+    gae = zeros_like(rew[0])
     for t in reversed(range(rew.shape[0])):
         nv = last_val if t == rew.shape[0] - 1 else val[t + 1]
         nonterm = 1.0 - done[t]
@@ -55,21 +58,21 @@ def ppo_loss(logp: torch.Tensor, old_logp: torch.Tensor, adv: torch.Tensor, clip
 class Rollout:
     """One iteration's samples, step by step: observations [N, obs], actions [N, act],
     their log-probabilities, values and rewards [N], done flags [N] (the episode ended
-    after this step)."""
+    after this step); numpy arrays, or torch tensors kept where they are."""
 
     def __init__(self) -> None:
-        self._steps: dict[str, list[np.ndarray]] = {k: [] for k in ROLLOUT_KEYS}
+        self._steps: dict[str, list] = {k: [] for k in ROLLOUT_KEYS}
 
-    def add(
-        self, obs: np.ndarray, act: np.ndarray, logp: np.ndarray, val: np.ndarray, rew: np.ndarray, done: np.ndarray
-    ) -> None:
-        for k, v in zip(ROLLOUT_KEYS, (obs, act, logp, val, rew, done.astype(np.float32))):
+    def add(self, obs, act, logp, val, rew, done) -> None:
+        done = done.float() if isinstance(done, torch.Tensor) else done.astype(np.float32)
+        for k, v in zip(ROLLOUT_KEYS, (obs, act, logp, val, rew, done)):
             self._steps[k].append(v)
 
-    def finish(self, last_val: np.ndarray, gamma: float, lam: float) -> dict[str, np.ndarray]:
+    def finish(self, last_val, gamma: float, lam: float) -> dict:
         """The stacked samples [S, N, ...] with GAE advantages ``adv`` and returns ``ret``
         (``last_val`` [N]: the values of the states after the last step)."""
-        data = {k: np.stack(v) for k, v in self._steps.items()}
+        stack = torch.stack if isinstance(last_val, torch.Tensor) else np.stack
+        data = {k: stack(v) for k, v in self._steps.items()}
         data["adv"] = advantages(data["rew"], data["val"], data["done"], last_val, gamma, lam)
         data["ret"] = data["adv"] + data["val"]
         return data
@@ -78,7 +81,7 @@ class Rollout:
 def ppo_update(
     model: nn.Module,
     opt: torch.optim.Optimizer,
-    data: dict[str, np.ndarray],
+    data: dict,
     cfg: UpdateSettings,
     seed: int,
     actor: bool = True,
@@ -94,9 +97,9 @@ def ppo_update(
         model.norm.update(flat["obs"])
     adv = (flat["adv"] - flat["adv"].mean()) / (flat["adv"].std() + 1e-8)
     count = flat["obs"].shape[0]
-    gen = torch.Generator().manual_seed(seed)
+    gen = torch.Generator().manual_seed(seed)  # on the CPU: the same order whatever the device
     for _ in range(cfg.epochs):
-        for idx in torch.randperm(count, generator=gen).split(cfg.minibatch):
+        for idx in torch.randperm(count, generator=gen).to(adv.device).split(cfg.minibatch):
             vf = (model.value(flat["obs"][idx]) - flat["ret"][idx]).pow(2).mean()
             if actor:
                 dist = model.distribution(flat["obs"][idx])

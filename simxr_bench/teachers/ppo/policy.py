@@ -64,16 +64,24 @@ class ActorCritic(nn.Module):
         return self.critic(self.norm(obs)).squeeze(-1)
 
     @torch.no_grad()
-    def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(actions, log-probabilities, values) for observations [B, obs_dim]."""
-        o = torch.as_tensor(obs, dtype=torch.float32)
-        dist = self.distribution(o)
+    def act_tensor(
+        self, obs: torch.Tensor, deterministic: bool = False
+    ) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(actions, log-probabilities, values) for observations [B, obs_dim] (float32 tensors
+        on the model's device)."""
+        dist = self.distribution(obs)
         a = dist.mean if deterministic else dist.sample()
-        return a.numpy(), dist.log_prob(a).sum(-1).numpy(), self.value(o).numpy()
+        return a, dist.log_prob(a).sum(-1), self.value(obs)
+
+    def act(self, obs: np.ndarray, deterministic: bool = False) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`act_tensor` of numpy observations [B, obs_dim], as numpy arrays."""
+        out = self.act_tensor(torch.as_tensor(obs, dtype=torch.float32), deterministic)
+        return tuple(t.numpy() for t in out)
 
 
-def pd_targets(config: PolicyConfig, actions: np.ndarray, ref_plan_qpos: np.ndarray) -> np.ndarray:
-    """PD targets [..., 69] (rad) of actions [..., 69] given the next reference plan qpos [..., 76]."""
+def pd_targets(config: PolicyConfig, actions, ref_plan_qpos):
+    """PD targets [..., 69] (rad) of actions [..., 69] given the next reference plan qpos [..., 76]
+    (numpy arrays or torch tensors, the result of the same kind)."""
     if config.action_mode == "absolute":
         return np.pi * actions
     return ref_plan_qpos[..., 7:] + config.action_scale * actions

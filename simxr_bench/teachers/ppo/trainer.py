@@ -1,7 +1,9 @@
-"""PPO training of the imitator on a motion library (small scale here; scale comes later).
+"""PPO training of the imitator on a motion library.
 
 Each iteration collects ``steps_per_env`` control steps from ``num_envs``
-environments (:class:`~simxr_bench.sim.batched.BatchedEnv`), each imitating a
+environments (:class:`~simxr_bench.sim.batched.BatchedEnv` on MuJoCo C worker
+processes; ``engine="warp"``: :class:`~.warp_trainer.WarpPPOTrainer`, the same
+loop with MuJoCo Warp and every tensor on its device), each imitating a
 clip of the training split from a random start frame, with PHC's observation
 (934-d) and reward (:mod:`.reward`) and early termination when any body
 (ankles and toes aside) is more than 0.25 m from its reference; finished
@@ -29,7 +31,14 @@ from .algorithm import Rollout, advantages, ppo_loss, ppo_update
 from .policy import ActorCritic, Checkpoint, PolicyConfig, pd_targets
 from .task import EpisodeStarts, step_observation, step_reward
 
-__all__ = ["IterationLog", "PPOConfig", "PPOTrainer", "advantages", "ppo_loss"]  # the last two: ppo_student's
+__all__ = [
+    "IterationLog",
+    "PPOConfig",
+    "PPOTrainer",
+    "advantages",
+    "ppo_loss",
+    "ppo_trainer",
+]  # the last two: ppo_student's
 
 
 @dataclass(frozen=True)
@@ -49,6 +58,14 @@ class PPOConfig:
     max_grad_norm: float = 1.0
     seed: int = 0
     ray: str | None = None  # simulation workers on Ray actors ("local", "auto" or an address; BatchedEnv)
+    engine: str = "mujoco"  # "mujoco" (MuJoCo C, PGS, worker processes) | "warp" (MuJoCo Warp, Newton)
+    device: str | None = None  # the warp engine's device ("cuda:0", "cpu"; None: Warp's preferred)
+
+    def __post_init__(self) -> None:
+        if self.engine not in ("mujoco", "warp"):
+            raise ValueError(f"engine must be 'mujoco' or 'warp', got {self.engine!r}")
+        if self.engine == "warp" and (self.ray is not None or self.workers):
+            raise ValueError("the warp engine steps every environment in one process: no workers, no Ray")
 
 
 @dataclass(frozen=True)
@@ -79,11 +96,17 @@ class PPOTrainer:
         torch.set_num_threads(1)  # the simulation workers have the other cores; more threads only contend
         policy = policy or PolicyConfig()
         self.ckpt = checkpoint or Checkpoint(policy, ActorCritic(policy))
-        self.model = self.ckpt.model
+        self.env, device = self._make_env(clips)
+        self.model = self.ckpt.model.to(device)
         self.opt = torch.optim.Adam(self.model.parameters(), lr=config.lr)
-        self.env = BatchedEnv(config.num_envs, config.workers, termination=TRAINING_TERMINATION, ray=config.ray)
-        self.env.set_clips(clips)
         self.episode_len = np.zeros(config.num_envs, dtype=np.int64)
+
+    def _make_env(self, clips: dict[str, MotionClip]) -> tuple[BatchedEnv, torch.device]:
+        """The environments, and the device the model runs on next to them."""
+        cfg = self.config
+        env = BatchedEnv(cfg.num_envs, cfg.workers, termination=TRAINING_TERMINATION, ray=cfg.ray)
+        env.set_clips(clips)
+        return env, torch.device("cpu")
 
     def _reset(self, ids: np.ndarray) -> BatchStep:
         names, frames = self.starts.draw(len(ids))
@@ -147,3 +170,17 @@ class PPOTrainer:
         if out:
             self.ckpt.save(out)
         return self.ckpt
+
+
+def ppo_trainer(
+    clips: dict[str, MotionClip],
+    config: PPOConfig = PPOConfig(),
+    policy: PolicyConfig | None = None,
+    checkpoint: Checkpoint | None = None,
+) -> PPOTrainer:
+    """The trainer of ``config.engine``."""
+    if config.engine == "warp":
+        from .warp_trainer import WarpPPOTrainer
+
+        return WarpPPOTrainer(clips, config, policy, checkpoint)
+    return PPOTrainer(clips, config, policy, checkpoint)
