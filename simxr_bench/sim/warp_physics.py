@@ -83,6 +83,8 @@ class WarpHumanoids:
         with self.wp.ScopedDevice(self.device):
             self.model = self.mjw.put_model(m)
             self.data = self.mjw.put_data(m, rest, nworld=num_worlds, nconmax=nconmax, njmax=njmax)
+        # MuJoCo C stops at the iteration limit silently; overflows of contacts or constraints still warn
+        self.model.opt.warn_overflow &= ~int(self.mjw.OverflowType.ITERATIONS)
         self._graph = None
         self._warm = False
 
@@ -148,4 +150,38 @@ class WarpHumanoids:
         self.wp.synchronize_device(self.device)
 
 
-__all__ = ["IMITATION_NCONMAX", "IMITATION_NJMAX", "WarpHumanoids", "warp_spec"]
+def drift_from_mujoco_c(reference, starts: list[int], steps: int = 30, device: str | None = None) -> dict:
+    """MuJoCo Warp against MuJoCo C with the same model (:func:`warp_spec`): worlds reset to
+    frames ``starts`` of ``reference`` (a :class:`~.reference.ReferenceMotion` of the default
+    body), ``steps`` control steps of the reference's next poses as PD targets on both. Returns
+    the largest root position difference (``root_m``, m) and hinge angle difference
+    (``hinge_rad``) over the steps, and the lowest root height MuJoCo C reached (``min_root_height``,
+    m: above about 0.6 the humanoid stood, so the comparison was of a walk, not of a fall)."""
+    worlds = WarpHumanoids(len(starts), device=device)
+    m = worlds.humanoid.model
+    qpos0 = np.stack([reference.qpos[f] for f in starts])
+    qvel0 = np.stack([reference.qvel[f] for f in starts])
+    worlds.reset(qpos0, qvel0)
+    datas = []
+    for k in range(len(starts)):
+        d = mujoco.MjData(m)
+        d.qpos[:], d.qvel[:] = qpos0[k], qvel0[k]
+        mujoco.mj_forward(m, d)
+        datas.append(d)
+    root = hinge = 0.0
+    lowest = np.inf
+    for t in range(steps):
+        ctrl = np.stack([reference.qpos[f + t + 1, 7:] for f in starts])
+        worlds.control_step(ctrl)
+        for k, d in enumerate(datas):
+            d.ctrl[:] = ctrl[k]
+            mujoco.mj_step(m, d, SUBSTEPS)
+        qpos, _ = worlds.state()
+        c = np.stack([d.qpos for d in datas])
+        root = max(root, float(np.abs(qpos[:, :3] - c[:, :3]).max()))
+        hinge = max(hinge, float(np.abs(qpos[:, 7:] - c[:, 7:]).max()))
+        lowest = min(lowest, float(c[:, 2].min()))
+    return {"root_m": root, "hinge_rad": hinge, "min_root_height": lowest}
+
+
+__all__ = ["IMITATION_NCONMAX", "IMITATION_NJMAX", "WarpHumanoids", "drift_from_mujoco_c", "warp_spec"]

@@ -5,15 +5,13 @@ seconds, then they are cached)."""
 
 from __future__ import annotations
 
-import mujoco
 import numpy as np
 import pytest
 
 pytest.importorskip("mujoco_warp")
 
 from simxr_bench.sim.humanoid import Humanoid
-from simxr_bench.sim.spec import SUBSTEPS
-from simxr_bench.sim.warp_physics import WarpHumanoids, warp_spec
+from simxr_bench.sim.warp_physics import WarpHumanoids, drift_from_mujoco_c, warp_spec
 from simxr_data.builtin.generator import generate_clip
 
 STEPS = 30
@@ -28,33 +26,10 @@ def test_warp_matches_mujoco_c_over_30_control_steps():
     from simxr_bench.sim.env import HumanoidEnv
 
     clip = generate_clip("walk", seed=1, duration=2.0)
-    env = HumanoidEnv(Humanoid.build(None, warp_spec()), rig=None)
-    ref = env.reference_for(clip, "walk")
-    starts = [0, 10, 20]
-    qpos0 = np.stack([ref.qpos[f] for f in starts])
-    qvel0 = np.stack([ref.qvel[f] for f in starts])
-    m = env.humanoid.model
-    worlds = WarpHumanoids(len(starts), device="cpu")
-    worlds.reset(qpos0, qvel0)
-    datas = []
-    for k in range(len(starts)):
-        d = mujoco.MjData(m)
-        d.qpos[:], d.qvel[:] = qpos0[k], qvel0[k]
-        mujoco.mj_forward(m, d)
-        datas.append(d)
-    root, hinge = 0.0, 0.0
-    for t in range(STEPS):
-        ctrl = np.stack([ref.qpos[f + t + 1, 7:] for f in starts])
-        worlds.control_step(ctrl)
-        for k, d in enumerate(datas):
-            d.ctrl[:] = ctrl[k]
-            mujoco.mj_step(m, d, SUBSTEPS)
-        qpos, _ = worlds.state()
-        c = np.stack([d.qpos for d in datas])
-        root = max(root, float(np.abs(qpos[:, :3] - c[:, :3]).max()))
-        hinge = max(hinge, float(np.abs(qpos[:, 7:] - c[:, 7:]).max()))
-    assert root < ROOT_TOLERANCE_M and hinge < HINGE_TOLERANCE_RAD, (root, hinge)
-    assert all(d.qpos[2] > 0.6 for d in datas)  # they walked, not fell: the comparison means something
+    ref = HumanoidEnv(Humanoid.build(None, warp_spec()), rig=None).reference_for(clip, "walk")
+    drift = drift_from_mujoco_c(ref, [0, 10, 20], STEPS, device="cpu")
+    assert drift["root_m"] < ROOT_TOLERANCE_M and drift["hinge_rad"] < HINGE_TOLERANCE_RAD, drift
+    assert drift["min_root_height"] > 0.6  # they walked, not fell: the comparison means something
 
 
 def test_bad_shapes_are_refused():
