@@ -193,6 +193,12 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
     help="Residual: first iterations that train only the critic.",
 )
 @click.option("--lr", type=click.FloatRange(0.0, min_open=True), help="Adam step (default: ppo 3e-4, residual 1e-4).")
+@click.option(
+    "--desired-kl",
+    type=click.FloatRange(0.0, min_open=True),
+    help="Adapt the Adam step to keep each minibatch's KL from the collecting policy near this "
+    "(rsl_rl's schedule, e.g. 0.01; --lr is the first step). Default: a fixed step.",
+)
 @click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw.")
 @click.option("--resume", is_flag=True, help="Continue from --out if it exists.")
 @click.option("--feasible-only", is_flag=True, help=FEASIBLE_HELP)
@@ -219,6 +225,7 @@ def train_imitator_command(
     init_log_std,
     critic_warmup,
     lr,
+    desired_kl,
     seed,
     resume,
     feasible_only,
@@ -264,6 +271,7 @@ def train_imitator_command(
             seed=seed,
             ray=ray,
             lr=lr or RESIDUAL_PPO.lr,
+            desired_kl=desired_kl,
         )
         policy = ResidualConfig(
             action_scale=action_scale,
@@ -291,6 +299,7 @@ def train_imitator_command(
         ray=ray,
         engine=engine,
         device=device,
+        desired_kl=desired_kl,
     )
     if lr is not None:
         cfg = replace(cfg, lr=lr)

@@ -30,6 +30,7 @@ class UpdateSettings(Protocol):
     value_coef: float
     entropy_coef: float
     max_grad_norm: float
+    desired_kl: float | None  # adaptive step size (None: the optimiser's fixed one)
 
 
 def advantages(
@@ -78,6 +79,23 @@ class Rollout:
         return data
 
 
+LR_BOUNDS = (1e-6, 1e-2)  # the adaptive step stays inside these
+LR_FACTOR = 1.5
+
+
+def adapt_lr(opt: torch.optim.Optimizer, kl: float, desired_kl: float) -> None:
+    """The adaptive step of rsl_rl's PPO (leggedrobotics/rsl_rl): the optimiser's step divided
+    by 1.5 when the policy moved more than twice ``desired_kl`` (KL from the collecting
+    policy), multiplied by 1.5 when it moved less than half of it, within :data:`LR_BOUNDS`."""
+    for group in opt.param_groups:
+        lr = group["lr"]
+        if kl > 2.0 * desired_kl:
+            lr /= LR_FACTOR
+        elif 0.0 < kl < 0.5 * desired_kl:
+            lr *= LR_FACTOR
+        group["lr"] = min(max(lr, LR_BOUNDS[0]), LR_BOUNDS[1])
+
+
 def ppo_update(
     model: nn.Module,
     opt: torch.optim.Optimizer,
@@ -91,8 +109,14 @@ def ppo_update(
     ``update_norm`` is false), then ``cfg.epochs`` passes of clipped PPO over minibatches
     (advantages normalised over the rollout; order drawn from a generator seeded with
     ``seed``). ``actor=False`` trains the critic alone (the value loss; the policy and its
-    log standard deviation stay as they are)."""
+    log standard deviation stay as they are). With ``cfg.desired_kl`` each minibatch's KL
+    divergence from the collecting policy sets the next step (:func:`adapt_lr`), as in rsl_rl."""
     flat = {k: torch.as_tensor(v.reshape(-1, *v.shape[2:])) for k, v in data.items()}
+    adaptive = actor and cfg.desired_kl is not None
+    if adaptive:
+        with torch.no_grad():  # the collecting policy: before the normaliser or any weight moves
+            old = model.distribution(flat["obs"])
+            old_mean, old_std = old.mean, old.stddev
     if update_norm:
         model.norm.update(flat["obs"])
     adv = (flat["adv"] - flat["adv"].mean()) / (flat["adv"].std() + 1e-8)
@@ -105,6 +129,11 @@ def ppo_update(
                 dist = model.distribution(flat["obs"][idx])
                 logp = dist.log_prob(flat["act"][idx]).sum(-1)
                 pg = ppo_loss(logp, flat["logp"][idx], adv[idx], cfg.clip)
+                if adaptive:
+                    with torch.no_grad():
+                        before = torch.distributions.Normal(old_mean[idx], old_std[idx])
+                        kl = torch.distributions.kl_divergence(before, dist).sum(-1).mean()
+                    adapt_lr(opt, float(kl), cfg.desired_kl)
                 loss = pg + cfg.value_coef * vf - cfg.entropy_coef * dist.entropy().sum(-1).mean()
             else:
                 loss = cfg.value_coef * vf

@@ -56,6 +56,7 @@ class PPOConfig:
     value_coef: float = 1.0
     entropy_coef: float = 0.0
     max_grad_norm: float = 1.0
+    desired_kl: float | None = None  # adaptive Adam step (rsl_rl's schedule; algorithm.adapt_lr), None: fixed lr
     seed: int = 0
     ray: str | None = None  # simulation workers on Ray actors ("local", "auto" or an address; BatchedEnv)
     engine: str = "mujoco"  # "mujoco" (MuJoCo C, PGS, worker processes) | "warp" (MuJoCo Warp, Newton)

@@ -123,3 +123,31 @@ def test_cli_train_and_eval(tmp_path):
     assert "G-MPJPE" in res.output and (tmp_path / "t.json").exists()
     res = runner.invoke(main, ["eval", "imitator", "--library", str(tmp_path / "nope"), "--quiet"])
     assert res.exit_code == 2 and "not a motion library" in res.output
+
+
+def test_adaptive_step_follows_the_kl_as_rsl_rl_does():
+    from simxr_bench.teachers.ppo.algorithm import LR_BOUNDS, adapt_lr
+
+    opt = torch.optim.Adam([torch.nn.Parameter(torch.zeros(1))], lr=1e-3)
+    adapt_lr(opt, 0.05, 0.01)  # moved more than twice the target: smaller step
+    assert opt.param_groups[0]["lr"] == pytest.approx(1e-3 / 1.5)
+    adapt_lr(opt, 0.01, 0.01)  # near the target: unchanged
+    assert opt.param_groups[0]["lr"] == pytest.approx(1e-3 / 1.5)
+    adapt_lr(opt, 0.001, 0.01)  # far below: larger step
+    assert opt.param_groups[0]["lr"] == pytest.approx(1e-3)
+    for _ in range(40):
+        adapt_lr(opt, 1.0, 0.01)
+    assert opt.param_groups[0]["lr"] == LR_BOUNDS[0]
+
+
+def test_desired_kl_moves_the_step_during_training(clips):
+    from dataclasses import replace
+
+    fixed = PPOTrainer(clips, replace(TINY, iterations=1), PolicyConfig(hidden=(32,)))
+    fixed.train()
+    assert fixed.opt.param_groups[0]["lr"] == TINY.lr
+    # a target no update can stay under: every minibatch shrinks the step
+    tight = PPOTrainer(clips, replace(TINY, iterations=1, desired_kl=1e-9), PolicyConfig(hidden=(32,)))
+    tight.train()
+    steps = 2 * -(-TINY.num_envs * TINY.steps_per_env // TINY.minibatch)  # epochs x minibatches
+    assert tight.opt.param_groups[0]["lr"] == pytest.approx(max(TINY.lr / 1.5**steps, 1e-6))
