@@ -122,7 +122,7 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
 @click.option(
     "--minutes",
     type=click.FloatRange(0.0, min_open=True),
-    help="Stop after this much wall time (and save), whatever --iterations says (residual).",
+    help="Stop after this much wall time (and save), whatever --iterations says.",
 )
 @click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Parallel environments.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
@@ -236,7 +236,6 @@ def train_imitator_command(
     from tqdm import tqdm
 
     residual_only = (
-        "minutes",
         "residual",
         "gains",
         "action_scale",
@@ -309,7 +308,9 @@ def train_imitator_command(
         bar.set_postfix(reward=f"{log.mean_reward:.3f}", ep_len=f"{log.mean_episode_length:.1f}")
         bar.update()
 
-    ckpt = ppo_trainer(clips, cfg, checkpoint=ckpt).train(out, progress=show)
+    ckpt = ppo_trainer(clips, cfg, checkpoint=ckpt).train(
+        out, progress=show, max_seconds=None if minutes is None else 60.0 * minutes
+    )
     bar.close()
     first, last = ckpt.history[0], ckpt.history[-1]
     samples, seconds = sum(h["env_steps"] for h in ckpt.history), sum(h["seconds"] for h in ckpt.history)

@@ -141,9 +141,12 @@ class PPOTrainer:
         out: str | Path | None = None,
         progress: Callable[[IterationLog], None] | None = None,
         save_every: int = 10,
+        max_seconds: float | None = None,
     ) -> Checkpoint:
-        """Run ``config.iterations`` iterations, saving to ``out`` every ``save_every``."""
+        """Run ``config.iterations`` iterations (or until ``max_seconds`` of wall time), saving
+        to ``out`` every ``save_every`` iterations and at the end."""
         cfg = self.config
+        began = time.perf_counter()
         step = self._reset(np.arange(cfg.num_envs))
         try:
             for _ in range(cfg.iterations):
@@ -165,6 +168,8 @@ class PPOTrainer:
                     progress(log)
                 if out and self.ckpt.iteration % save_every == 0:
                     self.ckpt.save(out)
+                if max_seconds is not None and time.perf_counter() - began >= max_seconds:
+                    break
         finally:
             self.env.close()
         self.model.eval()

@@ -136,3 +136,19 @@ class ActorCriticInit:
 
         torch.manual_seed(5)
         return ActorCritic().state_dict()
+
+
+def test_cli_refuses_what_the_warp_engine_does_not_do(tmp_path):
+    from click.testing import CliRunner
+
+    from simxr_bench.cli import main
+
+    base = ["train", "imitator", "--motions", str(tmp_path), "--out", str(tmp_path / "p.pt")]
+    cases = {
+        ("--engine", "warp", "--workers", "2"): "no --workers, no --ray",
+        ("--device", "cpu"): "--device: only with --engine warp",
+        ("--kind", "residual", "--engine", "warp"): "--engine: only for --kind ppo",
+    }
+    for extra, message in cases.items():
+        result = CliRunner().invoke(main, [*base, *extra])
+        assert result.exit_code == 2 and message in result.output, result.output

@@ -101,6 +101,29 @@ def test_cli_train_and_eval(tmp_path):
     )
     assert res.exit_code == 0, res.output
     assert ckpt.exists() and "1 iterations" in res.output
+    quick = ["--iterations", "50", "--minutes", "0.0001"]  # the time is up after the first iteration
+    res = runner.invoke(
+        main,
+        [
+            "train",
+            "imitator",
+            "--library",
+            str(lib),
+            "--split",
+            "all",
+            "--out",
+            str(ckpt),
+            "--envs",
+            "2",
+            "--workers",
+            "0",
+            "--steps",
+            "4",
+            "--quiet",
+            *quick,
+        ],
+    )
+    assert res.exit_code == 0 and "1 iterations" in res.output, res.output
     res = runner.invoke(
         main,
         [
