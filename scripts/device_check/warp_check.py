@@ -6,6 +6,7 @@ MuJoCo Warp from the wheels carried in parts; see docs/scale.md, "Checking a GPU
 1. equivalence: 3 humanoids on the GPU against MuJoCo C, the same (Newton) model, the same
    reset from a walk's frames and 30 control steps of the same PD targets; the bounds of
    ``tests/simxr_bench/sim/test_warp.py`` (5 mm root, 0.005 rad hinges) hold there too;
+   and whether two runs of 256 worlds give the same bits (reported, not required);
 2. control steps/s of 1024, 4096 and 8192 humanoids (``bench_warp.warp_rate``; target at
    least 100 000 on one H100-class GPU);
 3. PPO imitator training samples/s with 4096 environments (``bench_warp.training_rate``:
@@ -25,6 +26,28 @@ from pathlib import Path
 ROOT_TOLERANCE_M = 0.005
 HINGE_TOLERANCE_RAD = 0.005
 STEPS_TARGET = 100_000
+
+
+def repeatable(reference, device: str, worlds: int = 256, steps: int = 30) -> dict:
+    """Whether two runs of the same reset and PD targets give the same bits (GPU atomics may not)."""
+    import numpy as np
+
+    from simxr_bench.sim.warp_physics import WarpHumanoids
+
+    starts = np.arange(worlds) % (reference.num_frames - steps - 1)
+    finals = []
+    for _ in range(2):
+        sim = WarpHumanoids(worlds, device=device)
+        sim.reset(reference.qpos[starts], reference.qvel[starts])
+        for t in range(steps):
+            sim.control_step(reference.qpos[starts + t + 1, 7:])
+        sim.synchronize()
+        finals.append(sim.state()[0])
+    return {
+        "worlds": worlds,
+        "identical": bool(np.array_equal(finals[0], finals[1])),
+        "max_diff": float(np.abs(finals[0] - finals[1]).max()),
+    }
 
 
 def main() -> int:
@@ -55,6 +78,8 @@ def main() -> int:
     drift["seconds"] = time.perf_counter() - t0
     report["equivalence"] = drift
     print("equivalence:", drift, flush=True)
+    report["repeatable"] = repeatable(ref, args.device)
+    print("repeatable:", report["repeatable"], flush=True)
     report["control_steps_per_s"] = {}
     for n in args.worlds:
         rate, first = warp_rate(n, args.device)
