@@ -140,7 +140,7 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
     default=512,
     show_default=True,
     type=click.IntRange(1),
-    help="Samples per PPO gradient step (--kind ppo).",
+    help="Samples per PPO gradient step.",
 )
 @click.option(
     "--steps", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per iteration."
@@ -248,7 +248,7 @@ def train_imitator_command(
     if kind == "ppo" and given:
         flags = ", ".join("--" + n.replace("_", "-") for n in given)
         raise click.UsageError(f"{flags}: only for --kind residual")
-    ppo_only = [n for n in ("engine", "device", "minibatch") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
+    ppo_only = [n for n in ("engine", "device") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
     if kind == "residual" and ppo_only:
         raise click.UsageError(", ".join("--" + n for n in ppo_only) + ": only for --kind ppo")
     if engine == "warp":
@@ -271,6 +271,7 @@ def train_imitator_command(
             ray=ray,
             lr=lr or RESIDUAL_PPO.lr,
             desired_kl=desired_kl,
+            minibatch=minibatch,
         )
         policy = ResidualConfig(
             action_scale=action_scale,
