@@ -422,11 +422,34 @@ eval_group.add_command(eval_unrealego_command)
 @click.option("--rig", default="quest2", show_default=True, help="Headset whose pose SimXR's success rule uses.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
 @ray_option("the episodes", "The same table as local processes.")
+@click.option(
+    "--engine",
+    type=click.Choice(["mujoco", "warp"]),
+    default="mujoco",
+    show_default=True,
+    help="Physics: MuJoCo C in --workers processes, or MuJoCo Warp, every sequence a world stepped together "
+    "(--imitator ppo:PATH only; the physics a train imitator --engine warp checkpoint learnt on).",
+)
+@click.option("--device", help="The warp engine's device: cuda:0, cpu [a GPU where there is one].")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the table and episodes (JSON).")
 @click.option("--feasible-only", is_flag=True, help=FEASIBLE_HELP)
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def eval_imitator_command(
-    library, dataset, split, kind, checkpoint, residual, gains, rig, workers, ray, out, feasible_only, quiet
+    library,
+    dataset,
+    split,
+    kind,
+    checkpoint,
+    residual,
+    gains,
+    rig,
+    workers,
+    ray,
+    engine,
+    device,
+    out,
+    feasible_only,
+    quiet,
 ) -> None:
     """Imitation table: Succ, G-MPJPE, MPJPE, PA-MPJPE, acc, vel, residual force; over all
     sequences and, where some cannot be followed on a flat floor, over the feasible ones."""
@@ -447,6 +470,14 @@ def eval_imitator_command(
         raise click.UsageError(f"--imitator {kind} needs a checkpoint: --imitator {kind}:PATH")
     if checkpoint is not None and not checkpoint.exists():
         raise InputError(checkpoint, "checkpoint not found")
+    ctx = click.get_current_context()
+    if engine == "warp":
+        if kind != "ppo":
+            raise click.UsageError("--engine warp evaluates a PPO imitator: --imitator ppo:PATH")
+        if ray is not None or ctx.get_parameter_source("workers") != ParameterSource.DEFAULT:
+            raise click.UsageError("--engine warp steps every sequence in one process: no --workers, no --ray")
+    elif device is not None:
+        raise click.UsageError("--device: only with --engine warp")
     from ..teachers.tracking import TrackingGains
 
     spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None, TrackingGains.preset(gains))
@@ -471,7 +502,12 @@ def eval_imitator_command(
     else:
         items, feasible = _clips(library, split, feasible_only)
     source = f"{library or dataset} ({split}; {_feasibility_note(feasible, feasible_only)})"
-    table = evaluate_imitator(items, spec, workers, rig, source, not quiet, feasible, ray)
+    if engine == "warp":
+        from ..eval.warp_imitation import warp_imitation_table
+
+        table = warp_imitation_table(items, checkpoint, rig, source, feasible, device)
+    else:
+        table = evaluate_imitator(items, spec, workers, rig, source, not quiet, feasible, ray)
     if description is not None:
         table.imitator = description
     click.echo(table.to_markdown())

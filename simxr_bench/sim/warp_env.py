@@ -13,12 +13,16 @@ the actuators' power. Nothing crosses to the host during a step but the
 reset indices, so features and rewards (:mod:`.torch_features`) and the
 policy run where the physics does.
 
+With ``body_distance=None`` nothing but a state that is not finite
+terminates an episode: the evaluation (:mod:`simxr_bench.eval.warp_imitation`)
+applies its own rules, with the headset (:meth:`WarpImitationEnv.headset_position`,
+the Head through the references' mount).
+
 Differences from the CPU path, by design: one body for all worlds (the
 clips must share a skeleton), Newton instead of PGS
-(:func:`~.warp_physics.warp_spec`), float32, no residual force, no
-headset (the imitation task needs none). Environments that are done keep
-stepping until reset (their results are to be ignored), since every world of
-a Warp model steps together.
+(:func:`~.warp_physics.warp_spec`), float32, no residual force. Environments
+that are done keep stepping until reset (their results are to be ignored),
+since every world of a Warp model steps together.
 """
 
 from __future__ import annotations
@@ -33,6 +37,7 @@ from simxr_data.errors import InputError
 
 from .humanoid import humanoid_for
 from .reference import ReferenceMotion
+from .state import HEAD
 from .success import TERMINATION_BODIES
 from .warp_physics import IMITATION_NCONMAX, IMITATION_NJMAX, WarpHumanoids
 
@@ -90,6 +95,10 @@ class ReferenceBank:
 
         self.qpos, self.qvel, self.plan_qpos = packed("qpos"), packed("qvel"), packed("plan_qpos")
         self.bodies = {f: packed(f) for f in _BODY_FIELDS}
+        self.headset_pos = None  # [F, 3] m, where every reference has headset poses
+        if all(r.headset is not None for r in refs):
+            pos = np.concatenate([r.headset[:, :3, 3] for r in refs])
+            self.headset_pos = torch.as_tensor(pos, dtype=dtype, device=device)
 
     def clip_ids(self, names: list[str]) -> torch.Tensor:
         index = {n: i for i, n in enumerate(self.names)}
@@ -107,7 +116,7 @@ class WarpImitationEnv:
     """``num_envs`` humanoids on MuJoCo Warp imitating ``references`` (module doc).
 
     ``device``: a Warp device ("cuda:0", "cpu"; default Warp's preferred). ``body_distance``:
-    the training termination's bound (m).
+    the training termination's bound (m; None: no such termination).
     """
 
     def __init__(
@@ -115,7 +124,7 @@ class WarpImitationEnv:
         num_envs: int,
         references: dict[str, ReferenceMotion],
         device: str | None = None,
-        body_distance: float = 0.25,
+        body_distance: float | None = 0.25,
     ):
         if num_envs < 1:
             raise ValueError("num_envs must be at least 1")
@@ -145,19 +154,28 @@ class WarpImitationEnv:
         self.done = torch.ones(num_envs, dtype=torch.bool, device=self.device)
         self.terminated = torch.zeros(num_envs, dtype=torch.bool, device=self.device)
         self._termination_index = torch.as_tensor(TERMINATION_BODIES, device=self.device)
+        mounts = {None if r.T_head_headset is None else r.T_head_headset.tobytes() for r in references.values()}
+        mount = next(iter(references.values())).T_head_headset
+        self._mount = None  # T_head_headset's translation [3] (m, Head axes), where all clips share one
+        if len(mounts) == 1 and mount is not None:
+            self._mount = torch.as_tensor(mount[:3, 3], dtype=torch.float32, device=self.device)
 
     @staticmethod
-    def references_for(clips: dict, humanoid=None) -> dict[str, ReferenceMotion]:
-        """Reference motions of ``{name: MotionClip}`` for the humanoid of their skeleton, the
-        headset at the Head joint (the imitation task uses none; a CPU environment with
-        ``rig=None`` takes the same references)."""
+    def references_for(
+        clips: dict, humanoid=None, T_head_headset: np.ndarray | None = None
+    ) -> dict[str, ReferenceMotion]:
+        """Reference motions of ``{name: MotionClip}`` (a ReferenceMotion is kept as it is) for
+        the humanoid of their skeleton, with a rig's headset mount ``T_head_headset`` [4, 4]
+        (default: the Head joint itself; the imitation task uses none, and a CPU environment
+        with ``rig=None`` takes the same references)."""
+        mount = np.eye(4) if T_head_headset is None else np.asarray(T_head_headset, dtype=np.float64)
         out = {}
         for name, clip in clips.items():
             if isinstance(clip, ReferenceMotion):
                 out[name] = clip
                 continue
             body = humanoid or humanoid_for(clip.skeleton)
-            out[name] = ReferenceMotion.from_clip(clip, name, np.eye(4), body)
+            out[name] = ReferenceMotion.from_clip(clip, name, mount, body)
         return out
 
     # ------------------------------------------------------------ episodes
@@ -197,9 +215,11 @@ class WarpImitationEnv:
         self.frame += running.long()
         state = self.bodies()
         ref = self.bank.at(self.bank.rows(self.clip, self.frame))
-        far = (state.body_pos - ref.body_pos)[:, self._termination_index].norm(dim=-1).amax(-1) > self.body_distance
-        broken = ~torch.isfinite(self._views["qpos"]).all(-1)
-        self.terminated |= running & (far | broken)
+        stop = ~torch.isfinite(self._views["qpos"]).all(-1)
+        if self.body_distance is not None:
+            far = (state.body_pos - ref.body_pos)[:, self._termination_index].norm(dim=-1).amax(-1)
+            stop |= far > self.body_distance
+        self.terminated |= running & stop
         self.done |= self.terminated | (self.frame >= self.bank.length[self.clip] - 1)
         return self._result(state, ref)
 
@@ -214,6 +234,13 @@ class WarpImitationEnv:
         omega = v["cvel"][:, 1:, :3]
         linvel = v["cvel"][:, 1:, 3:] + torch.cross(omega, pos - v["subtree_com"][:, 1:2], dim=-1)
         return Bodies(pos.clone(), rot, linvel, omega.clone())
+
+    def headset_position(self, state: Bodies) -> torch.Tensor:
+        """[N, 3] world position (m) of the simulated headset: the Head joint through the
+        references' mount (``T_head_headset``, which they must share)."""
+        if self._mount is None:
+            raise ValueError("the references have no common headset mount: build them with one rig")
+        return state.body_pos[:, HEAD] + state.body_rot[:, HEAD] @ self._mount
 
     def power(self) -> torch.Tensor:
         """[N] W: sum |tau q_dot| of the actuators at the last substep."""

@@ -152,3 +152,37 @@ def test_cli_refuses_what_the_warp_engine_does_not_do(tmp_path):
     for extra, message in cases.items():
         result = CliRunner().invoke(main, [*base, *extra])
         assert result.exit_code == 2 and message in result.output, result.output
+    evaluate = ["eval", "imitator", "--motions", str(tmp_path)]
+    cases = {
+        ("--engine", "warp"): "--engine warp evaluates a PPO imitator",
+        ("--device", "cpu"): "--device: only with --engine warp",
+    }
+    for extra, message in cases.items():
+        result = CliRunner().invoke(main, [*evaluate, *extra])
+        assert result.exit_code == 2 and message in result.output, result.output
+
+
+def test_warp_evaluation_scores_as_the_cpu_rollouts_do_on_the_same_model(tmp_path):
+    """The imitation table's episodes on Warp against rollout / rollout_reset_after_fall on
+    MuJoCo C with the same (Newton) model: an untrained policy (the plan's poses, nearly)
+    falls on both at the same frame, and the errors agree within 1 mm."""
+    from simxr_bench.eval.rollout import rollout, rollout_reset_after_fall
+    from simxr_bench.eval.warp_imitation import evaluate_ppo_on_warp
+    from simxr_bench.metrics import sequence_errors
+    from simxr_bench.sim.env import HumanoidEnv
+    from simxr_bench.teachers.ppo.policy import ActorCritic, PolicyConfig
+
+    torch.manual_seed(0)
+    config = PolicyConfig(hidden=(32,))
+    ckpt = Checkpoint(config, ActorCritic(config))
+    env = HumanoidEnv(Humanoid.build(None, warp_spec()), rig="quest2")
+    refs = {n: env.reference_for(c, n) for n, c in CLIPS.items()}
+    for warp in evaluate_ppo_on_warp(refs, ckpt, "cpu"):
+        ref = refs[warp.name]
+        cpu = rollout(env, PPOImitator(ckpt, env.humanoid), ref)[1]
+        every, resets = rollout_reset_after_fall(env, PPOImitator(ckpt, env.humanoid), ref)
+        assert resets >= 1 and not warp.simxr_success and not cpu.simxr_success
+        assert (warp.simulated, warp.phc_success) == (cpu.simulated, cpu.phc_success)
+        assert np.mean(warp.errors.g_mpjpe) == pytest.approx(np.mean(cpu.errors.g_mpjpe), abs=1.0)  # mm
+        phc = sequence_errors(every, ref.body_pos)
+        assert np.mean(warp.errors_phc.g_mpjpe) == pytest.approx(np.mean(phc.g_mpjpe), abs=1.0)
