@@ -145,7 +145,7 @@ class WarpImitationEnv:
         )
         self.humanoid = self.physics.humanoid
         self._views = self.physics.torch_views(
-            ("qpos", "qvel", "ctrl", "qacc_warmstart", "xpos", "xquat", "cvel", "subtree_com", "actuator_force")
+            ("qpos", "qvel", "ctrl", "xpos", "xquat", "cvel", "subtree_com", "actuator_force")
         )
         self.device = self._views["qpos"].device
         self.bank = ReferenceBank(references, self.device)
@@ -190,11 +190,13 @@ class WarpImitationEnv:
                 raise ValueError("a reset frame is outside 0 .. (the clip's frames - 2)")
             rows = self.bank.start[clips] + frames
             v = self._views
+            mask = torch.zeros(self.num_envs, dtype=torch.bool, device=self.device)
+            mask[ids] = True
             self._sync_torch()
+            self.physics.reset_worlds(mask)  # as the CPU environment's mj_resetData
             v["qpos"][ids] = self.bank.qpos[rows]
             v["qvel"][ids] = self.bank.qvel[rows]
             v["ctrl"][ids] = self.bank.qpos[rows, 7:]
-            v["qacc_warmstart"][ids] = 0.0
             self._sync_torch()
             self.physics.forward()
             self.physics.synchronize()

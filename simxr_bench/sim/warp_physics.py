@@ -111,6 +111,12 @@ class WarpHumanoids:
         angular then linear)."""
         return {k: self.wp.to_torch(getattr(self.data, k)) for k in names}
 
+    def reset_worlds(self, mask) -> None:
+        """Clear the worlds where ``mask`` [N] (a bool torch tensor on the device) is true to
+        MuJoCo's defaults (``mj_resetData``: rest pose, zero velocities, warm starts and controls)."""
+        with self.wp.ScopedDevice(self.device):
+            self.mjw.reset_data(self.model, self.data, reset=self.wp.from_torch(mask))
+
     def forward(self) -> None:
         """Recompute every world's derived quantities from its ``qpos`` / ``qvel`` / ``ctrl``
         (after writing states through :meth:`torch_views`)."""
