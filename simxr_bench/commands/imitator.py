@@ -47,6 +47,25 @@ def _feasibility_note(feasible: dict[str, bool], feasible_only: bool) -> str:
     return f"{n_ok} of {len(feasible)} feasible on a flat floor"
 
 
+def engine_options(warp_note: str):
+    """``--engine`` (mujoco | warp) and ``--device`` (the warp engine's), ``warp_note`` saying
+    what the warp engine does in that command."""
+
+    def decorate(command):
+        command = click.option("--device", help="The warp engine's device: cuda:0, cpu [a GPU where there is one].")(
+            command
+        )
+        return click.option(
+            "--engine",
+            type=click.Choice(["mujoco", "warp"]),
+            default="mujoco",
+            show_default=True,
+            help=f"Physics: MuJoCo C in --workers processes, or MuJoCo Warp{warp_note}.",
+        )(command)
+
+    return decorate
+
+
 @click.command("humanoid")
 @click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="MJCF file to write.")
 @click.option("--no-self-collision", is_flag=True, help="Bodies collide only with the floor.")
@@ -127,14 +146,7 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
 @click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Parallel environments.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
 @ray_option("the simulation workers", "The same results as local processes.")
-@click.option(
-    "--engine",
-    type=click.Choice(["mujoco", "warp"]),
-    default="mujoco",
-    show_default=True,
-    help="Physics: MuJoCo C in --workers processes, or MuJoCo Warp (--kind ppo; pip install 'simxr[warp]').",
-)
-@click.option("--device", help="The warp engine's device: cuda:0, cpu [a GPU where there is one].")
+@engine_options(" (--kind ppo; pip install 'simxr[warp]')")
 @click.option(
     "--minibatch",
     default=512,
@@ -422,15 +434,10 @@ eval_group.add_command(eval_unrealego_command)
 @click.option("--rig", default="quest2", show_default=True, help="Headset whose pose SimXR's success rule uses.")
 @click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
 @ray_option("the episodes", "The same table as local processes.")
-@click.option(
-    "--engine",
-    type=click.Choice(["mujoco", "warp"]),
-    default="mujoco",
-    show_default=True,
-    help="Physics: MuJoCo C in --workers processes, or MuJoCo Warp, every sequence a world stepped together "
-    "(--imitator ppo:PATH only; the physics a train imitator --engine warp checkpoint learnt on).",
+@engine_options(
+    ", every sequence a world stepped together (--imitator ppo:PATH only; the physics a "
+    "train imitator --engine warp checkpoint learnt on)"
 )
-@click.option("--device", help="The warp engine's device: cuda:0, cpu [a GPU where there is one].")
 @click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the table and episodes (JSON).")
 @click.option("--feasible-only", is_flag=True, help=FEASIBLE_HELP)
 @click.option("--quiet", is_flag=True, help="No progress bar.")

@@ -77,52 +77,13 @@ def test_cli_train_and_eval(tmp_path):
     import_motions("builtin", lib, [], builtin=BuiltinSpec(("walk",), 1, 0, 2.0), progress=False)
     ckpt = tmp_path / "ppo.pt"
     runner = CliRunner()
-    res = runner.invoke(
-        main,
-        [
-            "train",
-            "imitator",
-            "--library",
-            str(lib),
-            "--split",
-            "all",
-            "--out",
-            str(ckpt),
-            "--iterations",
-            "1",
-            "--envs",
-            "2",
-            "--workers",
-            "0",
-            "--steps",
-            "4",
-            "--quiet",
-        ],
-    )
+    train = ["train", "imitator", "--library", str(lib), "--split", "all", "--out", str(ckpt)]
+    small = ["--envs", "2", "--workers", "0", "--steps", "4", "--quiet"]
+    res = runner.invoke(main, [*train, *small, "--iterations", "1"])
     assert res.exit_code == 0, res.output
     assert ckpt.exists() and "1 iterations" in res.output
     quick = ["--iterations", "50", "--minutes", "0.0001"]  # the time is up after the first iteration
-    res = runner.invoke(
-        main,
-        [
-            "train",
-            "imitator",
-            "--library",
-            str(lib),
-            "--split",
-            "all",
-            "--out",
-            str(ckpt),
-            "--envs",
-            "2",
-            "--workers",
-            "0",
-            "--steps",
-            "4",
-            "--quiet",
-            *quick,
-        ],
-    )
+    res = runner.invoke(main, [*train, *small, *quick])
     assert res.exit_code == 0 and "1 iterations" in res.output, res.output
     res = runner.invoke(
         main,
