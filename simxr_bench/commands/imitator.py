@@ -512,7 +512,7 @@ def eval_imitator_command(
     if engine == "warp":
         from ..eval.warp_imitation import warp_imitation_table
 
-        table = warp_imitation_table(items, checkpoint, rig, source, feasible, device)
+        table = warp_imitation_table(items, checkpoint, rig, source, feasible, device, not quiet)
     else:
         table = evaluate_imitator(items, spec, workers, rig, source, not quiet, feasible, ray)
     if description is not None:

@@ -28,6 +28,7 @@ from pathlib import Path
 
 import numpy as np
 import torch
+from tqdm import tqdm
 
 from simxr_data.motion import MotionClip
 
@@ -74,7 +75,7 @@ class _Episodes:
         return self.env.bank.rows(self.env.clip, step.frame)
 
 
-def _until_stopped(episodes: _Episodes) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, float]:
+def _until_stopped(episodes: _Episodes, bar: tqdm) -> tuple[list[np.ndarray], np.ndarray, np.ndarray, float]:
     """First pass (module doc): each world's positions [n_i, 24, 3] until it stopped, and
     whether each rule held at every frame simulated."""
     step = episodes.start()
@@ -94,11 +95,12 @@ def _until_stopped(episodes: _Episodes) -> tuple[list[np.ndarray], np.ndarray, n
         frames.append(step.state.body_pos.cpu().numpy())
         ended = step.frame.cpu().numpy() >= episodes.lengths.cpu().numpy() - 1
         running &= finite & ~ended & (simxr_ok | phc_ok)
+        bar.update()
     positions = np.stack(frames, axis=1)  # [N, steps + 1, 24, 3]
     return [positions[i, : simulated[i]] for i in range(n)], simxr_ok, phc_ok, time.perf_counter() - began
 
 
-def _reset_after_falls(episodes: _Episodes, lengths: np.ndarray) -> np.ndarray:
+def _reset_after_falls(episodes: _Episodes, lengths: np.ndarray, bar: tqdm) -> np.ndarray:
     """Second pass (module doc): every world's positions [N, T_max, 24, 3] at every frame,
     each world reset to its reference after each fall (SimXR's rule)."""
     step = episodes.start()
@@ -111,6 +113,7 @@ def _reset_after_falls(episodes: _Episodes, lengths: np.ndarray) -> np.ndarray:
         if not running.any():
             break
         step, head_ok, _, _ = episodes.advance(step)
+        bar.update()
         frame = step.frame.cpu().numpy()
         positions[worlds[running], frame[running]] = step.state.body_pos.cpu().numpy()[running]
         fell = running & ~head_ok.cpu().numpy() & (frame < lengths - 1)
@@ -121,16 +124,24 @@ def _reset_after_falls(episodes: _Episodes, lengths: np.ndarray) -> np.ndarray:
 
 
 def evaluate_ppo_on_warp(
-    references: dict[str, ReferenceMotion], checkpoint: Checkpoint, device: str | None = None
+    references: dict[str, ReferenceMotion],
+    checkpoint: Checkpoint,
+    device: str | None = None,
+    progress: bool = False,
 ) -> list[EpisodeResult]:
     """Every sequence's result (module doc), in the order of ``references``. The references
-    need headset poses with one mount (``WarpImitationEnv.references_for(clips, T_head_headset=...)``)."""
+    need headset poses with one mount (``WarpImitationEnv.references_for(clips, T_head_headset=...)``).
+    ``progress``: a bar of the control steps of each pass."""
     names = list(references)
     episodes = _Episodes(references, checkpoint, device)
     lengths = episodes.lengths.cpu().numpy()
-    sims, simxr_ok, phc_ok, seconds = _until_stopped(episodes)
+    with tqdm(desc="imitating (warp)", unit="step", disable=not progress) as bar:
+        sims, simxr_ok, phc_ok, seconds = _until_stopped(episodes, bar)
     failed = [i for i in range(len(names)) if not (simxr_ok[i] and sims[i].shape[0] == lengths[i])]
-    reset_positions = _reset_after_falls(episodes, lengths) if failed else None
+    reset_positions = None
+    if failed:
+        with tqdm(desc="PHC scoring (warp)", unit="step", disable=not progress) as bar:
+            reset_positions = _reset_after_falls(episodes, lengths, bar)
     results = []
     for i, name in enumerate(names):
         ref, sim = references[name], sims[i]
@@ -170,6 +181,7 @@ def warp_imitation_table(
     source: str = "",
     feasible: dict[str, bool] | None = None,
     device: str | None = None,
+    progress: bool = True,
 ) -> ImitationTable:
     """:func:`~.imitation.evaluate_imitator`'s table for a PPO checkpoint on MuJoCo Warp: the
     (name, clip) pairs as references with ``rig``'s headset mount (None: the Head joint)."""
@@ -178,7 +190,8 @@ def warp_imitation_table(
     mount = None if rig is None else load_rig(rig).T_head_headset
     start = time.perf_counter()
     refs = WarpImitationEnv.references_for(dict(clips), T_head_headset=mount)
-    results = sorted(evaluate_ppo_on_warp(refs, Checkpoint.load(checkpoint), device), key=lambda r: r.name)
+    results = evaluate_ppo_on_warp(refs, Checkpoint.load(checkpoint), device, progress)
+    results.sort(key=lambda r: r.name)
     describe = f"ppo ({checkpoint}), no residual force, on MuJoCo Warp"
     table = build_table(results, describe, source, time.perf_counter() - start, feasible)
     table.rig = rig or ""
