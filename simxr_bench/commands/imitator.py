@@ -408,7 +408,8 @@ eval_group.add_command(eval_unrealego_command)
     show_default=True,
     metavar="NAME[:CHECKPOINT]",
     help="tracking: the inverse-dynamics teacher; ppo or residual: a trained checkpoint "
-    "(simxr-bench train imitator --kind ...), given here as residual:PATH or with --checkpoint.",
+    "(simxr-bench train imitator --kind ...), given here as residual:PATH or with --checkpoint; "
+    "residual:shipped is the one that comes with the package (docs/simulation.md).",
 )
 @click.option(
     "--checkpoint",

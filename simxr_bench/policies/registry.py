@@ -112,10 +112,25 @@ def entry(name: str, kind: str | None = None) -> Entry:
     return REGISTRY[name]
 
 
+SHIPPED = "shipped"  # residual:shipped, the checkpoint that comes with the package
+
+
+def shipped_checkpoint(kind: str) -> str:
+    """The path of the checkpoint of ``kind`` that ships with the package (the residual
+    imitator's, trained as docs/simulation.md says); a ValueError for any other kind."""
+    if kind != "residual":
+        raise ValueError(f"no checkpoint of {kind!r} ships with the package (only residual:{SHIPPED})")
+    from importlib.resources import files
+
+    return str(files("simxr_bench.teachers.residual") / "data" / "cmu_builtin.pt")
+
+
 def split_teacher_name(name: str) -> tuple[str, str | None]:
-    """(kind, checkpoint path or None) of a teacher's name: ``tracking``, ``residual:PATH``."""
+    """(kind, checkpoint path or None) of a teacher's name: ``tracking``, ``residual:PATH``,
+    ``residual:shipped`` (:func:`shipped_checkpoint`)."""
     kind, sep, path = name.partition(":")
-    return kind, (path or None) if sep else None
+    path = (path or None) if sep else None
+    return kind, shipped_checkpoint(kind) if path == SHIPPED else path
 
 
 def teacher_forms() -> str:

@@ -245,3 +245,27 @@ def test_distillation_commands_take_a_residual_teacher(method, teacher_file, que
         f"error: {missing}: checkpoint not found"
     )
     assert "holds a 'residual' model, not 'ppo'" in _one_line_error([*base, "--teacher", f"ppo:{teacher_file}"])
+
+
+def test_the_shipped_checkpoint_tracks_two_cmu_clips_at_least_as_well_as_the_controller(cmu_dir, tmp_path):
+    """residual:shipped (docs/simulation.md) on two CMU clips of its library's test split, never
+    trained on: both succeed under both imitators at bound 0.1, and the shipped one is closer
+    (measured: 14.0 against 38.7 mm on 02_02, 39.3 against 54.2 on 08_04)."""
+    from simxr_bench.eval.rollout import rollout
+    from simxr_data.library import MotionLibrary
+
+    lib = tmp_path / "cmu"
+    import_motions("bvh", lib, [cmu_dir / "02_02.bvh", cmu_dir / "08_04.bvh"], progress=False)
+    env = HumanoidEnv()
+    shipped = make_teacher("residual:shipped", env.humanoid, residual_bound=0.1)
+    assert isinstance(shipped, ResidualImitator) and shipped.checkpoint.samples > 1_000_000
+    tracking = make_teacher("tracking", env.humanoid, residual_bound=0.1)
+    pieces = [(n, c) for n, c in MotionLibrary(lib).clips() if n.endswith("_000")]
+    assert len(pieces) == 2
+    for name, clip in pieces:
+        ref = env.reference_for(clip, name)
+        learned, controller = rollout(env, shipped, ref)[1], rollout(env, tracking, ref)[1]
+        assert learned.simxr_success and controller.simxr_success, name
+        assert learned.errors.g_mpjpe.mean() <= controller.errors.g_mpjpe.mean(), name
+    with pytest.raises(ValueError, match="only residual:shipped"):
+        make_teacher("ppo:shipped")
