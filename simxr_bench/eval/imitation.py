@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 
 import mujoco
 import numpy as np
@@ -33,13 +33,13 @@ from tqdm import tqdm
 from simxr_data.motion import MotionClip
 from simxr_data.pool import run_jobs
 
-from ..metrics import ALL_JOINTS, aggregate, sequence_errors
+from ..metrics import aggregate
 from ..sim.env import HumanoidEnv
 from ..sim.humanoid import humanoid_for
 from ..sim.reference import ReferenceMotion
 from ..teachers.base import Imitator
 from ..teachers.tracking import GAIN_PRESETS, TrackingGains
-from .rollout import EpisodeResult, rollout, rollout_reset_after_fall
+from .rollout import EpisodeResult, rollout, rollout_reset_after_fall, with_phc_scoring
 
 
 @dataclass(frozen=True)
@@ -282,13 +282,9 @@ def _run_one(item: tuple[str, MotionClip]) -> EpisodeResult:
         reference = env.reference_for(clip, name)
     result = rollout(env, _WORKER["imitator"], reference)[1]
     if result.simxr_success:  # nothing fell: PHC's scoring is the same frames
-        return replace(result, errors_phc=result.errors, errors_phc_all=result.errors_all)
+        return with_phc_scoring(result, reference, None)
     positions, _ = rollout_reset_after_fall(env, _WORKER["imitator"], reference)
-    return replace(
-        result,
-        errors_phc=sequence_errors(positions, reference.body_pos),
-        errors_phc_all=sequence_errors(positions, reference.body_pos, ALL_JOINTS),
-    )
+    return with_phc_scoring(result, reference, positions)
 
 
 def evaluate_imitator(

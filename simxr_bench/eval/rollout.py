@@ -9,7 +9,7 @@ reset to the reference at that frame and goes on, so every frame counts.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -70,24 +70,51 @@ def rollout(
             break
     seconds = time.perf_counter() - start
     sim = np.stack(positions)
+    tracker = env.tracker
+    return sim, score_episode(reference, sim, tracker.simxr_success, tracker.phc_success, imitator.stats(), seconds)
+
+
+def score_episode(
+    reference: ReferenceMotion,
+    sim: np.ndarray,
+    simxr_held: bool,
+    phc_held: bool,
+    stats: dict[str, float] | None = None,
+    seconds: float = 0.0,
+) -> EpisodeResult:
+    """The result of an episode that simulated joints ``sim`` [n, 24, 3] (world, m) from the
+    reference's first frame, the rules having held (``simxr_held``, ``phc_held``) at every
+    frame simulated: a rule succeeds if it held and the episode completed; errors against
+    the reference and the plan's bodies on the frames simulated."""
     gt = reference.body_pos[: sim.shape[0]]
     plan = None if reference.plan_body_pos is None else reference.plan_body_pos[: sim.shape[0]]
-    tracker = env.tracker
     completed = sim.shape[0] == reference.num_frames
-    result = EpisodeResult(
+    return EpisodeResult(
         name=reference.name,
         frames=reference.num_frames,
         simulated=sim.shape[0],
-        simxr_success=tracker.simxr_success and completed,
-        phc_success=tracker.phc_success and completed,
+        simxr_success=simxr_held and completed,
+        phc_success=phc_held and completed,
         errors=sequence_errors(sim, gt),
         errors_all=sequence_errors(sim, gt, ALL_JOINTS),
         errors_plan=None if plan is None else sequence_errors(sim, plan),
         errors_plan_all=None if plan is None else sequence_errors(sim, plan, ALL_JOINTS),
-        stats=imitator.stats(),
+        stats=stats or {},
         seconds=seconds,
     )
-    return sim, result
+
+
+def with_phc_scoring(result: EpisodeResult, reference: ReferenceMotion, every: np.ndarray | None) -> EpisodeResult:
+    """``result`` with PHC's scoring: the errors of ``every`` [T, 24, 3], the joints of every
+    frame with a reset after each fall (:func:`rollout_reset_after_fall`); None where nothing
+    fell, so the episode's own frames are PHC's."""
+    if every is None:
+        return replace(result, errors_phc=result.errors, errors_phc_all=result.errors_all)
+    return replace(
+        result,
+        errors_phc=sequence_errors(every, reference.body_pos),
+        errors_phc_all=sequence_errors(every, reference.body_pos, ALL_JOINTS),
+    )
 
 
 def rollout_reset_after_fall(

@@ -32,17 +32,13 @@ from tqdm import tqdm
 
 from simxr_data.motion import MotionClip
 
-from ..metrics import ALL_JOINTS, sequence_errors
 from ..sim.reference import ReferenceMotion
-from ..sim.success import PHC_SUCCESS_BODIES
+from ..sim.success import PHC_BODY_THRESHOLD, PHC_SUCCESS_BODIES, SIMXR_HEAD_THRESHOLD
 from ..sim.warp_env import WarpImitationEnv, WarpStep
 from ..teachers.ppo.policy import Checkpoint, pd_targets
 from ..teachers.ppo.warp_trainer import warp_observation
 from .imitation import ImitationTable, build_table
-from .rollout import EpisodeResult
-
-HEAD_THRESHOLD = 0.5  # m, SimXR's rule
-BODY_THRESHOLD = 0.5  # m, PHC's rule
+from .rollout import EpisodeResult, score_episode, with_phc_scoring
 
 
 class _Episodes:
@@ -69,7 +65,7 @@ class _Episodes:
         head = (self.env.headset_position(step.state) - self.env.bank.headset_pos[self._rows(step)]).norm(dim=-1)
         body = (step.state.body_pos - step.ref.body_pos)[:, self.phc_index].norm(dim=-1).mean(-1)
         finite = torch.isfinite(step.state.body_pos).flatten(1).all(-1)
-        return step, finite & (head <= HEAD_THRESHOLD), finite & (body <= BODY_THRESHOLD), finite
+        return step, finite & (head <= SIMXR_HEAD_THRESHOLD), finite & (body <= PHC_BODY_THRESHOLD), finite
 
     def _rows(self, step: WarpStep) -> torch.Tensor:
         return self.env.bank.rows(self.env.clip, step.frame)
@@ -84,6 +80,7 @@ def _until_stopped(episodes: _Episodes, bar: tqdm) -> tuple[list[np.ndarray], np
     simulated = np.ones(n, dtype=np.int64)
     simxr_ok, phc_ok = np.ones(n, dtype=bool), np.ones(n, dtype=bool)
     running = np.ones(n, dtype=bool)
+    last = episodes.lengths.cpu().numpy() - 1
     began = time.perf_counter()
     while running.any():
         step, head_ok, body_ok, finite = episodes.advance(step)
@@ -93,7 +90,7 @@ def _until_stopped(episodes: _Episodes, bar: tqdm) -> tuple[list[np.ndarray], np
         recorded = running & finite
         simulated += recorded
         frames.append(step.state.body_pos.cpu().numpy())
-        ended = step.frame.cpu().numpy() >= episodes.lengths.cpu().numpy() - 1
+        ended = step.frame.cpu().numpy() >= last
         running &= finite & ~ended & (simxr_ok | phc_ok)
         bar.update()
     positions = np.stack(frames, axis=1)  # [N, steps + 1, 24, 3]
@@ -144,33 +141,10 @@ def evaluate_ppo_on_warp(
             reset_positions = _reset_after_falls(episodes, lengths, bar)
     results = []
     for i, name in enumerate(names):
-        ref, sim = references[name], sims[i]
-        gt = ref.body_pos[: sim.shape[0]]
-        plan = None if ref.plan_body_pos is None else ref.plan_body_pos[: sim.shape[0]]
-        completed = sim.shape[0] == ref.num_frames
-        errors, errors_all = sequence_errors(sim, gt), sequence_errors(sim, gt, ALL_JOINTS)
-        if i in failed:
-            every = reset_positions[i, : ref.num_frames]
-            errors_phc = sequence_errors(every, ref.body_pos)
-            errors_phc_all = sequence_errors(every, ref.body_pos, ALL_JOINTS)
-        else:
-            errors_phc, errors_phc_all = errors, errors_all
-        results.append(
-            EpisodeResult(
-                name=name,
-                frames=ref.num_frames,
-                simulated=sim.shape[0],
-                simxr_success=bool(simxr_ok[i]) and completed,
-                phc_success=bool(phc_ok[i]) and completed,
-                errors=errors,
-                errors_all=errors_all,
-                errors_phc=errors_phc,
-                errors_phc_all=errors_phc_all,
-                errors_plan=None if plan is None else sequence_errors(sim, plan),
-                errors_plan_all=None if plan is None else sequence_errors(sim, plan, ALL_JOINTS),
-                seconds=seconds,  # the first pass's wall time, all sequences together
-            )
-        )
+        ref = references[name]
+        result = score_episode(ref, sims[i], bool(simxr_ok[i]), bool(phc_ok[i]), seconds=seconds)  # one pass's time
+        every = reset_positions[i, : ref.num_frames] if i in failed else None
+        results.append(with_phc_scoring(result, ref, every))
     return results
 
 

@@ -24,6 +24,8 @@ from simxr_data.skeleton import JOINT_INDEX, JOINT_NAMES
 PHC_SUCCESS_BODIES: tuple[int, ...] = tuple(i for i, n in enumerate(JOINT_NAMES) if not n.endswith(("_Toe", "_Hand")))
 TERMINATION_BODIES: tuple[int, ...] = tuple(i for i, n in enumerate(JOINT_NAMES) if not n.endswith(("_Toe", "_Ankle")))
 HEAD = JOINT_INDEX["Head"]
+SIMXR_HEAD_THRESHOLD = 0.5  # m, SimXR's success rule
+PHC_BODY_THRESHOLD = 0.5  # m, PHC's success rule
 _PHC_INDEX = np.array(PHC_SUCCESS_BODIES)
 _TERMINATION_INDEX = np.array(TERMINATION_BODIES)
 
@@ -69,7 +71,7 @@ class StepCheck:
 class SuccessTracker:
     """Accumulates :class:`StepCheck` over an episode."""
 
-    def __init__(self, head_threshold: float = 0.5, body_threshold: float = 0.5):
+    def __init__(self, head_threshold: float = SIMXR_HEAD_THRESHOLD, body_threshold: float = PHC_BODY_THRESHOLD):
         self.head_threshold = head_threshold
         self.body_threshold = body_threshold
         self.reset()
