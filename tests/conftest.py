@@ -6,6 +6,8 @@ from pathlib import Path
 
 import pytest
 
+import simxr_bench  # noqa: F401  (sets MUJOCO_GL before a test module imports mujoco: simxr_bench.gl)
+
 SHARED = Path(__file__).resolve().parents[2] / "shared"
 CMU_DIR = SHARED / "data" / "mocap" / "cmu"
 
