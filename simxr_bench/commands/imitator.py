@@ -204,6 +204,22 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
     type=click.IntRange(0),
     help="Residual: first iterations that train only the critic.",
 )
+@click.option(
+    "--eval-every",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Residual: iterations between runs of every training clip from its first frame (SimXR's "
+    "0.5 m rule); the clips that fail become PHC's hard negatives (0: never, uniform starts).",
+)
+@click.option(
+    "--hard-share",
+    default=0.5,
+    show_default=True,
+    type=click.FloatRange(0.0, 1.0),
+    help="Residual, with --eval-every: share of episode starts drawn from the failed clips, in "
+    "proportion to their failures (PHC: 1); the rest stay uniform.",
+)
 @click.option("--lr", type=click.FloatRange(0.0, min_open=True), help="Adam step (default: ppo 3e-4, residual 1e-4).")
 @click.option(
     "--desired-kl",
@@ -236,6 +252,8 @@ def train_imitator_command(
     residual_cost,
     init_log_std,
     critic_warmup,
+    eval_every,
+    hard_share,
     lr,
     desired_kl,
     seed,
@@ -254,6 +272,8 @@ def train_imitator_command(
         "learn_residual_scale",
         "residual_cost",
         "init_log_std",
+        "eval_every",
+        "hard_share",
     )
     ctx = click.get_current_context()
     given = [n for n in (*residual_only, "critic_warmup") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
@@ -294,7 +314,14 @@ def train_imitator_command(
         )
         dataset = {"library": str(library), "split": split, "feasible_only": feasible_only}
         _train_residual(
-            clips, dataset, out, ResidualTraining(ppo, residual_cost, critic_warmup), policy, resume, minutes, quiet
+            clips,
+            dataset,
+            out,
+            ResidualTraining(ppo, residual_cost, critic_warmup, eval_every, hard_share),
+            policy,
+            resume,
+            minutes,
+            quiet,
         )
         return
     from ..teachers.ppo.policy import Checkpoint
@@ -358,10 +385,16 @@ def _train_residual(
     start = time.perf_counter()
     trainer = ResidualTrainer(clips, training, policy, ckpt, dataset)
     bar = tqdm(total=training.ppo.iterations, desc="residual", unit="it", disable=quiet)
+    passes: list[float] = []
 
     def show(log) -> None:
+        if log.train_success is not None:
+            passes.append(log.train_success)
         bar.set_postfix(
-            reward=f"{log.mean_reward:.3f}", ep_len=f"{log.mean_episode_length:.1f}", F=f"{log.residual_force:.3f}"
+            reward=f"{log.mean_reward:.3f}",
+            ep_len=f"{log.mean_episode_length:.1f}",
+            F=f"{log.residual_force:.3f}",
+            **({"train_succ": f"{passes[-1]:.1%}"} if passes else {}),
         )
         bar.update()
 
@@ -372,6 +405,7 @@ def _train_residual(
         f"{out}: {ckpt.iteration} iterations, {ckpt.samples} samples, {time.perf_counter() - start:.0f} s; "
         f"reward/step {first['mean_reward']:.3f} -> {last['mean_reward']:.3f}, episode length "
         f"{first['mean_episode_length']:.1f} -> {last['mean_episode_length']:.1f} frames"
+        + (f"; training clips passed {passes[0]:.1%} -> {passes[-1]:.1%}" if passes else "")
     )
 
 

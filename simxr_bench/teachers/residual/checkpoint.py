@@ -4,7 +4,8 @@ method ``residual``).
 Fields used: ``config`` (:class:`~.config.ResidualConfig` as a dict), ``model`` (the
 network's state dict, observation normaliser included), ``train_config`` (the PPO
 settings), ``optimizer`` (Adam's state, for resuming), ``rng`` (torch's CPU generator),
-``sampler`` (``{"starts": episode starts drawn so far}``), ``dataset`` (what it was
+``sampler`` (``{"starts": episode starts drawn so far, "failures": {clip: times a
+pass over the training clips failed it}}``, the hard negatives), ``dataset`` (what it was
 trained on: library, split, sequences, frames), ``epoch`` (PPO iterations done),
 ``samples`` (control steps simulated), ``extra`` (``{"seconds": training wall time}``),
 ``history`` (one dict per iteration).
@@ -36,6 +37,7 @@ class ResidualCheckpoint:
     samples: int = 0  # control steps simulated in training
     seconds: float = 0.0  # training wall time (s)
     starts: int = 0  # episode starts drawn (EpisodeStarts.drawn)
+    failures: dict[str, int] = field(default_factory=dict)  # hard negatives: failed passes per clip
     train_config: dict = field(default_factory=dict)
     dataset: dict = field(default_factory=dict)
     optimizer: dict | None = None
@@ -59,7 +61,7 @@ class ResidualCheckpoint:
                 train_config=self.train_config,
                 optimizer=self.optimizer,
                 rng=self.rng,
-                sampler={"starts": self.starts},
+                sampler={"starts": self.starts, "failures": self.failures},
                 dataset=self.dataset,
                 extra={"seconds": self.seconds},
                 epoch=self.iteration,
@@ -87,6 +89,7 @@ class ResidualCheckpoint:
             ckpt.samples,
             float(ckpt.extra.get("seconds", 0.0)),
             int(ckpt.sampler.get("starts", 0)),
+            {str(k): int(v) for k, v in ckpt.sampler.get("failures", {}).items()},
             dict(ckpt.train_config),
             dict(ckpt.dataset),
             ckpt.optimizer,

@@ -6,7 +6,10 @@ controller's PD targets, ``action_scale`` x a (rad), and, with
 ``learn_residual_scale``, one more number that scales the controller's residual
 force bound by ``clip(1 - a[69], 0, 1)`` (1 at a = 0: the bound unchanged).
 :class:`ResidualTraining` holds the PPO settings (:class:`~simxr_bench.teachers.ppo.trainer.PPOConfig`)
-and what the residual imitator adds: the reward's residual cost and the critic's warm-up.
+and what the residual imitator adds: the reward's residual cost, the critic's warm-up
+and PHC's hard-negative mining (every ``eval_every`` iterations each training clip runs
+from its first frame, :mod:`.evaluation`; ``hard_share`` of the episode starts then go
+to the clips that failed, in proportion to their failure counts, the rest stay uniform).
 """
 
 from __future__ import annotations
@@ -74,12 +77,18 @@ class ResidualTraining:
     # first iterations: the critic alone is trained (the policy stays the controller) and the
     # observation normaliser takes its statistics, fixed from then on (0: it stays the identity)
     critic_warmup: int = 5
+    eval_every: int = 0  # iterations between passes over the training clips (0: never, uniform starts)
+    hard_share: float = 0.5  # of the episode starts, drawn from the failed clips (PHC's rule: 1)
 
     def __post_init__(self) -> None:
         if self.residual_cost < 0:
             raise ValueError(f"residual_cost must be >= 0, got {self.residual_cost}")
         if self.critic_warmup < 0:
             raise ValueError(f"critic_warmup must be >= 0, got {self.critic_warmup}")
+        if self.eval_every < 0:
+            raise ValueError(f"eval_every must be >= 0, got {self.eval_every}")
+        if not 0.0 <= self.hard_share <= 1.0:
+            raise ValueError(f"hard_share must be in [0, 1], got {self.hard_share}")
 
     def to_dict(self) -> dict:
         return asdict(self)

@@ -14,6 +14,7 @@ network forward serves many environments (:func:`act_batch`: the trainer and
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, fields
 from pathlib import Path
 
@@ -72,15 +73,23 @@ class ResidualControllers:
         else:
             ctrl.reset()
 
-    def act(self, states: list[SimState], refs_next: list[TargetFrame], outputs: np.ndarray) -> ResidualActions:
+    def act(
+        self,
+        states: list[SimState],
+        refs_next: list[TargetFrame],
+        outputs: np.ndarray,
+        ids: Sequence[int] | None = None,
+    ) -> ResidualActions:
         """The commands of network outputs [N, act_dim] for each environment's state and next
-        reference frame (module doc). Outputs of zero give the controllers' actions exactly."""
+        reference frame (module doc); ``ids`` names the environments when they are not all
+        of them, in order. Outputs of zero give the controllers' actions exactly."""
         scale = bound_scale(self.config, outputs)
         learned = self.config.learn_residual_scale
+        controllers = self.controllers if ids is None else [self.controllers[i] for i in ids]
         base: list[Action] = []
         residual = np.zeros((len(states), 6))
         force = np.zeros(len(states))
-        for i, (ctrl, state, ref) in enumerate(zip(self.controllers, states, refs_next)):
+        for i, (ctrl, state, ref) in enumerate(zip(controllers, states, refs_next, strict=True)):
             if learned:  # the bounds the controller plans with (its own, x the factor)
                 weight = ctrl.humanoid.weight
                 ctrl.max_force = ctrl.residual_bound * weight * scale[i]
@@ -104,14 +113,19 @@ def stack_frames(frames: list[TargetFrame]) -> RefBatch:
 
 
 def act_batch(
-    model: ActorCritic, controllers: ResidualControllers, states: list[SimState], refs_next: list[TargetFrame]
+    model: ActorCritic,
+    controllers: ResidualControllers,
+    states: list[SimState],
+    refs_next: list[TargetFrame],
+    ids: Sequence[int] | None = None,
 ) -> ResidualActions:
-    """The mean (deterministic) commands for N environments: one network forward for all."""
+    """The mean (deterministic) commands for N environments (``ids`` of ``controllers``,
+    or all of them): one network forward for all."""
     if len(states) == 1:
         obs = imitation_observation(states[0], refs_next[0])[None]
     else:
         obs = imitation_observation(SimState.stack(states), stack_frames(refs_next))
-    return controllers.act(states, refs_next, mean_outputs(model, obs.astype(np.float32)))
+    return controllers.act(states, refs_next, mean_outputs(model, obs.astype(np.float32)), ids)
 
 
 class ResidualImitator(Imitator):

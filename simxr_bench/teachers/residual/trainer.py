@@ -13,7 +13,11 @@ batched network forward. The reward is PHC's minus ``residual_cost`` x the appli
 residual force / body weight. The first ``critic_warmup`` iterations train the critic
 alone and set the observation normaliser's statistics (the tracking controller's states),
 which then stay fixed: a normaliser that moves under a trained actor moves its actions,
-and PPO would see that as a change of policy. Every random draw comes from
+and PPO would see that as a change of policy. With ``eval_every`` (PHC's hard-negative
+mining, :mod:`.evaluation`) every training clip runs from its first frame after every
+``eval_every`` iterations; the clips SimXR's rule stops count one more failure each, and
+``hard_share`` of the later episode starts are drawn in proportion to those counts.
+Every random draw comes from
 :func:`simxr_data.randomness.rng_for` or seeded torch generators, so a run is repeatable.
 """
 
@@ -35,9 +39,11 @@ from ...sim.humanoid import humanoid_for
 from ...sim.reference import ReferenceMotion
 from ...sim.success import TRAINING_TERMINATION
 from ..ppo.algorithm import Rollout, ppo_update
+from ...train.sampler import SequenceSampler
 from ..ppo.task import EpisodeStarts, step_observation, step_reward
 from .checkpoint import ResidualCheckpoint
 from .config import ResidualConfig, ResidualTraining
+from .evaluation import TrainingSetEvaluator
 from .imitator import ResidualControllers
 
 
@@ -51,7 +57,9 @@ class ResidualIterationLog:
     mean_episode_length: float  # of the episodes that ended this iteration (nan if none)
     episodes: int  # that ended this iteration
     residual_force: float  # mean applied residual force / body weight
-    seconds: float  # this iteration's wall time
+    seconds: float  # this iteration's wall time (a pass over the training clips included)
+    train_success: float | None = None  # after a pass over the training clips (SimXR's rule)
+    failed: int | None = None  # clips that pass stopped
 
 
 def prepare_references(clips: dict[str, MotionClip | ReferenceMotion]) -> dict[str, ReferenceMotion]:
@@ -102,7 +110,12 @@ class ResidualTrainer:
         if checkpoint is not None and checkpoint.optimizer is not None:
             self.opt.load_state_dict(checkpoint.optimizer)
         lengths = {n: r.num_frames for n, r in self.refs.items()}
-        self.starts = EpisodeStarts(lengths, config.seed, "residual-start", self.ckpt.starts)
+        self.sampler = None
+        if training.eval_every:
+            self.sampler = SequenceSampler(sorted(lengths), uniform_share=1.0 - training.hard_share)
+            self.sampler.failures[:] = [self.ckpt.failures.get(n, 0) for n in self.sampler.sequences]
+        self.starts = EpisodeStarts(lengths, config.seed, "residual-start", self.ckpt.starts, self.sampler)
+        self.evaluator: TrainingSetEvaluator | None = None
         self.controllers = ResidualControllers(self.policy, config.num_envs)
         self.env = BatchedEnv(config.num_envs, config.workers, termination=TRAINING_TERMINATION, ray=config.ray)
         self.env.set_clips(self.refs)
@@ -143,6 +156,18 @@ class ResidualTrainer:
         data = rollout.finish(self.model.act(step_observation(step))[2], cfg.gamma, cfg.lam)
         return data, step, finished, force / cfg.steps_per_env
 
+    def evaluate(self) -> tuple[float, int]:
+        """A pass over the training clips (:mod:`.evaluation`); the failures go to the
+        sampler. Returns (success rate, failed clips)."""
+        if self.evaluator is None:
+            cfg = self.config
+            self.evaluator = TrainingSetEvaluator(self.policy, self.refs, cfg.num_envs, cfg.workers)
+        self.model.eval()
+        result = self.evaluator.run(self.model)
+        self.sampler.update(result.failed)
+        self.ckpt.failures = {n: int(c) for n, c in zip(self.sampler.sequences, self.sampler.failures) if c}
+        return result.success, len(result.failed)
+
     def _save(self, out: str | Path) -> None:
         self.ckpt.optimizer = self.opt.state_dict()
         self.ckpt.rng = torch.get_rng_state()
@@ -170,6 +195,8 @@ class ResidualTrainer:
                 ppo_update(self.model, self.opt, data, cfg, cfg.seed + self.ckpt.iteration, not warm, warm)
                 self.ckpt.iteration += 1
                 self.ckpt.samples += cfg.num_envs * cfg.steps_per_env
+                every = self.training.eval_every
+                success, failed = self.evaluate() if every and self.ckpt.iteration % every == 0 else (None, None)
                 seconds = time.perf_counter() - start
                 self.ckpt.seconds += seconds
                 log = ResidualIterationLog(
@@ -180,6 +207,8 @@ class ResidualTrainer:
                     len(finished),
                     force,
                     seconds,
+                    success,
+                    failed,
                 )
                 self.ckpt.history.append(asdict(log))
                 if progress:
@@ -190,6 +219,8 @@ class ResidualTrainer:
                     break
         finally:
             self.env.close()
+            if self.evaluator is not None:
+                self.evaluator.close()
         self.model.eval()
         if out:
             self._save(out)
