@@ -38,8 +38,8 @@ from ...sim.env import HumanoidEnv
 from ...sim.humanoid import humanoid_for
 from ...sim.reference import ReferenceMotion
 from ...sim.success import TRAINING_TERMINATION
-from ..ppo.algorithm import Rollout, ppo_update
 from ...train.sampler import SequenceSampler
+from ..ppo.algorithm import Rollout, ppo_update
 from ..ppo.task import EpisodeStarts, step_observation, step_reward
 from .checkpoint import ResidualCheckpoint
 from .config import ResidualConfig, ResidualTraining
