@@ -109,11 +109,14 @@ early termination when a body is 0.25 m from its reference, seeded).
 --kind residual  learned corrections added to the tracking controller's PD targets (and, with
                  --learn-residual-scale, a learned factor on its residual force bound): at
                  iteration 0 it is the tracking controller exactly; the first --critic-warmup
-                 iterations train only the critic.
+                 iterations train only the critic; with --eval-every N, every training clip
+                 runs from its first frame each N iterations and those that fail draw
+                 --hard-share of the episode starts (PHC's hard negatives).
 
 \b
 Examples:
   simxr-bench train imitator --kind residual --motions cmu/ --out residual.pt --minutes 60
+  simxr-bench train imitator --kind residual --motions cmu/ --out residual.pt --eval-every 10
   simxr-bench eval imitator --motions cmu/ --split test --imitator residual:residual.pt
 The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/simulation.md).
 """
