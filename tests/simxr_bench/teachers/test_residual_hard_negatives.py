@@ -81,3 +81,22 @@ def test_a_resumed_run_keeps_the_failures(mined):
     assert uniform.sampler is None and uniform.starts.sampler is None
     resumed.env.close()
     uniform.env.close()
+
+
+def test_the_command_mines_hard_negatives(tmp_path):
+    from click.testing import CliRunner
+
+    from simxr_bench.cli import main
+    from simxr_data.importers.import_motions import BuiltinSpec, import_motions
+
+    lib = tmp_path / "lib"
+    import_motions("builtin", lib, [], builtin=BuiltinSpec(("walk", "wave"), 1, 0, 2.0), progress=False)
+    out = tmp_path / "residual.pt"
+    args = ["train", "imitator", "--kind", "residual", "--motions", str(lib), "--split", "all", "--out", str(out)]
+    small = ["--iterations", "2", "--envs", "2", "--workers", "0", "--steps", "4", "--critic-warmup", "1", "--quiet"]
+    res = CliRunner().invoke(main, [*args, *small, "--residual", "0", "--eval-every", "1", "--hard-share", "1"])
+    assert res.exit_code == 0, res.output
+    assert "training clips passed 50.0% -> 50.0%" in res.output
+    assert list(ResidualCheckpoint.load(out).failures) == ["builtin_walk_0000_000"]
+    res = CliRunner().invoke(main, ["train", "imitator", "--motions", str(lib), "--out", str(out), "--eval-every", "5"])
+    assert res.exit_code == 2 and "--eval-every: only for --kind residual" in res.output
