@@ -17,8 +17,8 @@ and PPO would see that as a change of policy. With ``eval_every`` (PHC's hard-ne
 mining, :mod:`.evaluation`) every training clip runs from its first frame after every
 ``eval_every`` iterations; the clips SimXR's rule stops count one more failure each, and
 ``hard_share`` of the later episode starts are drawn in proportion to those counts.
-Every random draw comes from
-:func:`simxr_data.randomness.rng_for` or seeded torch generators, so a run is repeatable.
+Every random draw comes from :func:`simxr_data.randomness.rng_for` or seeded torch
+generators, so a run is repeatable.
 """
 
 from __future__ import annotations
