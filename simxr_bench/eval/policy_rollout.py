@@ -22,9 +22,7 @@ import numpy as np
 from ..policies.base import Policy
 from ..sensors import SensorStream
 from ..sim.batched import BatchedEnv
-from ..sim.success import Termination
-
-FALL = Termination("simxr")
+from ..sim.success import SIMXR_FALL
 
 
 @dataclass(frozen=True)
@@ -71,7 +69,7 @@ def run_policy(
     n = env.num_envs
     refs = {s: stream.reference(s) for s in sequences}
     env.set_clips(refs)
-    env.set_termination(FALL)
+    env.set_termination(SIMXR_FALL)
     queue = list(range(len(sequences)))
     slot_seq: list[int | None] = [None] * n
     buffers: dict[int, np.ndarray] = {}

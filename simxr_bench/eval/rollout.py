@@ -16,9 +16,7 @@ import numpy as np
 from ..metrics import ALL_JOINTS, SequenceErrors, sequence_errors
 from ..sim.env import HumanoidEnv
 from ..sim.reference import ReferenceMotion
-from ..sim.success import EVALUATION_TERMINATION, Termination
-
-FALL = Termination("simxr")
+from ..sim.success import EVALUATION_TERMINATION, SIMXR_FALL, Termination
 from ..teachers.base import Imitator
 
 
@@ -122,7 +120,7 @@ def rollout_reset_after_fall(
 ) -> tuple[np.ndarray, int]:
     """Simulated joints [T, 24, 3] of every frame, the humanoid reset to the reference
     after each fall (module doc), and the number of resets."""
-    env.termination = FALL
+    env.termination = SIMXR_FALL
     state = env.reset(reference, 0)
     imitator.reset()
     positions = np.zeros((reference.num_frames, *state.body_pos.shape))

@@ -55,6 +55,7 @@ TRAINING_TERMINATION = Termination("body", 0.25)
 HEAD_TRAINING_TERMINATION = Termination("head", head_distance=0.25)
 NO_TERMINATION = Termination("none")
 EVALUATION_TERMINATION = Termination("both")
+SIMXR_FALL = Termination("simxr")  # stop at the first failure of SimXR's rule
 
 
 @dataclass(frozen=True)

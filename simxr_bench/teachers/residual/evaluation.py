@@ -17,13 +17,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from ...sim.batched import BatchedEnv
+from ...sim.hinges import NUM_HINGES
 from ...sim.reference import ReferenceMotion
-from ...sim.success import Termination
+from ...sim.success import SIMXR_FALL
 from ..ppo.policy import ActorCritic
 from .config import ResidualConfig
 from .imitator import ResidualControllers, act_batch
-
-SIMXR_FALL = Termination("simxr")
 
 
 @dataclass(frozen=True)
@@ -60,7 +59,7 @@ class TrainingSetEvaluator:
             for i, name in zip(ids, chunk):
                 self.controllers.reset(i, self.refs[name].skeleton)
             step = self.env.reset(ids, chunk, [0] * len(chunk))
-            targets = np.zeros((self.batch, 69))
+            targets = np.zeros((self.batch, NUM_HINGES))
             residuals = np.zeros((self.batch, 6))
             while True:
                 live = [i for i in ids if not step.done[i]]
