@@ -30,6 +30,11 @@ frame with SimXR's 0.5 m rule; its failures feed the hard-negative sampler
 and the log (Succ, G-MPJPE). Checkpoints are written every
 ``checkpoint_every`` epochs and after each evaluation.
 
+The student's image latents come from a latent provider (:mod:`.latents`): end
+to end through its own backbone (the paper's), or, with a frozen pose-pretrained
+encoder, from a per-frame cache beside the run (``RUN/latents.npz``, computed
+once, checked on every start), so no backbone runs in training.
+
 Episodes restart at every epoch (SimXR's run them on across epochs): the
 state of a run is then only what the checkpoint holds, so a resumed run is
 bit-for-bit the uninterrupted one. Every random draw comes from
@@ -59,6 +64,7 @@ from ..eval.imitation import ImitatorSpec
 from ..eval.policy_rollout import run_policy
 from ..metrics import aggregate, sequence_errors
 from ..policies.action_space import decode, encode
+from ..policies.encoder.file import PretrainedEncoder
 from ..policies.registry import parse_teacher_name
 from ..policies.simxr.config import SimXRConfig
 from ..policies.simxr.model import SimXRNet
@@ -66,6 +72,7 @@ from ..policies.simxr.policy import SimXRPolicy, student_inputs
 from ..sensors import SensorStream
 from ..sim.batched import BatchedEnv
 from ..sim.success import Termination
+from .latents import CachedLatents, EndToEndLatents, latent_provider
 from .replay import FIELDS as REPLAY_FIELDS
 from .replay import ReplayBuffer
 from .sampler import SequenceSampler
@@ -135,23 +142,37 @@ def _finite(entry: dict) -> dict:
 
 
 class DistillTrainer:
-    """Trains a SimXR student on a dataset into a run folder (module doc)."""
+    """Trains a SimXR student on a dataset into a run folder (module doc). ``encoder``: the
+    pretrained encoder's file that a student with ``frozen_encoder`` freezes (None: end to
+    end)."""
 
     method = METHOD  # the checkpoint's and the run folder's method name
     curve = ("simxr", "action loss (mean L2)", "distillation loss")  # curve.png: title, loss axis, loss panel
 
-    def __init__(self, stream: SensorStream, student: SimXRConfig, config: DistillConfig, run_dir: str | Path):
+    def __init__(
+        self,
+        stream: SensorStream,
+        student: SimXRConfig,
+        config: DistillConfig,
+        run_dir: str | Path,
+        encoder: PretrainedEncoder | None = None,
+    ):
         self.stream, self.student_config, self.config = stream, student, config
         self.run_dir = Path(run_dir)
         self.check_configs()
         self.train_seqs = stream.require_split("train", config.feasible_only)
+        self._index = {name: i for i, name in enumerate(self.train_seqs)}  # image keys: (index, frame)
         torch.manual_seed(config.seed)
         torch.set_num_threads(config.threads)
         self.device = torch.device(config.device)
         self.model = self.make_model().to(self.device)
+        self.latents: EndToEndLatents | CachedLatents = latent_provider(
+            stream, self.train_seqs, self.model, self.run_dir, encoder, self.device
+        )
         self.policy = self.make_policy()
         self.extra = self.extra_modules().to(self.device)
-        self.opt = torch.optim.Adam([*self.model.parameters(), *self.extra.parameters()], lr=config.lr)
+        trained = [p for p in [*self.model.parameters(), *self.extra.parameters()] if p.requires_grad]
+        self.opt = torch.optim.Adam(trained, lr=config.lr)
         self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
         self.replay = ReplayBuffer(config.replay)
         self.epoch, self.samples, self.history = 0, 0, []
@@ -204,7 +225,8 @@ class DistillTrainer:
             theirs.setdefault(key, mine[key] if key == "objective" else getattr(DistillConfig, key))
         for key in FREE_ON_RESUME:
             mine.pop(key), theirs.pop(key, None)
-        if ckpt.config != self.student_config.to_dict() or theirs != mine:
+        saved = type(self.student_config).from_dict(ckpt.config)  # fields added since: their defaults
+        if saved != self.student_config or theirs != mine:
             raise InputError(path, "holds a run with other settings; use another --out or the same options")
         if ckpt.dataset.get("config_hash") != self.stream.identity().get("config_hash"):
             raise InputError(path, "was trained on another dataset; use another --out")
@@ -295,17 +317,15 @@ class DistillTrainer:
         length = np.zeros(n, dtype=np.int64)
         ended: list[int] = []
         buf: dict[str, list] = {
-            k: [] for k in ("proprio", "headset", "images", "label", "first", "image_sequence", "image_frame")
+            k: [] for k in ("proprio", "headset", "label", "first", "image_sequence", "image_frame")
         }
-        index = {name: i for i, name in enumerate(self.train_seqs)}
         first = np.ones(n, dtype=bool)
-        uses_images = self.student_config.vision
         beta = self.teacher_share(self.epoch)
         mix_rng = rng_for(cfg.seed, "dagger", self.epoch, "teacher-mix")
         for t in range(cfg.horizon):
-            inputs = student_inputs(
-                self.student_config, self.stream.observe(names, step.frame, step.state, uses_images)
-            )
+            sequence, frame = self.image_keys(names, step.frame)
+            obs = self.stream.observe(names, step.frame, step.state, self.latents.needs_images)
+            inputs = student_inputs(self.student_config, obs, self.latents.rollout(sequence, frame))
             vectors = self.policy.act_vectors(inputs)
             pd, res = decode(vectors, step.state, step.weight, self.student_config.residual_bound)
             by_teacher = mix_rng.random(n) < beta if beta > 0 else None
@@ -313,12 +333,10 @@ class DistillTrainer:
             labels = encode(nxt.actions, nxt.residuals, step.state, step.weight, self.student_config.residual)
             buf["proprio"].append(inputs.proprio)
             buf["headset"].append(inputs.headset)
-            if uses_images and self.student_config.gru:  # others read images by their keys
-                buf["images"].append(inputs.images)
             buf["label"].append(labels.astype(np.float32))
             buf["first"].append(first.copy())
-            buf["image_sequence"].append(np.array([index[nm] for nm in names]))
-            buf["image_frame"].append(np.minimum(step.frame + 1, [self.stream.frames(nm) - 1 for nm in names]))
+            buf["image_sequence"].append(sequence)
+            buf["image_frame"].append(frame)
             length += 1
             restart = np.flatnonzero(nxt.done | (length >= cfg.episode_length))
             first[:] = False
@@ -354,8 +372,8 @@ class DistillTrainer:
                         for k, v in self.replay.get(idx.numpy()).items()
                         if not k.startswith("image_")
                     }
-                    images = self._images(self.replay.get(idx.numpy()))
-                    pred, _ = self.model(b["proprio"], b["headset"], images)
+                    latent = self._latent(self.replay.get(idx.numpy()))
+                    pred, _ = self.model(b["proprio"], b["headset"], None, latent=latent)
                     losses.append(self._step(pred, b["label"]))
         self.model.eval()
         return float(np.mean(losses))
@@ -369,18 +387,17 @@ class DistillTrainer:
         size = min(cfg.minibatch, self.replay.size)
         return [torch.randint(self.replay.size, (size,), generator=gen) for _ in range(-(-new // cfg.minibatch))]
 
-    def _images(self, batch: dict[str, np.ndarray]) -> torch.Tensor | None:
-        """The images of a minibatch, read from the sensor stream by their (sequence, frame)."""
-        if not self.student_config.vision:
-            return None
-        seqs = self.train_seqs
-        images = np.stack(
-            [
-                self.stream.sensors(seqs[int(s)]).images[int(f)]
-                for s, f in zip(batch["image_sequence"], batch["image_frame"])
-            ]
-        )
-        return torch.from_numpy(images).to(self.device)
+    def image_keys(self, names: list[str], frames: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(training-sequence index [B], frame [B]) of the images that environments following
+        ``names`` at ``frames`` observe: the incoming frame t+1, the last where a sequence ends
+        (:meth:`~simxr_bench.sensors.SensorStream.observe`)."""
+        sequence = np.array([self._index[nm] for nm in names])
+        return sequence, np.minimum(np.asarray(frames) + 1, [self.stream.frames(nm) - 1 for nm in names])
+
+    def _latent(self, batch: dict[str, np.ndarray]) -> torch.Tensor:
+        """The image latents [B, V x F] of a minibatch, by its (sequence, frame) keys (the
+        latent provider's: through the backbone, or from the cache)."""
+        return self.latents.latent(batch["image_sequence"], batch["image_frame"])
 
     def _update_recurrent(self, data: dict[str, np.ndarray], gen: torch.Generator) -> list[float]:
         """GRU students: minibatches of whole environment histories, the hidden state
@@ -396,8 +413,9 @@ class DistillTrainer:
                 for s in range(steps):
                     if hidden is not None:
                         hidden = hidden * (~t["first"][s, envs]).float()[:, None]
-                    images = t["images"][s, envs] if "images" in t else None
-                    pred, hidden = self.model(t["proprio"][s, envs], t["headset"][s, envs], images, hidden)
+                    keys = {k: data[k][s, envs.numpy()] for k in ("image_sequence", "image_frame")}
+                    latent = self._latent(keys)
+                    pred, hidden = self.model(t["proprio"][s, envs], t["headset"][s, envs], None, hidden, latent)
                     preds.append(pred)
                 losses.append(self._step(torch.stack(preds), t["label"][:, envs]))
         return losses

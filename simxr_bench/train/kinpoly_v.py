@@ -189,13 +189,13 @@ class KinPolyVTrainer(DistillTrainer):
         length = np.zeros(n, dtype=np.int64)
         ended: list[int] = []
         buf: dict[str, list] = {k: [] for k in REPLAY_FIELDS}
-        index = {name: i for i, name in enumerate(self.train_seqs)}
         network = self.student_config.network()
         beta = self.teacher_share(self.epoch)
         mix_rng = rng_for(cfg.seed, "dagger", self.epoch, "teacher-mix")
         for t in range(cfg.horizon):
-            obs = self.stream.observe(names, step.frame, step.state, network.vision)
-            inputs = student_inputs(network, obs)
+            sequence, frame = self.image_keys(names, step.frame)
+            obs = self.stream.observe(names, step.frame, step.state, self.latents.needs_images)
+            inputs = student_inputs(network, obs, self.latents.rollout(sequence, frame))
             frames = self.policy.reference_frames(obs, self.policy.predict(inputs, step.state))
             if beta > 0:
                 for i in np.flatnonzero(mix_rng.random(n) < beta):
@@ -205,8 +205,8 @@ class KinPolyVTrainer(DistillTrainer):
             buf["label"].append(np.concatenate([target, current_pose(step.state)], axis=-1).astype(np.float32))
             buf["proprio"].append(inputs.proprio)
             buf["headset"].append(inputs.headset)
-            buf["image_sequence"].append(np.array([index[nm] for nm in names]))
-            buf["image_frame"].append(np.minimum(step.frame + 1, [self.stream.frames(nm) - 1 for nm in names]))
+            buf["image_sequence"].append(sequence)
+            buf["image_frame"].append(frame)
             nxt = env.step(action.pd_targets, action.residual)
             length += 1
             restart = np.flatnonzero(nxt.done | (length >= cfg.episode_length))
@@ -235,7 +235,7 @@ class KinPolyVTrainer(DistillTrainer):
             for idx in self.minibatches(new, gen):
                 batch = self.replay.get(idx.numpy())
                 b = {k: torch.from_numpy(batch[k]).to(self.device) for k in ("proprio", "headset", "label")}
-                change = self.model.predict(b["proprio"], b["headset"], self._images(batch))
+                change = self.model.predict(b["proprio"], b["headset"], None, self._latent(batch))
                 offsets = self.offsets[torch.from_numpy(batch["image_sequence"]).to(self.device)]
                 loss, parts = kinpoly_loss(change, b["label"], offsets, weights)
                 self.opt.zero_grad()

@@ -57,10 +57,10 @@ class Critic(nn.Module):
 class StudentPPOTrainer(DistillTrainer):
     """PPO on the student (module doc)."""
 
-    def __init__(self, stream, student, config: RLConfig, run_dir):
+    def __init__(self, stream, student, config: RLConfig, run_dir, encoder=None):
         if student.residual:
             raise ValueError("the RL ablation predicts PD targets only: build the student with residual=False")
-        super().__init__(stream, student, config, run_dir)
+        super().__init__(stream, student, config, run_dir, encoder)
 
     @property
     def training_objective(self) -> str:
@@ -83,14 +83,13 @@ class StudentPPOTrainer(DistillTrainer):
         env.set_clips({s: self.stream.reference(s) for s in self.train_seqs})
         return env
 
-    def _heads(self, proprio, headset, images) -> tuple[torch.Tensor, torch.Tensor]:
-        """Action means and values."""
+    def _heads(self, proprio, headset, latent) -> tuple[torch.Tensor, torch.Tensor]:
+        """Action means and values of inputs with their image latents (the latent provider's)."""
         m = self.model
         parts = [m.proprio_norm(proprio)]
         if m.headset_norm is not None:
             parts.append(m.headset_norm(headset))
-        latent = m.image_latent(images, proprio.shape[0])
-        mean, _ = m(proprio, headset, images)
+        mean, _ = m(proprio, headset, None, latent=latent)
         value = self.extra["critic"](torch.cat([*parts, latent.detach()], dim=-1))
         return mean, value
 
@@ -105,15 +104,12 @@ class StudentPPOTrainer(DistillTrainer):
         gen = torch.Generator().manual_seed(cfg.seed * 7_000_003 + self.epoch)
         length = np.zeros(n, dtype=np.int64)
         ended: list[int] = []
-        keys = ("proprio", "headset", "images", "act", "logp", "val", "rew", "done")
+        keys = ("proprio", "headset", "image_sequence", "image_frame", "act", "logp", "val", "rew", "done")
         buf: dict[str, list] = {k: [] for k in keys}
-        uses_images = self.student_config.vision
         for t in range(cfg.horizon):
-            inputs = student_inputs(
-                self.student_config, self.stream.observe(names, step.frame, step.state, uses_images)
-            )
+            inputs, sequence, frame = self._inputs(names, step)
             with torch.no_grad():
-                mean, value = self._heads(*as_tensors(inputs, self.device))
+                mean, value = self._heads(*self._tensors(inputs, sequence, frame))
                 dist = self._dist(mean)
                 act = mean + dist.stddev * torch.randn(mean.shape, generator=gen).to(self.device)
                 logp = dist.log_prob(act).sum(-1)
@@ -128,7 +124,8 @@ class StudentPPOTrainer(DistillTrainer):
                 (
                     inputs.proprio,
                     inputs.headset,
-                    inputs.images,
+                    sequence,
+                    frame,
                     act.numpy(),
                     logp.numpy(),
                     value.numpy(),
@@ -142,14 +139,25 @@ class StudentPPOTrainer(DistillTrainer):
             if restart.size:
                 nxt = self._restart(env, restart, t, names, length, ended)
             step = nxt
-        inputs = student_inputs(self.student_config, self.stream.observe(names, step.frame, step.state, uses_images))
+        inputs, sequence, frame = self._inputs(names, step)
         with torch.no_grad():
-            last_val = self._heads(*as_tensors(inputs, self.device))[1].cpu().numpy()
+            last_val = self._heads(*self._tensors(inputs, sequence, frame))[1].cpu().numpy()
         data = {k: np.stack(v) for k, v in buf.items() if v}
         data["adv"] = advantages(data["rew"], data["val"], data["done"], last_val, cfg.gamma, cfg.lam)
         data["ret"] = data["adv"] + data["val"]
         data["label"] = data["act"]  # the trainer counts samples by this field
         return data, ended
+
+    def _inputs(self, names: list[str], step):
+        """The student's inputs and the image keys of environments following ``names`` at ``step``."""
+        sequence, frame = self.image_keys(names, step.frame)
+        obs = self.stream.observe(names, step.frame, step.state, self.latents.needs_images)
+        return student_inputs(self.student_config, obs, self.latents.rollout(sequence, frame)), sequence, frame
+
+    def _tensors(self, inputs, sequence, frame) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """Proprioception, headset feature and image latent (the provider's, by the image keys)."""
+        proprio, headset, _ = as_tensors(inputs, self.device)
+        return proprio, headset, self.latents.latent(sequence, frame)
 
     def update(self, data: dict[str, np.ndarray]) -> float:
         cfg: RLConfig = self.config
@@ -165,8 +173,8 @@ class StudentPPOTrainer(DistillTrainer):
         losses = []
         for _ in range(cfg.mini_epochs):
             for idx in torch.randperm(adv.shape[0], generator=gen).to(self.device).split(cfg.minibatch):
-                images = flat["images"][idx] if "images" in flat else None
-                mean, value = self._heads(flat["proprio"][idx], flat["headset"][idx], images)
+                keys = {k: flat[k][idx].cpu().numpy() for k in ("image_sequence", "image_frame")}
+                mean, value = self._heads(flat["proprio"][idx], flat["headset"][idx], self._latent(keys))
                 logp = self._dist(mean).log_prob(flat["act"][idx]).sum(-1)
                 loss = ppo_loss(logp, flat["logp"][idx], adv[idx], cfg.clip)
                 loss = loss + cfg.value_coef * (value - flat["ret"][idx]).pow(2).mean()

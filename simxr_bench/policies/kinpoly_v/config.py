@@ -18,7 +18,8 @@ class KinPolyVConfig(DictConfig):
     (:class:`~simxr_bench.policies.simxr.config.SimXRConfig`): ``views`` and
     ``image_size`` (h, w) from the dataset, ``backbone`` (``resnet18``, the paper's,
     or ``small``, a CPU stand-in), ``norm``, ``vision`` (False: image latent zeros),
-    ``headset`` and ``headset_feature``, ``mlp``. The output is the next frame's
+    ``headset`` and ``headset_feature``, ``mlp``, ``frozen_encoder`` and ``encoder_kind``
+    (a pose-pretrained backbone, frozen; "": end to end). The output is the next frame's
     kinematic pose and velocity (:mod:`.pose`), not an action.
 
     ``teacher`` and ``teacher_residual`` (x body weight) name the imitator that
@@ -41,9 +42,11 @@ class KinPolyVConfig(DictConfig):
     mlp: tuple[int, ...] = PAPER_MLP
     teacher: str = "tracking"
     teacher_residual: float = 0.3
+    frozen_encoder: str = ""
+    encoder_kind: str = ""  # derived (SimXRConfig)
 
     def __post_init__(self) -> None:
-        self.network()  # SimXR's checks of the shared fields
+        object.__setattr__(self, "encoder_kind", self.network().encoder_kind)  # SimXR's checks, the kind filled in
         parse_teacher_name(self.teacher)
         if self.teacher_residual < 0:
             raise ValueError(f"teacher_residual must be >= 0, got {self.teacher_residual}")
@@ -61,4 +64,6 @@ class KinPolyVConfig(DictConfig):
             mlp=tuple(self.mlp),
             gru=False,
             residual=False,
+            frozen_encoder=self.frozen_encoder,
+            encoder_kind=self.encoder_kind,
         )

@@ -37,7 +37,14 @@ class KinPolyNet(SimXRNet):
             self.trunk[-1].weight.mul_(0.01)
             self.trunk[-1].bias.zero_()
 
-    def predict(self, proprio: torch.Tensor, headset: torch.Tensor | None, images: torch.Tensor | None) -> torch.Tensor:
-        """The change of pose [B, 222] (:mod:`.pose`) for one step's inputs."""
-        out, _ = self(proprio, headset, images)
+    def predict(
+        self,
+        proprio: torch.Tensor,
+        headset: torch.Tensor | None,
+        images: torch.Tensor | None,
+        latent: torch.Tensor | None = None,
+    ) -> torch.Tensor:
+        """The change of pose [B, 222] (:mod:`.pose`) for one step's inputs (``latent``: as
+        :meth:`SimXRNet.forward`)."""
+        out, _ = self(proprio, headset, images, None, latent)
         return out

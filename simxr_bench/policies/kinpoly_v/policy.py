@@ -42,7 +42,7 @@ from ...sim.state import SimState, read_state
 from ...teachers.base import Action, Imitator
 from ..base import Observation, Policy
 from ..registry import make_teacher
-from ..simxr.policy import StudentInputs, _batch, as_tensors, student_inputs
+from ..simxr.policy import StudentInputs, _batch, as_tensors, latent_tensor, student_inputs
 from .config import KinPolyVConfig
 from .model import KinPolyNet
 from .pose import body_offsets, current_pose, to_qpos_qvel
@@ -114,8 +114,10 @@ class KinPolyVPolicy(Policy):
     @torch.no_grad()
     def predict(self, inputs: StudentInputs, state: SimState) -> np.ndarray:
         """Predicted next poses [B, 222] (:mod:`.pose`, relative to ``state``)."""
-        proprio, head, images = as_tensors(inputs, self.model.proprio_norm.mean.device)
-        change = self.model.predict(proprio, head, images).double().cpu().numpy()
+        device = self.model.proprio_norm.mean.device
+        proprio, head, images = as_tensors(inputs, device)
+        latent = latent_tensor(inputs, device)
+        change = self.model.predict(proprio, head, images, latent).double().cpu().numpy()
         return current_pose(state) + change
 
     def reference_frames(self, obs: Observation, poses: np.ndarray) -> list[TargetFrame]:

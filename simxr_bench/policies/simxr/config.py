@@ -10,6 +10,26 @@ from ..config_io import DictConfig
 
 HEADSET_FEATURES = {"code24": 24, "paper9": 9}
 PAPER_MLP = (2048, 1536, 1024, 1024, 512, 512)
+CPU_MLP = (512, 256)  # a head sized for the 2-core CPU scale over a frozen encoder's cached latents (not the paper's)
+MLP_PRESETS = {"paper": PAPER_MLP, "cpu": CPU_MLP}
+END_TO_END = "end-to-end"
+FROZEN_POSE_PRETRAINED = "frozen, pose-pretrained"
+NO_ENCODER = "none"  # the no-vision ablation runs no backbone
+ENCODER_KINDS = (END_TO_END, FROZEN_POSE_PRETRAINED, NO_ENCODER)
+
+
+def parse_mlp(text: str) -> tuple[int, ...]:
+    """An MLP's hidden widths from ``paper``, ``cpu`` (:data:`MLP_PRESETS`) or ``W1,W2,...``;
+    a ValueError for anything else."""
+    if text in MLP_PRESETS:
+        return MLP_PRESETS[text]
+    try:
+        widths = tuple(int(w) for w in text.split(","))
+    except ValueError:
+        widths = ()
+    if not widths or min(widths) < 1:
+        raise ValueError(f"{text!r} is not an MLP: give {' or '.join(MLP_PRESETS)} or widths such as 512,256")
+    return widths
 
 
 @dataclass(frozen=True)
@@ -26,7 +46,15 @@ class SimXRConfig(DictConfig):
     ``gru``: a ``gru_hidden``-unit GRU after the MLP (Table A.4). ``residual``: the
     student also predicts the teacher's 6-d residual force (this project's
     teacher applies one; the paper's PHC teacher does not), held to ``residual_bound`` x
-    body weight as the teacher's is.
+    body weight as the teacher's is. ``mlp``: the trunk's hidden widths (the paper's
+    :data:`PAPER_MLP` by default; :data:`CPU_MLP` for the CPU scale).
+
+    ``frozen_encoder``: the SHA-256 of a pose-pretrained encoder's file
+    (:mod:`simxr_bench.policies.encoder`) whose weights the backbone holds, frozen
+    (never trained, always in eval mode); "" (the default, the paper's): the backbone is
+    trained end to end. ``encoder_kind`` says which in words (:data:`ENCODER_KINDS`),
+    as reports label the rows: it is derived from ``frozen_encoder`` and ``vision`` (any
+    value given is replaced).
     """
 
     tuple_fields: ClassVar[tuple[str, ...]] = ("image_size", "mlp")
@@ -43,6 +71,8 @@ class SimXRConfig(DictConfig):
     gru_hidden: int = 512
     residual: bool = True
     residual_bound: float = 0.3
+    frozen_encoder: str = ""
+    encoder_kind: str = ""  # derived from frozen_encoder and vision (__post_init__)
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -53,6 +83,10 @@ class SimXRConfig(DictConfig):
             raise ValueError(f"headset_feature must be one of {sorted(HEADSET_FEATURES)}, got {self.headset_feature!r}")
         if self.views < 1 or len(self.image_size) != 2 or not self.mlp:
             raise ValueError("views >= 1, image_size (h, w) and a non-empty mlp are needed")
+        if self.frozen_encoder and not self.vision:
+            raise ValueError("a frozen encoder needs vision (the no-vision ablation runs no backbone)")
+        kind = FROZEN_POSE_PRETRAINED if self.frozen_encoder else END_TO_END if self.vision else NO_ENCODER
+        object.__setattr__(self, "encoder_kind", kind)  # derived (kept in the dict for reports)
 
     @property
     def headset_dim(self) -> int:

@@ -10,6 +10,11 @@ Per control step::
 The image latent is not normalised (SimXR leaves images out of its running
 mean). The last layer starts near zero, so an untrained student holds the
 current pose (:mod:`simxr_bench.policies.action_space`).
+
+With ``config.frozen_encoder`` the backbone holds a pose-pretrained encoder's
+weights (:mod:`simxr_bench.policies.encoder`), takes no gradient and stays in eval
+mode; since a frame's latent then never changes, a trainer may give ``forward`` the
+latent itself (``latent=``, from a per-frame cache) instead of the images.
 """
 
 from __future__ import annotations
@@ -39,6 +44,8 @@ class SimXRNet(nn.Module):
         self.encoder = (
             SiameseEncoder(make_backbone(config.backbone, config.norm), config.views) if config.vision else None
         )
+        if self.encoder is not None and config.frozen_encoder:
+            self.encoder.requires_grad_(False)
         width = PROPRIO_DIM + config.headset_dim + self.latent_dim
         out = action_dim(config.residual)
         if config.gru:
@@ -53,6 +60,24 @@ class SimXRNet(nn.Module):
             last.weight.mul_(0.01)
             last.bias.zero_()
 
+    @property
+    def frozen(self) -> bool:
+        """Whether the backbone is a frozen pretrained encoder (module doc)."""
+        return self.encoder is not None and bool(self.config.frozen_encoder)
+
+    def load_frozen_encoder(self, backbone_state: dict[str, torch.Tensor]) -> None:
+        """The frozen backbone's weights (a pretrained encoder's
+        :meth:`~simxr_bench.policies.encoder.PretrainedEncoder.backbone_state`)."""
+        if not self.frozen:
+            raise ValueError("this student trains its backbone end to end (config.frozen_encoder is empty)")
+        self.encoder.load_state_dict(backbone_state)
+
+    def train(self, mode: bool = True) -> SimXRNet:
+        super().train(mode)
+        if self.frozen:
+            self.encoder.eval()  # frozen: batch statistics (BatchNorm ablation) stay the pretrained ones
+        return self
+
     def image_latent(self, images: torch.Tensor | None, batch: int) -> torch.Tensor:
         if self.encoder is None or images is None:
             return torch.zeros(batch, self.latent_dim, device=self.proprio_norm.mean.device)
@@ -64,12 +89,14 @@ class SimXRNet(nn.Module):
         headset: torch.Tensor | None,
         images: torch.Tensor | None,
         hidden: torch.Tensor | None = None,
+        latent: torch.Tensor | None = None,
     ) -> tuple[torch.Tensor, torch.Tensor | None]:
-        """Actions [B, 69 (+6)] and the new hidden state (None without GRU)."""
+        """Actions [B, 69 (+6)] and the new hidden state (None without GRU). ``latent``
+        [B, V x F], where given, stands for the images' (module doc)."""
         parts = [self.proprio_norm(proprio)]
         if self.headset_norm is not None:
             parts.append(self.headset_norm(headset))
-        parts.append(self.image_latent(images, proprio.shape[0]))
+        parts.append(latent if latent is not None else self.image_latent(images, proprio.shape[0]))
         x = self.trunk(torch.cat(parts, dim=-1))
         if self.gru is None:
             return x, None

@@ -22,15 +22,19 @@ from .model import SimXRNet
 
 @dataclass(frozen=True)
 class StudentInputs:
-    """The network's inputs for a batch [B]: float32 arrays and uint8 images (or None)."""
+    """The network's inputs for a batch [B]: float32 arrays and uint8 images (or None);
+    ``latent``, where given, the frozen encoder's latent of those images (from a cache),
+    which the network takes instead of running its backbone."""
 
     proprio: np.ndarray  # [B, 358]
     headset: np.ndarray  # [B, 24 | 9 | 0]
     images: np.ndarray | None  # [B, V, h, w] uint8
+    latent: np.ndarray | None = None  # [B, V x F] float32
 
 
-def student_inputs(config: SimXRConfig, obs: Observation) -> StudentInputs:
-    """The network's inputs of a batched observation (module doc)."""
+def student_inputs(config: SimXRConfig, obs: Observation, latent: np.ndarray | None = None) -> StudentInputs:
+    """The network's inputs of a batched observation (module doc); with ``latent`` (the
+    frozen encoder's latent of the observation's images) the observation needs no images."""
     s = obs.state
     proprio = proprioception(s.body_pos, s.body_rot, s.body_linvel, s.body_angvel).astype(np.float32)
     batch = proprio.shape[0]
@@ -46,7 +50,7 @@ def student_inputs(config: SimXRConfig, obs: Observation) -> StudentInputs:
             )
         head = head.astype(np.float32)
     images = None
-    if config.vision:
+    if config.vision and latent is None:
         if obs.images is None:
             raise ValueError("this SimXR student uses images, and the observation has none")
         if obs.images.shape[1:] != (config.views, *config.image_size):
@@ -55,7 +59,7 @@ def student_inputs(config: SimXRConfig, obs: Observation) -> StudentInputs:
                 f"{(config.views, *config.image_size)}"
             )
         images = obs.images
-    return StudentInputs(proprio, head, images)
+    return StudentInputs(proprio, head, images, latent)
 
 
 def as_tensors(
@@ -65,6 +69,11 @@ def as_tensors(
     """The inputs as tensors on ``device`` (images stay uint8 until the network)."""
     images = None if inputs.images is None else torch.from_numpy(np.ascontiguousarray(inputs.images)).to(device)
     return torch.from_numpy(inputs.proprio).to(device), torch.from_numpy(inputs.headset).to(device), images
+
+
+def latent_tensor(inputs: StudentInputs, device: torch.device | str = "cpu") -> torch.Tensor | None:
+    """The inputs' cached latent as a tensor on ``device`` (None where there is none)."""
+    return None if inputs.latent is None else torch.from_numpy(inputs.latent).to(device)
 
 
 class SimXRPolicy(Policy):
@@ -90,10 +99,12 @@ class SimXRPolicy(Policy):
     @torch.no_grad()
     def act_vectors(self, inputs: StudentInputs) -> np.ndarray:
         """Predicted action vectors [B, 69 (+6)] (:mod:`..action_space`)."""
-        proprio, head, images = as_tensors(inputs, self.model.proprio_norm.mean.device)
+        device = self.model.proprio_norm.mean.device
+        proprio, head, images = as_tensors(inputs, device)
+        latent = latent_tensor(inputs, device)
         if self._hidden is not None and self._hidden.shape[0] != proprio.shape[0]:
             self._hidden = None
-        out, self._hidden = self.model(proprio, head, images, self._hidden)
+        out, self._hidden = self.model(proprio, head, images, self._hidden, latent)
         return out.double().cpu().numpy()
 
     def act(self, observation: Observation) -> Action:

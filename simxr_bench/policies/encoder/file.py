@@ -1,0 +1,92 @@
+"""The pose-pretrained encoder's file: a :mod:`simxr_bench.checkpoint` of method ``encoder``
+holding plain dicts, tensors, strings and numbers only, so that it is read back with
+``torch.load(weights_only=True)`` (no code runs on load).
+
+Its ``config`` is an :class:`~.config.EncoderConfig`, ``model`` the
+:class:`~.model.PoseEncoderNet`'s state dict (the backbone under ``encoder.``, the
+joint head under ``head.``), ``dataset`` the identity of the dataset whose training
+split it learned from, ``train_config`` the optimisation and the validation sequences,
+``history`` one entry per epoch and learning rate tried (training and validation
+MPJPE, mm; ``selected`` marks the weights kept). A student that freezes it records
+the file's SHA-256 (:attr:`PretrainedEncoder.sha256`).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from pathlib import Path
+
+import torch
+
+from simxr_data.errors import InputError
+
+from ...checkpoint import FORMAT, VERSION, checkpoint_file
+from .config import EncoderConfig
+
+METHOD = "encoder"
+PREFIX = "encoder."  # the backbone's keys in the model's state dict
+
+
+def file_sha256(path: str | Path) -> str:
+    """The hex SHA-256 of a file's bytes."""
+    digest = hashlib.sha256()
+    with open(path, "rb") as f:
+        for block in iter(lambda: f.read(1 << 20), b""):
+            digest.update(block)
+    return digest.hexdigest()
+
+
+@dataclass(frozen=True, eq=False)
+class PretrainedEncoder:
+    """A pose-pretrained encoder as read from its file (module doc)."""
+
+    path: Path  # the checkpoint file
+    sha256: str  # of the file's bytes
+    config: EncoderConfig
+    state: dict[str, torch.Tensor]  # PoseEncoderNet's state dict
+    dataset: dict  # SensorStream.identity() of the dataset it learned from
+    train_config: dict
+    history: list[dict]
+
+    def backbone_state(self) -> dict[str, torch.Tensor]:
+        """The :class:`~simxr_bench.policies.backbones.SiameseEncoder`'s state dict (a student's
+        ``encoder``)."""
+        return {k[len(PREFIX) :]: v for k, v in self.state.items() if k.startswith(PREFIX)}
+
+    def selected(self) -> dict:
+        """The history entry of the weights kept (the lowest validation MPJPE)."""
+        return next((h for h in self.history if h.get("selected")), {})
+
+
+def load_encoder(path: str | Path) -> PretrainedEncoder:
+    """Read an encoder's checkpoint (a file or its run folder) with ``weights_only=True``;
+    anything else is a one-line :class:`~simxr_data.errors.InputError` naming the file."""
+    target = checkpoint_file(path)
+    if not target.exists():
+        raise InputError(target, "encoder not found (train one: simxr-bench train encoder)")
+    try:
+        data = torch.load(target, map_location="cpu", weights_only=True)
+    except Exception as exc:  # noqa: BLE001 - torch.load raises many types for a bad file
+        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
+        raise InputError(target, f"not a readable encoder checkpoint ({type(exc).__name__}: {first})") from None
+    if not isinstance(data, dict) or data.get("format") != FORMAT:
+        raise InputError(target, f"not a {FORMAT} file")
+    if int(data.get("version", 0)) > VERSION:
+        raise InputError(target, f"checkpoint version {data['version']} is newer than this toolkit's {VERSION}")
+    if data.get("method") != METHOD:
+        raise InputError(target, f"holds a {data.get('method')!r} model, not an encoder (simxr-bench train encoder)")
+    try:
+        config = EncoderConfig.from_dict(data["config"])
+        state = dict(data["model"])
+    except (KeyError, TypeError, ValueError) as exc:
+        raise InputError(target, f"not an encoder of this toolkit's version ({exc})") from None
+    return PretrainedEncoder(
+        target,
+        file_sha256(target),
+        config,
+        state,
+        dict(data.get("dataset") or {}),
+        dict(data.get("train_config") or {}),
+        list(data.get("history") or []),
+    )
