@@ -92,6 +92,7 @@ def train_group() -> None:
     """Train imitators and methods."""
 
 
+from .encoder import train_encoder_command
 from .kinpoly_v import eval_kinpoly_v_command, train_kinpoly_v_command
 from .simxr import train_simxr_command
 from .unrealego import eval_unrealego_command, train_unrealego_command
@@ -99,6 +100,7 @@ from .unrealego import eval_unrealego_command, train_unrealego_command
 train_group.add_command(train_simxr_command)
 train_group.add_command(train_kinpoly_v_command)
 train_group.add_command(train_unrealego_command)
+train_group.add_command(train_encoder_command)
 
 
 RESIDUAL_HELP = """Train an imitator on a motion library's sequences (PHC's observation and reward,

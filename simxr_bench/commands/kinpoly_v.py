@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .student import eval_options, evaluate_and_print, shared_train_options, train_with_progress
+from .vision import student_vision, vision_options
 
 METHOD = "kinpoly_v"
 
@@ -37,12 +38,14 @@ def _train_options(f):
     ]
     for option in reversed(options):
         f = option(f)
-    return shared_train_options(f)
+    return vision_options(shared_train_options(f))
 
 
 @click.command("kinpoly-v")
 @_train_options
+@click.pass_context
 def train_kinpoly_v_command(
+    ctx,
     dataset,
     out,
     teacher,
@@ -72,6 +75,8 @@ def train_kinpoly_v_command(
     max_minutes,
     seed,
     quiet,
+    encoder,
+    mlp,
 ) -> None:
     """Train KinPoly-v: SimXR's inputs -> the next kinematic pose and velocity, which the
     teacher tracks in simulation.
@@ -93,11 +98,11 @@ def train_kinpoly_v_command(
 
     stream = SensorStream(dataset)
     views, h, w = stream.image_shape
+    vision = student_vision(ctx, encoder, backbone, norm, no_vision, mlp)
     network = KinPolyVConfig(
         views=views,
         image_size=(h, w),
-        backbone=backbone,
-        norm=norm,
+        **vision.fields(),
         vision=not no_vision,
         headset=not no_headset,
         headset_feature=headset_feature,
@@ -126,11 +131,11 @@ def train_kinpoly_v_command(
         seed=seed,
         feasible_only=feasible_only,
     )
-    trainer = KinPolyVTrainer(stream, network, cfg, out)
+    trainer = KinPolyVTrainer(stream, network, cfg, out, vision.encoder)
     count, mb = parameter_count(trainer.model)
     click.echo(
         f"KinPoly-v: {count:,} parameters, {mb:.1f} MB (paper: 98.9 MB); "
-        f"{'no backbone (--no-vision)' if no_vision else 'backbone ' + backbone}, {views} views of {w}x{h}; "
+        f"{vision.describe(no_vision)}, {views} views of {w}x{h}; "
         f"teacher {teacher} (residual bound {teacher_residual:g}); {len(trainer.train_seqs)} training "
         f"sequences; starting at epoch {trainer.epoch}"
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 import click
 
 from .student import eval_options, evaluate_and_print, shared_train_options, train_with_progress
+from .vision import student_vision, vision_options
 
 
 def train_simxr_options(f):
@@ -41,12 +42,14 @@ def train_simxr_options(f):
     ]
     for option in reversed(options):
         f = option(f)
-    return shared_train_options(f)
+    return vision_options(shared_train_options(f))
 
 
 @click.command("simxr")
 @train_simxr_options
+@click.pass_context
 def train_simxr_command(
+    ctx,
     dataset,
     out,
     teacher,
@@ -78,6 +81,8 @@ def train_simxr_command(
     max_minutes,
     seed,
     quiet,
+    encoder,
+    mlp,
 ) -> None:
     """Distil the SimXR student from the teacher by DAgger on a rendered dataset.
 
@@ -92,6 +97,7 @@ def train_simxr_command(
       simxr-bench train simxr --dataset data/quest2 --out runs/simxr
       simxr-bench train simxr --dataset data/quest2 --out runs/cpu --backbone small --envs 16 --minibatch 256
       simxr-bench train simxr --dataset data/quest2 --out runs/novis --no-vision
+      simxr-bench train simxr --dataset data/quest2 --out runs/frozen --encoder runs/encoder --mlp cpu
     """
     from ..policies.simxr.config import SimXRConfig
     from ..policies.simxr.model import parameter_count
@@ -101,11 +107,11 @@ def train_simxr_command(
     stream = SensorStream(dataset)
     lr = DistillConfig.lr if lr is None and not no_distill else lr
     views, h, w = stream.image_shape
+    vision = student_vision(ctx, encoder, backbone, norm, no_vision, mlp)
     student = SimXRConfig(
         views=views,
         image_size=(h, w),
-        backbone=backbone,
-        norm=norm,
+        **vision.fields(),
         vision=not no_vision,
         headset=not no_headset,
         headset_feature=headset_feature,
@@ -146,12 +152,12 @@ def train_simxr_command(
         seed=seed,
         feasible_only=feasible_only,
     )
-    trainer = trainer_type(stream, student, cfg, out)
+    trainer = trainer_type(stream, student, cfg, out, vision.encoder)
     count, mb = parameter_count(trainer.model)
     taught = "no teacher (--no-distill)" if no_distill else f"teacher {teacher} (residual bound {teacher_residual:g})"
     click.echo(
         f"SimXR student: {count:,} parameters, {mb:.1f} MB (paper: 59.7 MB); "
-        f"{'no backbone (--no-vision)' if no_vision else 'backbone ' + backbone}, "
+        f"{vision.describe(no_vision)}, "
         f"{views} views of {w}x{h}; {taught}; {len(trainer.train_seqs)} training sequences; "
         f"starting at epoch {trainer.epoch}"
     )
