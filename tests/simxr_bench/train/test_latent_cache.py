@@ -37,6 +37,7 @@ from simxr_bench.train.latents import (
     load_latent_cache,
     save_latent_cache,
 )
+from simxr_bench.train.ppo_student import RLConfig, StudentPPOTrainer
 from simxr_data.errors import InputError
 
 REPO = Path(__file__).resolve().parents[3]
@@ -217,3 +218,14 @@ def test_a_kill_while_the_cache_is_written_leaves_none_and_a_rerun_completes(tmp
     assert np.array_equal(table.latents, compute_latents(stream, trainer.train_seqs, trainer.model.encoder).latents)
     trainer.train()
     assert load_checkpoint(run).epoch == 1
+
+
+def test_the_no_distillation_ablation_trains_over_the_cache_too(tmp_path, stream, encoder):
+    student = replace(_student(stream, encoder), residual=False)
+    cfg = RLConfig(epochs=1, num_envs=2, horizon=4, mini_epochs=1, minibatch=4, eval_every=0, workers=0)
+    trainer = StudentPPOTrainer(stream, student, cfg, tmp_path / "rl", encoder)
+    assert isinstance(trainer.latents, CachedLatents)
+    before = {k: v.clone() for k, v in trainer.model.encoder.state_dict().items()}
+    trainer.train()
+    ckpt = load_checkpoint(tmp_path / "rl")
+    assert ckpt.epoch == 1 and all(torch.equal(ckpt.model[f"encoder.{k}"], v) for k, v in before.items())
