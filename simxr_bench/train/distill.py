@@ -225,7 +225,10 @@ class DistillTrainer:
             theirs.setdefault(key, mine[key] if key == "objective" else getattr(DistillConfig, key))
         for key in FREE_ON_RESUME:
             mine.pop(key), theirs.pop(key, None)
-        saved = type(self.student_config).from_dict(ckpt.config)  # fields added since: their defaults
+        try:
+            saved = type(self.student_config).from_dict(ckpt.config)  # fields added since: their defaults
+        except (TypeError, ValueError):
+            saved = None
         if saved != self.student_config or theirs != mine:
             raise InputError(path, "holds a run with other settings; use another --out or the same options")
         if ckpt.dataset.get("config_hash") != self.stream.identity().get("config_hash"):
@@ -367,12 +370,9 @@ class DistillTrainer:
             losses = []
             for _ in range(cfg.mini_epochs):
                 for idx in self.minibatches(new, gen):
-                    b = {
-                        k: torch.from_numpy(v).to(self.device)
-                        for k, v in self.replay.get(idx.numpy()).items()
-                        if not k.startswith("image_")
-                    }
-                    latent = self._latent(self.replay.get(idx.numpy()))
+                    batch = self.replay.get(idx.numpy())
+                    b = {k: torch.from_numpy(v).to(self.device) for k, v in batch.items() if not k.startswith("image_")}
+                    latent = self._latent(batch)
                     pred, _ = self.model(b["proprio"], b["headset"], None, latent=latent)
                     losses.append(self._step(pred, b["label"]))
         self.model.eval()
