@@ -123,6 +123,13 @@ def aggregate(errors: list[SequenceErrors]) -> MetricSummary:
     return MetricSummary(len(errors), int(sum(e.frames for e in errors)), values)
 
 
+def error_sums(errors: SequenceErrors) -> dict[str, list[float]]:
+    """Per metric ``[sum, count]`` of one sequence's per-frame values: what a bootstrap over
+    sequences re-pools, since :func:`aggregate`'s frame-weighted mean of a set of sequences is
+    the sum of their sums over the sum of their counts."""
+    return {name: [float(getattr(errors, name).sum()), int(getattr(errors, name).size)] for name in METRIC_NAMES}
+
+
 def per_joint_pa_mpjpe(
     pred: np.ndarray, gt: np.ndarray, joints: tuple[int, ...] = EVAL_JOINTS, drop_first: bool = True
 ) -> np.ndarray:

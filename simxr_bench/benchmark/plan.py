@@ -12,7 +12,7 @@ Layout of the benchmark folder ``BENCH/``::
 
     data/              the rendered dataset (train and test splits)
     teacher_train.json teacher_test.json   the teacher's imitation tables (Table A.3)
-    runs/<name>/       one training run each, with its test.json evaluation
+    runs/<name>/       one training run each (seed 0; runs/<name>_seed<k>/ for seed k), with its test.json
     report/            simxr-bench report of all evaluations
     logs/<step>.log    each step's output
     benchmark.json     the scale and rig, and the finished steps
@@ -24,7 +24,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from .scales import RunLength, Scale
+from .scales import Scale
 
 
 @dataclass(frozen=True)
@@ -50,11 +50,17 @@ class MethodRun:
     name: str
     method: str  # "simxr" | "kinpoly-v" | "unrealego"
     options: tuple[str, ...]  # what the run changes (its variant)
-    length: RunLength | None  # None: the options give the length (UnrealEgo)
+    seed: int = 0
+
+    @property
+    def folder(self) -> str:
+        """``<name>`` for the benchmark's first seed, ``<name>_seed<k>`` for seed k."""
+        return self.name if self.seed == 0 else f"{self.name}_seed{self.seed}"
 
 
-def method_runs(scale: Scale) -> list[MethodRun]:
-    """The paper's methods and SimXR's ablations (Tables 2, 5, A.4)."""
+def method_runs(scale: Scale, seeds: int | None = None, seed: int = 0) -> list[MethodRun]:
+    """The paper's methods and SimXR's ablations (Tables 2, 5, A.4), each with ``seeds``
+    training seeds (the scale's by default) from ``seed`` on."""
     simxr = [
         ("simxr", ()),
         ("simxr_no_vision", ("--no-vision",)),
@@ -64,14 +70,13 @@ def method_runs(scale: Scale) -> list[MethodRun]:
     ]
     if scale.gru:
         simxr.append(("simxr_gru", ("--gru",)))
-    runs = [MethodRun(n, "simxr", o, scale.simxr if n == "simxr" else scale.ablation) for n, o in simxr]
-    runs.append(MethodRun("kinpoly_v", "kinpoly-v", (), scale.kinpoly))
-    runs.append(MethodRun("unrealego", "unrealego", (), None))
-    return runs
+    variants = [(n, "simxr", o) for n, o in simxr] + [("kinpoly_v", "kinpoly-v", ()), ("unrealego", "unrealego", ())]
+    count = scale.seeds if seeds is None else seeds
+    return [MethodRun(n, m, o, seed + k) for k in range(count) for n, m, o in variants]
 
 
 # DAgger options that a PPO run (--no-distill) has no use for
-_DAGGER_ONLY = ("--teacher-mix", "--teacher-mix-epochs", "--replay")
+DAGGER_ONLY = ("--teacher-mix", "--teacher-mix-epochs", "--teacher-mix-samples", "--replay")
 
 
 def _distill_options(scale: Scale, run: MethodRun) -> list[str]:
@@ -80,14 +85,18 @@ def _distill_options(scale: Scale, run: MethodRun) -> list[str]:
     while i < len(args):
         name = args[i]
         takes_value = i + 1 < len(args) and not args[i + 1].startswith("--")
-        if not ("--no-distill" in run.options and name in _DAGGER_ONLY):
+        if not ("--no-distill" in run.options and name in DAGGER_ONLY):
             out += args[i : i + 1 + takes_value]
         i += 1 + takes_value
     return out
 
 
-def plan(scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None = None) -> list[Step]:
-    """The steps of one benchmark (module doc), in an order that respects ``after``."""
+def plan(
+    scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None = None, seeds: int | None = None
+) -> list[Step]:
+    """The steps of one benchmark (module doc), in an order that respects ``after``: one
+    dataset (rendered with ``seed``), and every run with ``seeds`` training seeds (the
+    scale's by default): ``seed``, ``seed + 1``, ..."""
     data = str(out / "data")
     source = ["--motions", motions] if motions else []
     steps = [
@@ -139,8 +148,8 @@ def plan(scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None =
             )
         )
     evals = []
-    for run in method_runs(scale):
-        folder = str(out / "runs" / run.name)
+    for run in method_runs(scale, seeds, seed):
+        folder = str(out / "runs" / run.folder)
         if run.method == "unrealego":
             train = (
                 "train",
@@ -153,7 +162,7 @@ def plan(scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None =
                 scale.backbone,
                 *scale.unrealego,
                 "--seed",
-                str(seed),
+                str(run.seed),
                 "--quiet",
             )
             speed = ("--threads", "{threads}", "--device", "{device}")
@@ -172,7 +181,6 @@ def plan(scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None =
             )
             ev_speed = ("--threads", "{threads}", "--device", "{device}")
         else:
-            minutes = ("--max-minutes", str(run.length.minutes)) if run.length.minutes else ()
             train = (
                 "train",
                 run.method,
@@ -184,11 +192,10 @@ def plan(scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None =
                 scale.backbone,
                 *_distill_options(scale, run),
                 *run.options,
-                "--epochs",
-                str(run.length.epochs),
-                *minutes,
+                "--samples",
+                str(scale.budget),
                 "--seed",
-                str(seed),
+                str(run.seed),
                 "--quiet",
             )
             speed = ("--workers", "1", "--threads", "{threads}", "--device", "{device}")
@@ -208,8 +215,8 @@ def plan(scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None =
                 "--quiet",
             )
             ev_speed = ("--workers", "{threads}", "--device", "{device}")
-        steps.append(Step(f"train_{run.name}", "simxr-bench", train, ("render",), speed, "train"))
-        steps.append(Step(f"eval_{run.name}", "simxr-bench", ev, (f"train_{run.name}",), ev_speed, "eval"))
+        steps.append(Step(f"train_{run.folder}", "simxr-bench", train, ("render",), speed, "train"))
+        steps.append(Step(f"eval_{run.folder}", "simxr-bench", ev, (f"train_{run.folder}",), ev_speed, "eval"))
         evals.append(f"{folder}/test.json")
     teacher = [str(out / f"teacher_{s}.json") for s in ("train", "test")]
     after = tuple(s.name for s in steps if s.kind == "eval")

@@ -6,26 +6,26 @@ the distilled students, and each run's length. Three are defined:
 * ``smoke``: every step of the benchmark on a tiny dataset, a few epochs each,
   to check that the whole chain works (minutes on a 2-core CPU). Its numbers
   mean nothing.
-* ``small``: the 2-core CPU scale of docs/results: 40 sequences x 150 frames,
-  the narrow CNN, DAgger with replay and a teacher mixture; SimXR, each of its
-  ablations and KinPoly-v get the same budget (epochs, bounded by wall time).
+* ``small``: the 2-core CPU scale: 640 sequences x 60 frames (128 test
+  sequences), the narrow CNN, DAgger with replay and a teacher mixture, two
+  seeds per run.
 * ``paper``: the SimXR paper's scale (Luo et al., CVPR 2024, Tables 1 and
   A.2): about 2.2 M rendered frames, the ResNet-18 student distilled from
   about 1e8 samples with 512 environments x 32 steps per epoch; for a GPU
   machine. :data:`PAPER_COST` states what it takes.
+
+At every scale the distilled runs it compares (SimXR, each ablation, KinPoly-v)
+share everything but what their variant changes, by construction: one sample
+budget (``budget`` simulation samples; wall time never stops a run), one
+teacher and residual bound, one teacher-mixture schedule (in samples), one
+replay and one optimiser (``distill``), and the same seeds. The PPO ablation
+keeps the same residual action and bound and drops only the DAgger-only
+options (:data:`~.plan.DAGGER_ONLY`).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-
-
-@dataclass(frozen=True)
-class RunLength:
-    """How long one training run goes: epochs, and optionally a wall-time bound (min)."""
-
-    epochs: int
-    minutes: float | None = None
 
 
 @dataclass(frozen=True)
@@ -35,10 +35,9 @@ class Scale:
     frames: int  # per sequence
     backbone: str  # of the students and KinPoly-v ("small" or "resnet18")
     distill: tuple[str, ...]  # options shared by the DAgger runs (simxr-bench train simxr / kinpoly-v)
-    simxr: RunLength  # the full SimXR student
-    ablation: RunLength  # each of SimXR's ablations
-    kinpoly: RunLength
+    budget: int  # simulation samples of every distilled run (SimXR, each ablation, KinPoly-v)
     unrealego: tuple[str, ...]  # options of simxr-bench train unrealego
+    seeds: int = 1  # training seeds per run (simxr-bench run --seeds overrides)
     eval_envs: int = 8
     gru: bool = True  # train the GRU variant (Table A.4)
     note: str = ""
@@ -66,9 +65,7 @@ SMOKE = Scale(
         "--checkpoint-every",
         "1",
     ),
-    simxr=RunLength(2),
-    ablation=RunLength(1),
-    kinpoly=RunLength(1),
+    budget=40,  # one epoch of 2 environments x 20 steps
     unrealego=("--heatmap-epochs", "1", "--pose-epochs", "1", "--frame-stride", "4", "--batch", "8"),
     eval_envs=2,
     note="checks the chain end to end; its numbers mean nothing",
@@ -76,8 +73,8 @@ SMOKE = Scale(
 
 SMALL = Scale(
     name="small",
-    sequences=40,
-    frames=150,
+    sequences=640,  # 8:2, so 128 test sequences: one sequence is 0.8 points of Succ
+    frames=60,
     backbone="small",
     distill=(
         "--teacher-residual",
@@ -93,18 +90,18 @@ SMALL = Scale(
         "--replay",
         "30000",
         "--eval-every",
-        "4",
+        "20",
         "--teacher-mix",
         "0.9",
-        "--teacher-mix-epochs",
-        "12",
+        "--teacher-mix-samples",
+        "14400",
     ),
-    simxr=RunLength(20, 12.0),  # the same budget for the full student and each ablation: a fair comparison
-    ablation=RunLength(20, 12.0),
-    kinpoly=RunLength(20, 12.0),
-    unrealego=("--heatmap-epochs", "6", "--pose-epochs", "6", "--frame-stride", "5", "--max-minutes", "8"),
+    budget=24_000,  # 20 epochs of 8 environments x 150 steps
+    unrealego=("--heatmap-epochs", "20", "--pose-epochs", "20", "--frame-stride", "5", "--patience", "2"),
+    seeds=2,
     eval_envs=8,
-    note="2-core CPU scale: 32 training sequences, about 1/370 of the paper's training frames",
+    note="2-core CPU scale: 512 training and 128 test sequences of 2 s, about 1/60 of the paper's training "
+    "frames; two seeds per run",
 )
 
 # 512 environments x 32 steps = 16,384 samples per epoch; 6,100 epochs = 1e8 samples (SimXR's Table A.2)
@@ -127,9 +124,7 @@ PAPER = Scale(
         "--eval-every",
         "100",
     ),
-    simxr=RunLength(6100),
-    ablation=RunLength(6100),
-    kinpoly=RunLength(6100),
+    budget=6100 * 512 * 32,
     unrealego=("--heatmap-epochs", "10", "--pose-epochs", "10"),
     eval_envs=64,
     note="the paper's scale; needs a GPU",

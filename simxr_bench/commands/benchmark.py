@@ -29,7 +29,15 @@ from ..benchmark.scales import PAPER_COST, SCALES
     help="Benchmark folder (created; re-run the same command to resume).",
 )
 @click.option("--motions", help="A motion library (simxr-data import) to render instead of the built-in motions.")
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every step.")
+@click.option(
+    "--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of the dataset and of the first run."
+)
+@click.option(
+    "--seeds",
+    type=click.IntRange(1),
+    help="Training seeds per run (SEED, SEED+1, ...) [the scale's: smoke 1, small 2, paper 1]; the report "
+    "pools them into one row with intervals over sequences and seeds.",
+)
 @click.option(
     "--jobs",
     default=1,
@@ -40,7 +48,7 @@ from ..benchmark.scales import PAPER_COST, SCALES
 @click.option("--device", default="cpu", show_default=True, help="Torch device of the networks (cuda on a GPU).")
 @click.option("--dry-run", is_flag=True, help="Print the steps' commands (and, for paper, its cost) and stop.")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
-def run_command(scale, rig, out, motions, seed, jobs, device, dry_run, quiet) -> None:
+def run_command(scale, rig, out, motions, seed, seeds, jobs, device, dry_run, quiet) -> None:
     """The whole benchmark: render the dataset, evaluate the teacher, train SimXR, its
     ablations (no vision, no headset, BN, GRU, PPO from scratch), KinPoly-v and
     UnrealEgo, evaluate each on the test split and write the report.
@@ -59,7 +67,7 @@ def run_command(scale, rig, out, motions, seed, jobs, device, dry_run, quiet) ->
     from ..benchmark import benchmark_steps, run_benchmark
     from ..benchmark.runner import StepFailed
 
-    steps = benchmark_steps(scale, rig, out, seed, motions)
+    steps = benchmark_steps(scale, rig, out, seed, motions, seeds)
     if scale == "paper" or dry_run:
         if scale == "paper":
             click.echo("The paper scale takes:")
@@ -93,7 +101,7 @@ def run_command(scale, rig, out, motions, seed, jobs, device, dry_run, quiet) ->
 
     start = time.perf_counter()
     try:
-        times = run_benchmark(scale, rig, out, seed, motions, jobs, device, event)
+        times = run_benchmark(scale, rig, out, seed, motions, jobs, device, event, seeds)
     except StepFailed as exc:
         bar.close()
         click.echo(f"error: {exc}", err=True)

@@ -555,6 +555,8 @@ def eval_imitator_command(
         table = evaluate_imitator(items, spec, workers, rig, source, not quiet, feasible, ray)
     if description is not None:
         table.imitator = description
+    if dataset is not None:
+        table.dataset = {"identity": stream.identity(), "split": split, "feasible_only": feasible_only}
     click.echo(table.to_markdown())
     click.echo(f"[{table.seconds:.0f} s]")
     if out:

@@ -56,7 +56,9 @@ def train_kinpoly_v_command(
     feasible_only,
     teacher_mix,
     teacher_mix_epochs,
+    teacher_mix_samples,
     epochs,
+    samples,
     envs,
     horizon,
     mini_epochs,
@@ -117,6 +119,8 @@ def train_kinpoly_v_command(
         hard_negatives=not no_hard_negatives,
         teacher_mix=teacher_mix,
         teacher_mix_epochs=teacher_mix_epochs,
+        teacher_mix_samples=teacher_mix_samples,
+        samples=samples,
         teacher=teacher,
         teacher_residual=teacher_residual,
         workers=workers,
@@ -134,7 +138,7 @@ def train_kinpoly_v_command(
         f"teacher {teacher} (residual bound {teacher_residual:g}); {len(trainer.train_seqs)} training "
         f"sequences; starting at epoch {trainer.epoch}"
     )
-    train_with_progress(trainer, "kinpoly-v", epochs, max_minutes, quiet, out)
+    train_with_progress(trainer, "kinpoly-v", max_minutes, quiet, out)
 
 
 @click.command("kinpoly-v")

@@ -22,8 +22,8 @@ def train_simxr_options(f):
         click.option(
             "--no-distill",
             is_flag=True,
-            help="Ablation: no teacher; PPO with PHC's imitation reward trains the same network (PD "
-            "targets only; --lr 3e-4 unless given).",
+            help="Ablation: no teacher; PPO with PHC's imitation reward trains the same network, with the "
+            "same residual action held to --teacher-residual (--lr 3e-4 unless given).",
         ),
         click.option(
             "--teacher-mix",
@@ -62,7 +62,9 @@ def train_simxr_command(
     feasible_only,
     teacher_mix,
     teacher_mix_epochs,
+    teacher_mix_samples,
     epochs,
+    samples,
     envs,
     horizon,
     mini_epochs,
@@ -110,7 +112,7 @@ def train_simxr_command(
         headset=not no_headset,
         headset_feature=headset_feature,
         gru=gru,
-        residual=teacher_residual > 0 and not no_distill,
+        residual=teacher_residual > 0,
         residual_bound=teacher_residual,
     )
     config_type, trainer_type = DistillConfig, DistillTrainer
@@ -120,7 +122,7 @@ def train_simxr_command(
         config_type, trainer_type = RLConfig, StudentPPOTrainer
         if lr is None:
             lr = RLConfig.lr
-        if teacher_mix > 0:
+        if teacher_mix > 0 or teacher_mix_samples > 0:
             raise click.UsageError("--teacher-mix needs a teacher; drop it with --no-distill")
         if teacher != "tracking":
             raise click.UsageError("--teacher names the teacher to distil from; drop it with --no-distill")
@@ -137,6 +139,8 @@ def train_simxr_command(
         hard_negatives=not no_hard_negatives,
         teacher_mix=teacher_mix,
         teacher_mix_epochs=teacher_mix_epochs,
+        teacher_mix_samples=teacher_mix_samples,
+        samples=samples,
         teacher=teacher,
         teacher_residual=teacher_residual,
         workers=workers,
@@ -155,7 +159,7 @@ def train_simxr_command(
         f"{views} views of {w}x{h}; {taught}; {len(trainer.train_seqs)} training sequences; "
         f"starting at epoch {trainer.epoch}"
     )
-    train_with_progress(trainer, trainer.training_objective, epochs, max_minutes, quiet, out)
+    train_with_progress(trainer, trainer.training_objective, max_minutes, quiet, out)
 
 
 @click.command("simxr")

@@ -80,14 +80,30 @@ def shared_train_options(f):
             default=0,
             show_default=True,
             type=click.IntRange(0),
-            help="Epochs over which --teacher-mix falls linearly to 0.",
+            help="Epochs over which --teacher-mix falls linearly to 0 (where --teacher-mix-samples is 0).",
+        ),
+        click.option(
+            "--teacher-mix-samples",
+            default=0,
+            show_default=True,
+            type=click.IntRange(0),
+            help="Simulation samples over which --teacher-mix falls linearly to 0: a schedule that stays the "
+            "same whatever --envs and --horizon are.",
         ),
         click.option(
             "--epochs",
             default=100,
             show_default=True,
             type=click.IntRange(1),
-            help="Epochs (each: envs x horizon samples).",
+            help="Epochs (each: envs x horizon samples), where --samples is 0.",
+        ),
+        click.option(
+            "--samples",
+            default=0,
+            show_default=True,
+            type=click.IntRange(0),
+            help="Sample budget: train until this many simulation samples (rounded up to whole epochs); "
+            "0: --epochs. Runs compared in one table should share it (simxr-bench report marks those that do not).",
         ),
         click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Environments."),
         click.option(
@@ -140,7 +156,8 @@ def shared_train_options(f):
         click.option(
             "--max-minutes",
             type=click.FloatRange(0.0, min_open=True),
-            help="Stop (with a checkpoint) once this much wall time has passed; re-run to go on.",
+            help="Stop (with a checkpoint) once this much wall time has passed; re-run to go on. A run stopped "
+            "so is incomplete: its evaluation says so and the report keeps it out of the orderings.",
         ),
         click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw."),
         click.option("--quiet", is_flag=True, help="No progress bar."),
@@ -150,12 +167,12 @@ def shared_train_options(f):
     return f
 
 
-def train_with_progress(trainer, desc: str, epochs: int, max_minutes: float | None, quiet: bool, out: Path) -> None:
+def train_with_progress(trainer, desc: str, max_minutes: float | None, quiet: bool, out: Path) -> None:
     """Run ``trainer.train`` under a progress bar (samples/s, loss, the latest training
     Succ) and print where it ended."""
     from tqdm import tqdm
 
-    bar = tqdm(total=epochs, initial=trainer.epoch, desc=desc, unit="epoch", disable=quiet)
+    bar = tqdm(total=trainer.config.total_epochs, initial=trainer.epoch, desc=desc, unit="epoch", disable=quiet)
     recent = {"succ": float("nan")}
 
     def show(log: dict) -> None:
@@ -170,7 +187,12 @@ def train_with_progress(trainer, desc: str, epochs: int, max_minutes: float | No
     bar.close()
     evals = [h for h in ckpt.history if "train_succ" in h]
     last = f"; last evaluation: Succ {100 * evals[-1]['train_succ']:.1f} % on the training sequences" if evals else ""
-    click.echo(f"{out}: epoch {ckpt.epoch}, {ckpt.samples:,} samples{last}")
+    left = (
+        ""
+        if ckpt.samples >= trainer.config.budget
+        else f" (incomplete: budget {trainer.config.budget:,}; re-run to go on)"
+    )
+    click.echo(f"{out}: epoch {ckpt.epoch}, {ckpt.samples:,} samples{left}{last}")
 
 
 def eval_options(train_command: str):

@@ -89,6 +89,21 @@ BACKBONES = ("resnet18", "small")
     is_flag=True,
     help="Train on the sequences a humanoid can follow on a flat floor only (simxr-data info --check names the others: climbing, sitting on things, uneven ground).",
 )
+@click.option(
+    "--patience",
+    default=0,
+    show_default=True,
+    type=click.IntRange(0),
+    help="Hold out --validation of the training sequences and end each stage once its validation loss "
+    "has not fallen for this many epochs (the epochs become upper bounds); 0: train every epoch, no validation.",
+)
+@click.option(
+    "--validation",
+    default=0.1,
+    show_default=True,
+    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
+    help="With --patience: the share of the training sequences held out (the test split is never used).",
+)
 @click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads.")
 @click.option("--device", default="cpu", show_default=True, help="Torch device (cuda on a GPU).")
 @click.option(
@@ -113,6 +128,8 @@ def train_unrealego_command(
     frame_stride,
     checkpoint_every,
     feasible_only,
+    patience,
+    validation,
     threads,
     device,
     max_minutes,
@@ -128,6 +145,7 @@ def train_unrealego_command(
     Examples:
       simxr-bench train unrealego --dataset data/quest2 --out runs/unrealego
       simxr-bench train unrealego --dataset data/quest2 --out runs/ue-cpu --backbone small --frame-stride 4
+      simxr-bench train unrealego --dataset data/quest2 --out runs/ue-val --heatmap-epochs 30 --pose-epochs 30 --patience 2
     """
     from tqdm import tqdm
 
@@ -135,7 +153,12 @@ def train_unrealego_command(
     from ..policies.unrealego.config import UnrealEgoConfig
     from ..policies.unrealego.data import load_frames
     from ..sensors import SensorStream
-    from ..train.unrealego import UnrealEgoTrainConfig, UnrealEgoTrainer, choose_heatmap_joints
+    from ..train.unrealego import (
+        UnrealEgoTrainConfig,
+        UnrealEgoTrainer,
+        choose_heatmap_joints,
+        validation_sequences,
+    )
 
     stream = SensorStream(dataset)
     train_seqs = stream.require_split("train", feasible_only)
@@ -151,8 +174,11 @@ def train_unrealego_command(
         device=device,
         seed=seed,
         feasible_only=feasible_only,
+        patience=patience,
+        validation=validation,
     )
-    frames = load_frames(stream, train_seqs, frame_stride)
+    held_out = set(validation_sequences(train_seqs, cfg)) if patience else set()
+    frames = load_frames(stream, [s for s in train_seqs if s not in held_out], frame_stride)
     views, h, w = frames.images.shape[1:]
     network = UnrealEgoConfig(
         views=views,
@@ -193,6 +219,11 @@ def train_unrealego_command(
         f"heatmap MSE {last['heatmap']['loss']:.5f}" if "heatmap" in last else "",
         f"training MPJPE {last['pose']['mpjpe_mm']:.1f} mm" if "pose" in last else "",
     ]
+    if trainer.val_frames is not None:
+        vals = [h["val_loss"] for h in ckpt.history if "val_loss" in h]
+        parts.append(f"last validation loss {vals[-1]:.5f} ({len(trainer.val_frames)} held-out frames)" if vals else "")
+    seconds = sum(h.get("seconds") or 0.0 for h in ckpt.history)
+    parts.append(f"cost {trainer.steps:,} steps, {trainer.samples:,} frames, {seconds / 60:.1f} min")
     state = "done" if trainer.done() else "stopped (re-run to go on)"
     click.echo(f"{out}: {state} at step {trainer.steps}; " + "; ".join(p for p in parts if p))
 

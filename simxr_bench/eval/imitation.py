@@ -33,7 +33,8 @@ from tqdm import tqdm
 from simxr_data.motion import MotionClip
 from simxr_data.pool import run_jobs
 
-from ..metrics import aggregate
+from ..metrics import aggregate, error_sums
+from ..sim.assistance import summarize
 from ..sim.env import HumanoidEnv
 from ..sim.humanoid import humanoid_for
 from ..sim.reference import ReferenceMotion
@@ -133,6 +134,10 @@ class ImitationTable:
     episodes: list[dict] = field(default_factory=list)
     seconds: float = 0.0
     rig: str = ""
+    #: the residual wrench used (:func:`simxr_bench.sim.assistance.summarize`)
+    assistance: dict = field(default_factory=dict)
+    #: where the motions come from: a dataset's identity and split (None: a motion library or files)
+    dataset: dict | None = None
 
     @property
     def failures(self) -> list[str]:
@@ -148,6 +153,8 @@ class ImitationTable:
             "seconds": self.seconds,
             "rows": [asdict(r) for r in self.rows],
             "episodes": self.episodes,
+            "assistance": self.assistance,
+            "dataset": self.dataset,
         }
 
     def to_json(self) -> str:
@@ -240,6 +247,7 @@ def build_table(
             "g_mpjpe": float(np.mean(r.errors.g_mpjpe)) if r.errors.frames else None,
             "steps_per_second": r.steps_per_second,
             "feasible": feasible.get(r.name),
+            "errors": error_sums(r.errors),
             **{k: float(v) for k, v in r.stats.items()},
         }
         for r in results
@@ -318,6 +326,9 @@ def evaluate_imitator(
         bar.update()
     bar.close()
     results.sort(key=lambda r: r.name)
-    table = build_table(results, spec.describe(), source, time.perf_counter() - start, feasible)
+    described = spec.describe()
+    table = build_table(results, described, source, time.perf_counter() - start, feasible)
     table.rig = rig or ""
+    bound = 0.0 if described.startswith("ppo") else spec.residual_bound
+    table.assistance = summarize([r.residual_use for r in results], bound)
     return table

@@ -41,9 +41,10 @@ from tqdm import tqdm
 from simxr_data.atomic import atomic_write_bytes
 from simxr_data.skeleton import EVAL_JOINTS, JOINT_NAMES
 
-from ..metrics import ALL_JOINTS, aggregate, per_joint_pa_mpjpe, sequence_errors
+from ..metrics import ALL_JOINTS, aggregate, error_sums, per_joint_pa_mpjpe, sequence_errors
 from ..policies.base import Policy
 from ..sensors import SensorStream
+from ..sim.assistance import summarize
 from ..sim.batched import BatchedEnv
 from .imitation import dataset_feasibility
 from .policy_rollout import PolicyEpisode, run_policy
@@ -80,8 +81,11 @@ class MethodTable:
     per_joint: dict[str, float]
     in_frame: list[dict]
     speed: dict[str, float]
-    episodes: list[dict] = field(default_factory=list)  # per episode: name, frames, success, fall, resets
+    #: per episode: name, frames, success, fall, resets, and its scores (:func:`episode_scores`)
+    episodes: list[dict] = field(default_factory=list)
     model: dict = field(default_factory=dict)  # size, physics, config
+    #: the residual wrench used (:func:`simxr_bench.sim.assistance.summarize`; bound set by the caller)
+    assistance: dict = field(default_factory=dict)
     #: the episodes' trajectories (in memory only; :meth:`save` writes them to the sidecar)
     trajectories: list[PolicyEpisode] = field(default_factory=list, repr=False, compare=False)
     episodes_file: dict | None = None  # the sidecar's record, once saved (:mod:`.sidecar`)
@@ -98,6 +102,7 @@ class MethodTable:
             "in_frame": self.in_frame,
             "speed": self.speed,
             "episodes": self.episodes,
+            "assistance": self.assistance,
         }
         if self.episodes_file is not None:
             out["episodes_file"] = self.episodes_file
@@ -230,6 +235,24 @@ def score_episodes(episodes: list[PolicyEpisode], stream: SensorStream) -> tuple
     return rows, per_joint, analysis
 
 
+def episode_scores(episodes: list[PolicyEpisode], stream: SensorStream) -> dict[str, dict]:
+    """Per episode name, the pieces of its ``all, until fall, 11 joints`` scores that a
+    bootstrap over sequences re-pools (:mod:`simxr_bench.report.intervals`): per metric
+    ``[sum, count]`` of its per-frame values (``errors``), the same per joint for PA-MPJPE
+    (``per_joint_pa``), and its success."""
+    names = [JOINT_NAMES[j] for j in EVAL_JOINTS]
+    out = {}
+    for e in episodes:
+        pos = e.until_fall()
+        gt = stream.sensors(e.name).joints[: pos.shape[0]]
+        entry = {"errors": error_sums(sequence_errors(pos, gt))}
+        if pos.shape[0] >= 2:
+            pa = per_joint_pa_mpjpe(pos, gt)
+            entry["per_joint_pa"] = {n: [float(pa[:, k].sum()), int(pa.shape[0])] for k, n in enumerate(names)}
+        out[e.name] = entry
+    return out
+
+
 def evaluate_method(
     stream: SensorStream,
     policy: Policy,
@@ -246,8 +269,16 @@ def evaluate_method(
         episodes, timing = run_policy(env, stream, policy, sequences, continue_after_fall=True, progress=bar.update)
     bar.close()
     rows, per_joint, analysis = score_episodes(episodes, stream)
+    scores = episode_scores(episodes, stream)
     eps = [
-        {"name": e.name, "frames": e.frames, "success": e.success, "fall_frame": e.fall_frame, "resets": e.resets}
+        {
+            "name": e.name,
+            "frames": e.frames,
+            "success": e.success,
+            "fall_frame": e.fall_frame,
+            "resets": e.resets,
+            **scores[e.name],
+        }
         for e in episodes
     ]
     speed = {
@@ -257,4 +288,7 @@ def evaluate_method(
         "seconds": timing.seconds,
         "policy_share": timing.policy_seconds / max(timing.seconds, 1e-9),
     }
-    return MethodTable(policy.name, {}, rows, per_joint, analysis, speed, eps, trajectories=episodes)
+    assistance = summarize([e.residual_use for e in episodes], bound=float("nan"))
+    return MethodTable(
+        policy.name, {}, rows, per_joint, analysis, speed, eps, assistance=assistance, trajectories=episodes
+    )

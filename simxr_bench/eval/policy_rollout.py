@@ -21,6 +21,7 @@ import numpy as np
 
 from ..policies.base import Policy
 from ..sensors import SensorStream
+from ..sim.assistance import wrench_share
 from ..sim.batched import BatchedEnv
 from ..sim.success import SIMXR_FALL
 
@@ -35,6 +36,9 @@ class PolicyEpisode:
     fall_frame: int | None  # first frame SimXR's rule failed; None: success
     resets: int  # resets to the reference after falls
     qpos: np.ndarray | None = None  # [n, 76] simulated MuJoCo qpos per frame (None: no simulation)
+    #: per simulated step, the residual wrench applied as a share of body weight
+    #: (:func:`~simxr_bench.sim.assistance.wrench_share`; None: no simulation)
+    residual_use: np.ndarray | None = None
 
     @property
     def success(self) -> bool:
@@ -76,6 +80,7 @@ def run_policy(
     qpos: dict[int, np.ndarray] = {}
     falls: dict[int, int | None] = {}
     resets: dict[int, int] = {}
+    use: dict[int, list[float]] = {}
     policy.reset()
     start, policy_time, steps = time.perf_counter(), 0.0, 0
     step = None
@@ -91,6 +96,7 @@ def run_policy(
         idle = np.array([s is None for s in slot_seq])
         pd = np.where(idle[:, None], step.state.qpos[:, 7:], action.pd_targets)
         res = None if action.residual is None else np.where(idle[:, None], 0.0, action.residual)
+        shares = wrench_share(res, step.weight)
         step = env.step(pd, res)
         steps += int((~idle).sum())
         restart, finished = [], []
@@ -100,6 +106,7 @@ def run_policy(
             f = int(step.frame[i])
             buffers[s][f] = step.state.body_pos[i]
             qpos[s][f] = step.state.qpos[i]
+            use.setdefault(s, []).append(float(shares[i]))
             if step.terminated[i] and falls[s] is None:
                 falls[s] = f
             last = f >= refs[sequences[s]].num_frames - 1
@@ -137,7 +144,9 @@ def run_policy(
         T = refs[name].num_frames
         fall = falls[s]
         n_kept = T if continue_after_fall or fall is None else fall + 1
-        episodes.append(PolicyEpisode(name, T, buffers[s][:n_kept], fall, resets[s], qpos[s][:n_kept]))
+        episodes.append(
+            PolicyEpisode(name, T, buffers[s][:n_kept], fall, resets[s], qpos[s][:n_kept], np.array(use.get(s, [])))
+        )
     return episodes, RolloutTiming(steps, seconds, policy_time, n)
 
 

@@ -14,6 +14,7 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from ..metrics import ALL_JOINTS, SequenceErrors, sequence_errors
+from ..sim.assistance import wrench_share
 from ..sim.env import HumanoidEnv
 from ..sim.reference import ReferenceMotion
 from ..sim.success import EVALUATION_TERMINATION, SIMXR_FALL, Termination
@@ -38,6 +39,8 @@ class EpisodeResult:
     errors_plan_all: SequenceErrors | None = None
     stats: dict[str, float] = field(default_factory=dict)  # imitator figures (residual use, ...)
     seconds: float = 0.0  # wall time of the rollout
+    #: per simulated step, the residual wrench applied as a share of body weight (:mod:`~simxr_bench.sim.assistance`)
+    residual_use: np.ndarray | None = field(default=None, compare=False)
 
     @property
     def steps_per_second(self) -> float:
@@ -55,10 +58,11 @@ def rollout(
     env.termination = termination
     state = env.reset(reference, 0)
     imitator.reset()
-    positions = [state.body_pos]
+    positions, use = [state.body_pos], []
     start = time.perf_counter()
     while True:
         action = imitator.act(state, reference.frame(env.frame + 1))
+        use.append(float(wrench_share(action.residual, env.humanoid.weight)))
         step = env.step(action.pd_targets, action.residual)
         state = step.state
         if env.unstable:
@@ -69,7 +73,8 @@ def rollout(
     seconds = time.perf_counter() - start
     sim = np.stack(positions)
     tracker = env.tracker
-    return sim, score_episode(reference, sim, tracker.simxr_success, tracker.phc_success, imitator.stats(), seconds)
+    result = score_episode(reference, sim, tracker.simxr_success, tracker.phc_success, imitator.stats(), seconds)
+    return sim, replace(result, residual_use=np.array(use))
 
 
 def score_episode(

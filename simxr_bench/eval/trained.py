@@ -18,6 +18,26 @@ from simxr_data.errors import InputError
 from .method import MethodTable
 
 
+def _budget(train_config: dict) -> int | None:
+    """The sample budget of a DAgger or PPO run's training config (None: not such a run)."""
+    t = train_config
+    if not all(k in t for k in ("num_envs", "horizon")):
+        return None
+    per_epoch = int(t["num_envs"]) * int(t["horizon"])
+    if t.get("samples"):
+        return -(-int(t["samples"]) // per_epoch) * per_epoch
+    return int(t["epochs"]) * per_epoch if "epochs" in t else None
+
+
+def residual_bound(config: dict) -> float:
+    """The residual wrench bound (x body weight) a method's network configuration lets it
+    apply: KinPoly-v's tracker's (``teacher_residual``), a student's own (``residual_bound``
+    where it predicts a residual), else 0."""
+    if "teacher_residual" in config:
+        return float(config["teacher_residual"])
+    return float(config.get("residual_bound", 0.0)) if config.get("residual", False) else 0.0
+
+
 def evaluate_checkpoint(
     method: str,
     checkpoint: str | Path,
@@ -81,6 +101,9 @@ def evaluate_checkpoint(
         "checkpoint": str(where),
         "epoch": ckpt.epoch,
         "samples": ckpt.samples,
+        "budget": _budget(ckpt.train_config),
+        "complete": ckpt.samples >= (_budget(ckpt.train_config) or 0),
+        "train_seconds": float(sum(h.get("seconds") or 0.0 for h in ckpt.history)),
         "split": split,
         "feasible_only": feasible_only,
         "dataset": stream.identity(),
@@ -94,6 +117,7 @@ def evaluate_checkpoint(
             "reference": "the mean body's standing pose under the headset; ground truth for scoring only",
             "height_shift_m": {s: stream.sensors(s).height_shift for s in sequences},
         }
+    table.assistance = {**table.assistance, "residual_bound": residual_bound(ckpt.config)}
     table.model = {
         "parameters": count,
         "size_mb": mb,

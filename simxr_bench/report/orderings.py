@@ -1,7 +1,7 @@
-"""The orderings the SimXR paper finds, checked on measured evaluations.
+"""The orderings the SimXR paper finds, checked on measured evaluations with paired intervals.
 
-The paper's comparative claims (Tables 2 and 5), each stated as found or not
-found from the saved evaluations of one split, with the figures:
+The paper's comparative claims (Tables 2 and 5), each between two rows of the
+report (:class:`~.tables.Row`: one run's settings, its seeds together):
 
 1. SimXR ahead of KinPoly-v on Succ and on the joint errors (G-MPJPE,
    MPJPE, PA-MPJPE);
@@ -9,51 +9,43 @@ found from the saved evaluations of one split, with the figures:
    Succ and G-MPJPE;
 3. distillation far ahead of RL from scratch (PPO): at least 20 points of Succ
    and a lower G-MPJPE (the paper: 94.3 % against 35.8 %);
-4. GroupNorm at least as good as BatchNorm: Succ not lower, G-MPJPE not
-   higher.
+4. GroupNorm at least as good as BatchNorm on Succ and G-MPJPE.
 
-An ordering whose rows are missing is listed as "not measured". Where several
-runs share a variant, the first given is used.
+Per figure, the first row's advantage (Succ: first minus second; errors:
+second minus first) is estimated with a paired bootstrap over the test
+sequences both rows were evaluated on, seeds drawn per row
+(:func:`~.intervals.paired_difference`), and given a verdict
+(:func:`~.intervals.verdict`): ``found`` (the 95 % interval of the advantage
+above 0, above 20 points for claim 3's Succ), ``reversed`` (below 0) or ``not
+resolved`` (it holds 0). A claim is found when every figure is, reversed when
+one is, else not resolved.
+
+Rows are compared only like with like: both complete (trained their whole
+budget), at the reference row's budget, with the same number of seeds, and with
+per-sequence scores; otherwise the claim says why it is not compared. A claim
+whose rows are missing is "not measured".
 """
 
 from __future__ import annotations
 
-from .tables import Result, Table
+from typing import TYPE_CHECKING
 
+from .intervals import Estimate, paired_difference, verdict
+from .table import Table
 
-def _first(results: list[Result], method: str, variant: str) -> Result | None:
-    return next((r for r in results if r.data["method"] == method and r.variant == variant), None)
+if TYPE_CHECKING:
+    from .tables import Row
 
+LABEL = {"succ": "Succ", "g_mpjpe": "G-MPJPE", "mpjpe": "MPJPE", "pa_mpjpe": "PA-MPJPE"}
 
-def _figures(r: Result, keys: tuple[str, ...]) -> dict[str, float]:
-    row = r.row()
-    return {k: (100.0 * row[k] if k == "succ" else row[k]) for k in keys}
-
-
-def _describe(name: str, f: dict[str, float]) -> str:
-    parts = [f"Succ {f['succ']:.1f} %" if k == "succ" else f"{_LABEL[k]} {v:.1f}" for k, v in f.items()]
-    return f"{name}: " + ", ".join(parts)
-
-
-_LABEL = {"succ": "Succ", "g_mpjpe": "G-MPJPE", "mpjpe": "MPJPE", "pa_mpjpe": "PA-MPJPE"}
-
-
-def _ahead(a: dict[str, float], b: dict[str, float], strict: bool = True) -> bool:
-    """a ahead of b: higher Succ, lower errors (or equal where not ``strict``)."""
-    for k, mine in a.items():
-        better, worse = (mine, b[k]) if k == "succ" else (b[k], mine)
-        if not (better > worse if strict else better >= worse):
-            return False
-    return True
-
-
-# (claim, first (method, variant), second, figures compared, the paper's figures)
+# (claim, first (method, variant), second, figures compared, Succ margin in points, the paper's figures)
 CLAIMS = (
     (
         "SimXR ahead of KinPoly-v on Succ and joint errors",
         ("simxr", "full"),
         ("kinpoly_v", "full"),
         ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe"),
+        0.0,
         "SimXR: Succ 94.3 %, G-MPJPE 66.4, MPJPE 62.4, PA-MPJPE 40.0; KinPoly-v: 82.2 %, 66.7, 63.5, 42.8",
     ),
     (
@@ -61,6 +53,7 @@ CLAIMS = (
         ("simxr", "full"),
         ("simxr", "no vision"),
         ("succ", "g_mpjpe"),
+        0.0,
         "full: Succ 94.3 %, G-MPJPE 66.4; no vision: 73.0 %, 118.9",
     ),
     (
@@ -68,6 +61,7 @@ CLAIMS = (
         ("simxr", "full"),
         ("simxr", "no distillation (PPO)"),
         ("succ", "g_mpjpe"),
+        20.0,
         "distillation: Succ 94.3 %, G-MPJPE 66.4; RL: 35.8 %, 226.1",
     ),
     (
@@ -75,33 +69,79 @@ CLAIMS = (
         ("simxr", "full"),
         ("simxr", "BN"),
         ("succ", "g_mpjpe"),
+        0.0,
         "GN: Succ 94.3 %, G-MPJPE 66.4; BN: 93.8 %, 74.9",
     ),
 )
 
 
-def orderings_table(results: list[Result]) -> Table:
-    """One row per claim of the module doc: the measured figures and found / not found."""
-    methods = [r for r in results if r.kind == "method"]
+def advantage(first: Row, second: Row, key: str, joint: str | None = None) -> Estimate:
+    """The first row's advantage on figure ``key`` (Succ in points; errors in mm, positive
+    where the first is lower) with its paired interval; raises ValueError without
+    per-sequence scores or shared sequences."""
+    a = [r.scores(key, joint) for r in first.results]
+    b = [r.scores(key, joint) for r in second.results]
+    if any(x is None for x in a + b):
+        raise ValueError("an evaluation file holds no per-sequence scores (re-run its eval)")
+    diff = paired_difference(a, b)
+    return diff.scaled(100.0) if key == "succ" and joint is None else diff.negated()
+
+
+def _describe(e: Estimate, key: str) -> str:
+    unit = " points" if key == "succ" else " mm"
+    return f"{LABEL[key]} {e.value:+.1f}{unit} [{e.low:+.1f}, {e.high:+.1f}]"
+
+
+def why_not_comparable(first: Row, second: Row, reference: Row | None) -> str | None:
+    """Why two rows are not compared like with like (module doc), or None."""
+    for row in (first, second):
+        if not row.complete:
+            return f"{row.run} stopped before its budget"
+        if reference is not None and row.first.budget != reference.first.budget:
+            return (
+                f"{row.run} trained another budget ({row.first.budget} samples; the table's {reference.first.budget})"
+            )
+    if first.seeds != second.seeds:
+        return f"{first.seeds} seeds against {second.seeds}"
+    return None
+
+
+def _find(rows: list[Row], method: str, variant: str) -> Row | None:
+    return next((r for r in rows if r.method == method and r.variant == variant), None)
+
+
+def orderings_table(rows: list[Row], reference: Row | None = None) -> Table:
+    """One line per claim of the module doc: each figure's advantage with its interval, and
+    the verdict."""
     table = Table(
         "orderings",
         "The paper's orderings, checked",
-        ["ordering", "runs", "measured", "found"],
+        ["ordering", "runs", "advantage of the first [95 % interval]", "verdict"],
         paper_columns=["ordering", "paper"],
-        note="found: the ordering holds on every figure named; far ahead: at least 20 points of Succ "
-        "and a lower G-MPJPE",
+        note="advantage: the first row's lead (Succ points; errors in mm, positive where the first is lower), "
+        "paired bootstrap over the shared test sequences, seeds drawn per row; found: every interval above 0 "
+        "(Succ above 20 points for 'far ahead'); reversed: one below 0; not resolved: otherwise.",
     )
-    for claim, (m1, v1), (m2, v2), keys, published in CLAIMS:
+    for claim, (m1, v1), (m2, v2), keys, margin, published in CLAIMS:
         table.paper_rows.append([claim, published])
-        a, b = _first(methods, m1, v1), _first(methods, m2, v2)
+        a, b = _find(rows, m1, v1), _find(rows, m2, v2)
         if a is None or b is None:
             table.rows.append([claim, "-", f"not measured (needs a {m1} {v1} and a {m2} {v2} evaluation)", "-"])
             continue
-        fa, fb = _figures(a, keys), _figures(b, keys)
-        if claim.startswith("distillation"):
-            found = fa["succ"] >= fb["succ"] + 20.0 and fa["g_mpjpe"] < fb["g_mpjpe"]
-        else:
-            found = _ahead(fa, fb, strict=not claim.startswith("GroupNorm"))
-        measured = f"{_describe(a.run, fa)}; {_describe(b.run, fb)}"
-        table.rows.append([claim, f"{a.run} / {b.run}", measured, "found" if found else "not found"])
+        runs = f"{a.run} / {b.run}"
+        reason = why_not_comparable(a, b, reference)
+        if reason is None:
+            try:
+                leads = {k: advantage(a, b, k) for k in keys}
+            except ValueError as exc:
+                reason = str(exc)
+        if reason is not None:
+            table.rows.append([claim, runs, f"not compared: {reason}", "not compared"])
+            continue
+        verdicts = [verdict(e, margin if k == "succ" else 0.0) for k, e in leads.items()]
+        overall = (
+            "found" if all(v == "found" for v in verdicts) else "reversed" if "reversed" in verdicts else "not resolved"
+        )
+        measured = "; ".join(_describe(e, k) for k, e in leads.items())
+        table.rows.append([claim, runs, measured, overall])
     return table

@@ -16,13 +16,24 @@ without the key counts as rendered), ``table4`` (PA-MPJPE per joint),
 ``all`` sequences scored ``until fall`` on 11 joints, as the paper's tables.
 Tables 4, 5, A.1 and A.4 are the paper's synthetic-test analyses and take the
 rendered-data evaluations only.
+
+A row is one run's settings: the evaluations of runs that differ only in their
+seed are one row (:class:`Row`), its figures the mean over seeds with a 95 %
+bootstrap interval over test sequences and seeds (:mod:`.intervals`; none for
+files without per-sequence scores). Every row states its residual bound and the
+assistance it used, and its training conditions (budget, teacher mixture,
+replay, head, encoder, seeds); a row whose budget or settings differ from the
+table's reference row (the full SimXR's, else the first) says how in its
+``conditions`` column. Evaluations of different datasets or splits are refused.
 """
 
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
+
+import numpy as np
 
 from simxr_data.errors import InputError
 from simxr_data.skeleton import EVAL_JOINTS, JOINT_NAMES
@@ -30,19 +41,35 @@ from simxr_data.skeleton import EVAL_JOINTS, JOINT_NAMES
 from ..eval.imitation import IMITATION_FORMAT
 from ..eval.method import EVAL_FORMAT, EVAL_VERSION
 from . import paper
+from .intervals import Estimate, SequenceScores, interval
+from .orderings import orderings_table
+from .table import Table
 
 JOINTS = [JOINT_NAMES[j] for j in EVAL_JOINTS]
-
-
-@dataclass
-class Table:
-    key: str
-    title: str
-    columns: list[str]
-    rows: list[list] = field(default_factory=list)  # measured
-    paper_columns: list[str] = field(default_factory=list)
-    paper_rows: list[list] = field(default_factory=list)  # published
-    note: str = ""
+METRICS = ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe", "acc", "vel")
+#: what SimXR, each ablation and KinPoly-v share at one scale (the DAgger loop's settings);
+#: the training config's keys, with the labels the conditions column uses
+SETTINGS = {
+    "teacher": "teacher",
+    "teacher_residual": "residual bound",
+    "teacher_mix": "teacher mixture",
+    "teacher_mix_samples": "mixture samples",
+    "replay": "replay",
+    "lr": "lr",
+    "minibatch": "minibatch",
+    "mini_epochs": "passes",
+    "num_envs": "envs",
+    "horizon": "horizon",
+    "episode_length": "episode length",
+}
+#: settings a PPO run (no teacher) has no use for
+DAGGER_ONLY = ("teacher", "teacher_mix", "teacher_mix_samples", "replay")
+RESIDUAL_NOTE = (
+    "Residual: the simulated body may be pushed at the Pelvis by a bounded external wrench (SimXR's residual "
+    "force, as in PHC's residual force control option), at most the row's bound x body weight (torque x 1 m); "
+    "the paper's PHC teacher uses none. 'used' is the applied wrench as a share of body weight over the "
+    "evaluated steps (mean / 95th percentile)."
+)
 
 
 @dataclass(frozen=True)
@@ -102,6 +129,88 @@ class Result:
         ]
         return ", ".join(parts) or "full"
 
+    @property
+    def train_config(self) -> dict:
+        return self.data.get("model", {}).get("train_config", {})
+
+    @property
+    def seed(self) -> int | None:
+        return self.train_config.get("seed")
+
+    @property
+    def budget(self) -> int | None:
+        """The run's sample budget: ``samples`` of its training config, else epochs x envs x horizon."""
+        recorded = self.data.get("source", {}).get("budget") if self.kind == "method" else None
+        if recorded:
+            return int(recorded)
+        t = self.train_config
+        if t.get("samples") and t.get("num_envs") and t.get("horizon"):
+            per_epoch = int(t["num_envs"]) * int(t["horizon"])
+            return -(-int(t["samples"]) // per_epoch) * per_epoch
+        if all(k in t for k in ("epochs", "num_envs", "horizon")):
+            return int(t["epochs"]) * int(t["num_envs"]) * int(t["horizon"])
+        return None
+
+    @property
+    def trained_samples(self) -> int | None:
+        return self.data.get("source", {}).get("samples") if self.kind == "method" else None
+
+    @property
+    def complete(self) -> bool:
+        """The run trained its whole budget (False: stopped early, e.g. by --max-minutes)."""
+        done, budget = self.trained_samples, self.budget
+        return done is None or budget is None or done >= budget
+
+    @property
+    def encoder(self) -> str:
+        if self.kind != "method" or not self.config.get("vision", True) or "backbone" not in self.config:
+            return "none"
+        return "frozen, pose-pretrained" if self.config.get("frozen_encoder") else "end-to-end"
+
+    @property
+    def assistance(self) -> dict:
+        return self.data.get("assistance") or {}
+
+    @property
+    def dataset_key(self) -> tuple[str | None, str | None]:
+        """(dataset configuration hash, split) of the evaluated sequences."""
+        if self.kind == "method":
+            src = self.data.get("source", {})
+            return src.get("dataset", {}).get("config_hash"), src.get("split")
+        ds = self.data.get("dataset") or {}
+        return ds.get("identity", {}).get("config_hash"), ds.get("split")
+
+    def settings(self) -> dict:
+        """The compared training settings (:data:`SETTINGS`) and the budget; a PPO run's
+        DAgger-only ones left out."""
+        t = self.train_config
+        keys = [k for k in SETTINGS if not (t.get("objective") == "ppo" and k in DAGGER_ONLY)]
+        return {"budget": self.budget, **{k: t.get(k) for k in keys if k in t}}
+
+    def scores(self, key: str, joint: str | None = None) -> SequenceScores | None:
+        """Per-sequence pieces of figure ``key`` (a metric of :data:`METRICS`, or with ``joint``
+        that joint's PA-MPJPE) from the file's episodes; None where the file has none."""
+        eps = self.data.get("episodes") or []
+        names, sums, counts = [], [], []
+        for e in eps:
+            if key == "succ":
+                ok = e.get("success", e.get("simxr_success"))
+                if ok is None:
+                    return None
+                piece = [float(ok), 1]
+            else:
+                table = (e.get("per_joint_pa") or {}) if joint else (e.get("errors") or {})
+                piece = table.get(joint or key)
+                if piece is None:
+                    return None
+            names.append(e["name"]), sums.append(piece[0]), counts.append(piece[1])
+        if not names:
+            return None
+        order = sorted(range(len(names)), key=names.__getitem__)
+        return SequenceScores(
+            tuple(names[i] for i in order), np.array(sums, float)[order], np.array(counts, float)[order]
+        )
+
     def row(self, label: str = "all", scoring: str = "until fall", joints: int = 11) -> dict:
         for r in self.data["rows"]:
             if r["label"] == label and r["scoring"] == scoring and r["joints"] == joints:
@@ -127,7 +236,30 @@ def load_results(paths: list[str | Path]) -> list[Result]:
     rigs = sorted({r.rig for r in results})
     if len(rigs) > 1:
         raise InputError(results[0].path, f"the evaluations mix rigs ({', '.join(rigs)}): report one rig at a time")
+    _check_one_dataset(results)
     return results
+
+
+def _check_one_dataset(results: list[Result]) -> None:
+    """The methods of one table must be evaluated on one dataset and split (rendered and real
+    data apart); a teacher evaluated on a dataset must use that dataset (any split)."""
+    methods = [r for r in results if r.kind == "method"]
+    for source in ("render", "adt"):
+        group = [r for r in methods if r.data_source == source]
+        keys = sorted({r.dataset_key for r in group}, key=str)
+        if len(keys) > 1:
+            (h1, s1), (h2, s2) = keys[0], keys[1]
+            what = f"splits {s1} and {s2}" if h1 == h2 else f"datasets {str(h1)[:12]} and {str(h2)[:12]}"
+            first = next(r for r in group if r.dataset_key == keys[1])
+            raise InputError(
+                first.path,
+                f"the evaluations compare {what}: every method of a report is evaluated on one dataset "
+                "and split (re-run eval on the same --dataset and --split)",
+            )
+    rendered = {r.dataset_key[0] for r in methods if r.data_source == "render" and r.dataset_key[0]}
+    for r in results:
+        if r.kind == "imitation" and r.dataset_key[0] and rendered and r.dataset_key[0] not in rendered:
+            raise InputError(r.path, "evaluates the teacher on another dataset than the methods'")
 
 
 def _read(path: Path, strict: bool) -> Result | None:
@@ -153,14 +285,153 @@ def _pct(v: float | None) -> float | None:
     return None if v is None else 100.0 * v
 
 
+@dataclass
+class Row:
+    """The evaluations of one run's settings that differ only in their seed (module doc)."""
+
+    results: list[Result]
+
+    @property
+    def first(self) -> Result:
+        return self.results[0]
+
+    @property
+    def method(self) -> str:
+        return self.first.data.get("method", self.first.data.get("imitator", ""))
+
+    @property
+    def variant(self) -> str:
+        return self.first.variant
+
+    @property
+    def run(self) -> str:
+        return ", ".join(r.run for r in self.results)
+
+    @property
+    def seeds(self) -> int:
+        return len(self.results)
+
+    @property
+    def complete(self) -> bool:
+        return all(r.complete for r in self.results)
+
+    def estimate(self, key: str, label: str = "all", joint: str | None = None) -> Estimate | None:
+        """Figure ``key`` (:data:`METRICS`; Succ in %) of the row: mean over seeds, with its
+        interval where every file holds per-sequence scores (``all`` sequences, scored until
+        the fall, 11 joints); ``joint``: that joint's PA-MPJPE."""
+        if joint is not None:
+            values = [r.data.get("per_joint_pa_mpjpe", {}).get(joint) for r in self.results]
+        elif self.first.kind == "imitation":
+            field_name = "succ_simxr" if key == "succ" else key
+            values = [r.data["rows"][0].get(field_name) for r in self.results]
+        else:
+            values = [r.row(label).get(key) for r in self.results]
+        if any(v is None for v in values):
+            return None
+        scale = 100.0 if key == "succ" and joint is None else 1.0
+        pieces = [r.scores(key, joint) for r in self.results]
+        if label == "all" and all(p is not None for p in pieces):
+            try:
+                return interval(pieces).scaled(scale)
+            except ValueError:  # seeds evaluated on other sequences: no interval
+                pass
+        return Estimate(float(np.mean(values)) * scale)
+
+    def assistance(self) -> tuple[float | None, str]:
+        """(the residual bound, "mean / p95" of the wrench used, over the seeds' means)."""
+        parts = [r.assistance for r in self.results]
+        bound = parts[0].get("residual_bound")
+        if any(p.get("mean") is None for p in parts):
+            return bound, "-"
+        mean = float(np.mean([p["mean"] for p in parts]))
+        p95 = float(np.mean([p["p95"] for p in parts]))
+        return bound, f"{mean:.3f} / {p95:.3f}"
+
+
+def _group_key(r: Result) -> str:
+    if r.kind != "method":
+        return json.dumps([str(r.path)])
+    config = {k: v for k, v in r.config.items()}
+    t = {k: v for k, v in r.train_config.items() if k not in ("seed", "workers", "threads", "device", "ray")}
+    return json.dumps([r.data["method"], r.data_source, config, t], sort_keys=True, default=str)
+
+
+def group_rows(results: list[Result]) -> list[Row]:
+    """One :class:`Row` per run setting (seeds together), in the order first given; an
+    evaluation whose seed is already in its row is left out."""
+    rows: dict[str, Row] = {}
+    for r in results:
+        row = rows.setdefault(_group_key(r), Row([]))
+        if r.seed is None or r.seed not in {x.seed for x in row.results}:
+            row.results.append(r)
+    return list(rows.values())
+
+
+def reference_row(rows: list[Row]) -> Row | None:
+    """The row a table's conditions are measured against: the full SimXR's, else the first."""
+    full = [r for r in rows if r.method == "simxr" and r.variant == "full"]
+    return (full or rows or [None])[0]
+
+
+def conditions(row: Row, reference: Row | None) -> str:
+    """``as the table`` or what differs from ``reference`` (budget and :data:`SETTINGS`), and
+    ``incomplete`` where a seed stopped before its budget."""
+    notes = [] if row.complete else ["incomplete (stopped before its budget)"]
+    if reference is not None and reference is not row:
+        mine, theirs = row.first.settings(), reference.first.settings()
+        for key, value in mine.items():
+            if key in theirs and theirs[key] != value:
+                label = "budget" if key == "budget" else SETTINGS[key]
+                notes.append(f"{label} {value} (table: {theirs[key]})")
+    return "; ".join(notes) or "as the table"
+
+
+def _mix(t: dict) -> str:
+    if not t.get("teacher_mix"):
+        return "none" if t.get("objective") != "ppo" else "-"
+    span = t.get("teacher_mix_samples") or t.get("teacher_mix_epochs")
+    unit = "samples" if t.get("teacher_mix_samples") else "epochs"
+    return f"{t['teacher_mix']:g} -> 0 over {span:,} {unit}"
+
+
+def _head(config: dict) -> str:
+    mlp = config.get("mlp")
+    return "x".join(str(m) for m in mlp) if mlp else "-"
+
+
+def training_columns(row: Row) -> list:
+    """Budget, samples trained, wall time, teacher mixture, replay, head, encoder, seeds."""
+    r, t = row.first, row.first.train_config
+    minutes = [x.data.get("source", {}).get("train_seconds") for x in row.results]
+    wall = None if any(m is None for m in minutes) else float(np.mean(minutes)) / 60.0
+    return [
+        r.budget,
+        r.trained_samples,
+        wall,
+        _mix(t),
+        t.get("replay", "-") if t.get("objective") != "ppo" else "-",
+        _head(r.config),
+        r.encoder,
+        row.seeds,
+    ]
+
+
+TRAINING = ["budget", "training samples", "training minutes", "teacher mixture", "replay", "head", "encoder", "seeds"]
+M6 = ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
+
+
+def _figures(row: Row, label: str = "all") -> list:
+    return [row.estimate(k, label) for k in METRICS]
+
+
 def build_tables(results: list[Result]) -> list[Table]:
     every_method = [r for r in results if r.kind == "method"]
-    methods = [r for r in every_method if r.data_source != "adt"]  # rendered data: Tables 2, 4, 5, A.1, A.4
-    real = [r for r in every_method if r.data_source == "adt"]
-    simxr = [r for r in methods if r.data["method"] == "simxr"]  # the ablation tables are SimXR's
-    teachers = [r for r in results if r.kind == "imitation"]
+    methods = group_rows([r for r in every_method if r.data_source != "adt"])  # Tables 2, 4, 5, A.1, A.4
+    real = group_rows([r for r in every_method if r.data_source == "adt"])
+    simxr = [r for r in methods if r.method == "simxr"]  # the ablation tables are SimXR's
+    teachers = group_rows([r for r in results if r.kind == "imitation"])
+    reference = reference_row(methods)
     tables = []
-    m6 = ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
     t2 = Table(
         "table2",
         "Table 2: methods on the synthetic test split",
@@ -171,36 +442,41 @@ def build_tables(results: list[Result]) -> list[Table]:
             "backbone",
             "size (MB)",
             "physics",
-            "training samples",
+            "residual bound",
+            "residual used",
+            *TRAINING,
             "split",
             "sequences",
             "frames",
-            *m6,
+            *M6,
+            "conditions",
         ],
-        paper_columns=["method", "size (MB)", "physics", *m6],
+        paper_columns=["method", "size (MB)", "physics", *M6],
         note="Succ: headset within 0.5 m throughout; errors on 11 joints, failed sequences scored until the "
-        "fall; MPJPE device-relative. " + paper.PAPER_SCALE,
+        "fall; MPJPE device-relative; [low, high]: 95 % bootstrap interval over test sequences (and seeds). "
+        + RESIDUAL_NOTE
+        + " "
+        + paper.PAPER_SCALE,
     )
-    for r in methods:
-        row = r.row()
+    for row in methods:
+        r, first = row.first, row.first.row()
+        bound, used = row.assistance()
         t2.rows.append(
             [
-                r.data["method"],
-                r.run,
-                r.variant,
+                row.method,
+                row.run,
+                row.variant,
                 r.backbone,
                 r.data["model"].get("size_mb"),
                 "yes" if r.data["model"].get("physics", True) else "no",
-                r.data["source"].get("samples"),
+                bound if r.data["model"].get("physics", True) else "-",
+                used,
+                *training_columns(row),
                 r.data["source"].get("split"),
-                row["sequences"],
-                row["frames"],
-                _pct(row["succ"]),
-                row["g_mpjpe"],
-                row["mpjpe"],
-                row["pa_mpjpe"],
-                row["acc"],
-                row["vel"],
+                first["sequences"],
+                first["frames"],
+                *_figures(row),
+                conditions(row, reference),
             ]
         )
     t2.paper_rows = [[k, v[0], "yes" if v[1] else "no", *v[2:]] for k, v in paper.TABLE2.items()]
@@ -209,27 +485,17 @@ def build_tables(results: list[Result]) -> list[Table]:
     t3 = Table(
         "table3",
         "Table 3: methods on real data (ADT)",
-        ["method", "run", "variant", "sequences", "frames", *m6],
-        paper_columns=["method", *m6],
+        ["method", "run", "variant", "residual bound", "residual used", "seeds", "sequences", "frames", *M6],
+        paper_columns=["method", *M6],
         note="Evaluations on datasets made from real recordings (Aria Digital Twin, simxr-data adt-shards); "
-        "Succ, errors and scoring as Table 2. " + paper.PAPER_SCALE_ADT,
+        "Succ, errors, intervals and scoring as Table 2. " + RESIDUAL_NOTE + " " + paper.PAPER_SCALE_ADT,
     )
-    for r in real:
-        row = r.row()
+    for row in real:
+        first = row.first.row()
+        bound, used = row.assistance()
         t3.rows.append(
-            [
-                r.data["method"],
-                r.run,
-                r.variant,
-                row["sequences"],
-                row["frames"],
-                _pct(row["succ"]),
-                row["g_mpjpe"],
-                row["mpjpe"],
-                row["pa_mpjpe"],
-                row["acc"],
-                row["vel"],
-            ]
+            [row.method, row.run, row.variant, bound, used, row.seeds, first["sequences"], first["frames"]]
+            + _figures(row)
         )
     t3.paper_rows = [[k, *v] for k, v in paper.TABLE3.items()]
     tables.append(t3)
@@ -239,9 +505,10 @@ def build_tables(results: list[Result]) -> list[Table]:
         "Table 4: PA-MPJPE per joint (mm)",
         ["method", "run", "variant", *JOINTS],
         paper_columns=["method", *JOINTS],
+        note="[low, high]: 95 % bootstrap interval over test sequences (and seeds).",
     )
     t4.rows = [
-        [r.data["method"], r.run, r.variant, *(r.data["per_joint_pa_mpjpe"].get(j) for j in JOINTS)] for r in methods
+        [row.method, row.run, row.variant, *(row.estimate("pa_mpjpe", joint=j) for j in JOINTS)] for row in methods
     ]
     t4.paper_rows = [[k, *(v[j] for j in JOINTS)] for k, v in paper.TABLE4.items()]
     tables.append(t4)
@@ -249,21 +516,36 @@ def build_tables(results: list[Result]) -> list[Table]:
     t5 = Table(
         "table5",
         "Table 5: ablations",
-        ["run", "variant", "backbone", "split", "Succ (%)", "G-MPJPE", "acc", "vel"],
+        [
+            "run",
+            "variant",
+            "backbone",
+            "residual bound",
+            "residual used",
+            *TRAINING,
+            "split",
+            "Succ (%)",
+            "G-MPJPE",
+            "acc",
+            "vel",
+            "conditions",
+        ],
         paper_columns=["variant", "Succ (%)", "G-MPJPE", "acc", "vel"],
+        note="Intervals as Table 2. " + RESIDUAL_NOTE,
     )
-    for r in simxr:
-        row = r.row()
+    for row in simxr:
+        bound, used = row.assistance()
         t5.rows.append(
             [
-                r.run,
-                r.variant,
-                r.backbone,
-                r.data["source"].get("split"),
-                _pct(row["succ"]),
-                row["g_mpjpe"],
-                row["acc"],
-                row["vel"],
+                row.run,
+                row.variant,
+                row.first.backbone,
+                bound,
+                used,
+                *training_columns(row),
+                row.first.data["source"].get("split"),
+                *(row.estimate(k) for k in ("succ", "g_mpjpe", "acc", "vel")),
+                conditions(row, reference),
             ]
         )
     t5.paper_rows = [[k, *v] for k, v in paper.TABLE5.items()]
@@ -284,13 +566,13 @@ def build_tables(results: list[Result]) -> list[Table]:
         ],
         paper_columns=["joint", "in frame (%)", "PA in frame", "PA out of frame"],
         note="in frame: the joint projects into at least one camera (the paper's approximation); visible: "
-        "in frame and not occluded (this project's labels)",
+        "in frame and not occluded (this project's labels); the first seed of each row; no intervals.",
     )
-    for r in simxr:
-        for a in r.data["in_frame"]:
+    for row in simxr:
+        for a in row.first.data["in_frame"]:
             ta1.rows.append(
                 [
-                    r.variant,
+                    row.variant,
                     a["joint"],
                     _pct(a["in_frame"]),
                     a["pa_in_frame"],
@@ -306,37 +588,26 @@ def build_tables(results: list[Result]) -> list[Table]:
     ta3 = Table(
         "table_a3",
         "Table A.3: teachers (imitation of the reference)",
-        ["teacher", "source", "sequences", *m6],
-        paper_columns=["teacher", *m6],
+        ["teacher", "source", "residual bound", "residual used", "sequences", *M6],
+        paper_columns=["teacher", *M6],
+        note="Intervals as Table 2. " + RESIDUAL_NOTE,
     )
-    for r in teachers:
-        row = r.data["rows"][0]
+    for row in teachers:
+        r = row.first
+        bound, used = row.assistance()
         ta3.rows.append(
-            [
-                r.data["imitator"],
-                r.data["source"],
-                row["sequences"],
-                _pct(row["succ_simxr"]),
-                row["g_mpjpe"],
-                row["mpjpe"],
-                row["pa_mpjpe"],
-                row["acc"],
-                row["vel"],
-            ]
+            [r.data["imitator"], r.data["source"], bound, used, r.data["rows"][0]["sequences"], *_figures(row)]
         )
     ta3.paper_rows = [[k, *v] for k, v in paper.TABLE_A3.items()]
     tables.append(ta3)
 
-    ta4 = Table("table_a4", "Table A.4: GRU against per-frame", ["variant", *m6], paper_columns=["variant", *m6])
-    for r in simxr:
-        if r.variant in ("full", "GRU"):
-            row = r.row()
-            ta4.rows.append(
-                [r.variant, _pct(row["succ"]), row["g_mpjpe"], row["mpjpe"], row["pa_mpjpe"], row["acc"], row["vel"]]
-            )
+    ta4 = Table(
+        "table_a4", "Table A.4: GRU against per-frame", ["variant", "seeds", *M6], paper_columns=["variant", *M6]
+    )
+    for row in simxr:
+        if row.variant in ("full", "GRU"):
+            ta4.rows.append([row.variant, row.seeds, *_figures(row)])
     ta4.paper_rows = [[k, *v] for k, v in paper.TABLE_A4.items()]
     tables.append(ta4)
-    from .orderings import orderings_table  # it builds on this module's types
-
-    tables.append(orderings_table(methods))
+    tables.append(orderings_table(methods, reference))
     return tables

@@ -20,6 +20,7 @@ from pathlib import Path
 
 from simxr_data.atomic import atomic_write_bytes
 
+from .intervals import Estimate
 from .media import Media, MediaOptions, build_media
 from .tables import JOINTS, Result, Table, build_tables
 
@@ -32,6 +33,11 @@ STYLE = (
 
 
 def cell(value, column: str) -> str:
+    if isinstance(value, Estimate):
+        shown = cell(value.value, column)
+        if value.low is None or value.high is None:
+            return shown
+        return f"{shown} [{cell(value.low, column)}, {cell(value.high, column)}]"
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     if isinstance(value, float):
@@ -173,15 +179,33 @@ def html_page(tables: list[Table], sources: list[Result], plots: dict[str, bytes
 
 
 def write_csv(path: Path, table: Table) -> None:
+    """The table at full precision; a column holding intervals gets ``<column> low`` and
+    ``<column> high`` beside it."""
+    with_interval = {c for r in table.rows for v, c in zip(r, table.columns) if isinstance(v, Estimate)}
+    header = [x for c in table.columns for x in ((c, f"{c} low", f"{c} high") if c in with_interval else (c,))]
+
+    def plain(v) -> str | float:
+        return "" if v is None else v
+
+    def cells(values: list, columns: list[str]) -> list:
+        out = []
+        for v, c in zip(values, columns):
+            if c not in with_interval:
+                out.append(plain(v))
+            elif isinstance(v, Estimate):
+                out += [v.value, plain(v.low), plain(v.high)]
+            else:
+                out += [plain(v), "", ""]
+        return out
+
     buf = io.StringIO()
     w = csv.writer(buf)
-    w.writerow(["source", *table.columns])
+    w.writerow(["source", *header])
     for r in table.rows:
-        w.writerow(["measured", *("" if v is None else v for v in r)])
-    width = len(table.columns)
+        w.writerow(["measured", *cells(r, table.columns)])
     for r in table.paper_rows:  # the paper's columns, aligned by name
         by_name = dict(zip(table.paper_columns, r))
-        w.writerow(["paper", *("" if by_name.get(c) is None else by_name.get(c, "") for c in table.columns[:width])])
+        w.writerow(["paper", *cells([by_name.get(c) for c in table.columns], table.columns)])
     atomic_write_bytes(path, buf.getvalue().encode())
 
 

@@ -8,8 +8,8 @@ One epoch:
    simulation while the **teacher** labels every state the student visits
    (DAgger's mixture: at each step each environment is driven by the teacher
    instead with probability β, which falls linearly from ``teacher_mix`` to 0
-   over the first ``teacher_mix_epochs`` epochs; SimXR's code uses β = 0
-   throughout, the default)
+   over the first ``teacher_mix_samples`` samples (or ``teacher_mix_epochs``
+   epochs); SimXR's code uses β = 0 throughout, the default)
    (:meth:`~simxr_bench.sim.batched.BatchedEnv.step_labelled`); an episode ends
    when the simulated headset is ``termination_distance`` (0.25 m) off the
    recorded one or after ``episode_length`` steps, and the environment starts
@@ -24,6 +24,11 @@ One epoch:
    minibatches; with replay, the same number of steps over the aggregate (DAgger
    proper, far more sample-efficient at CPU scale). GRU students train on the
    epoch's whole environment histories instead.
+
+A run trains for a budget of simulation samples: ``samples`` (rounded up to
+whole epochs of ``num_envs`` x ``horizon``), or ``epochs`` epochs where it is 0.
+Wall time never decides the result: ``train(max_seconds=...)`` only stops early
+with a checkpoint, and such a run is incomplete until it is resumed.
 
 Every ``eval_every`` epochs every training sequence is run from its first
 frame with SimXR's 0.5 m rule; its failures feed the hard-negative sampler
@@ -73,6 +78,7 @@ from .sampler import SequenceSampler
 METHOD = "simxr"
 FREE_ON_RESUME = (
     "epochs",
+    "samples",
     "workers",
     "device",
     "ray",
@@ -97,7 +103,7 @@ class DistillConfig:
     checkpoint_every: int = 5  # epochs
     hard_negatives: bool = True
     teacher_mix: float = 0.0  # β of the first epoch: the chance a step is driven by the teacher
-    teacher_mix_epochs: int = 0  # epochs over which β falls linearly to 0
+    teacher_mix_epochs: int = 0  # epochs over which β falls linearly to 0 (where teacher_mix_samples is 0)
     replay: int = 0  # samples kept (DAgger's aggregate); 0: the latest epoch only (SimXR)
     teacher: str = "tracking"  # tracking, ppo:PATH or residual:PATH (policies.registry.parse_teacher_name)
     teacher_residual: float = 0.3  # x body weight
@@ -107,9 +113,25 @@ class DistillConfig:
     seed: int = 0
     feasible_only: bool = False  # train on the sequences a flat floor allows (SensorStream.feasibility)
     ray: str | None = None  # simulation workers on Ray actors ("local", "auto" or an address; BatchedEnv)
+    samples: int = 0  # the sample budget (0: epochs x num_envs x horizon)
+    teacher_mix_samples: int = 0  # samples over which β falls linearly to 0 (0: teacher_mix_epochs)
 
     def __post_init__(self) -> None:
         parse_teacher_name(self.teacher)  # a name the registry builds (no file read here)
+
+    @property
+    def samples_per_epoch(self) -> int:
+        return self.num_envs * self.horizon
+
+    @property
+    def total_epochs(self) -> int:
+        """Epochs of the budget: ``samples`` rounded up to whole epochs, else ``epochs``."""
+        return -(-self.samples // self.samples_per_epoch) if self.samples > 0 else self.epochs
+
+    @property
+    def budget(self) -> int:
+        """The sample budget the run trains for."""
+        return self.total_epochs * self.samples_per_epoch
 
     def to_dict(self) -> dict:
         return asdict(self)
@@ -200,6 +222,8 @@ class DistillTrainer:
             "teacher_mix",
             "teacher_mix_epochs",
             "feasible_only",
+            "samples",
+            "teacher_mix_samples",
         ):  # runs saved before these fields
             theirs.setdefault(key, mine[key] if key == "objective" else getattr(DistillConfig, key))
         for key in FREE_ON_RESUME:
@@ -264,7 +288,11 @@ class DistillTrainer:
     def teacher_share(self, epoch: int) -> float:
         """β of ``epoch`` (0-based): the chance that a step is driven by the teacher."""
         cfg = self.config
-        if cfg.teacher_mix <= 0 or epoch >= cfg.teacher_mix_epochs:
+        if cfg.teacher_mix <= 0:
+            return 0.0
+        if cfg.teacher_mix_samples > 0:
+            return cfg.teacher_mix * max(0.0, 1.0 - epoch * cfg.samples_per_epoch / cfg.teacher_mix_samples)
+        if epoch >= cfg.teacher_mix_epochs:
             return 0.0
         return cfg.teacher_mix * (1.0 - epoch / cfg.teacher_mix_epochs)
 
@@ -425,8 +453,9 @@ class DistillTrainer:
     def train(
         self, progress: Callable[[dict], None] | None = None, max_seconds: float | None = None
     ) -> TrainingCheckpoint:
-        """Run until ``config.epochs`` (resuming where the run folder's checkpoint ended),
-        or until ``max_seconds`` of wall time have passed (then a checkpoint is written)."""
+        """Run until the budget (``config.total_epochs``; resuming where the run folder's
+        checkpoint ended), or until ``max_seconds`` of wall time have passed (then a checkpoint
+        is written and the run is incomplete)."""
         cfg = self.config
         began = time.perf_counter()
         self.run_dir.mkdir(parents=True, exist_ok=True)
@@ -440,7 +469,7 @@ class DistillTrainer:
         atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
         env = self._open_env()
         try:
-            while self.epoch < cfg.epochs:
+            while self.epoch < cfg.total_epochs:
                 start = time.perf_counter()
                 data, ended = self.collect(env)
                 loss = self.update(data)
@@ -470,7 +499,7 @@ class DistillTrainer:
                 if (
                     self.epoch % cfg.checkpoint_every == 0
                     or "train_succ" in log
-                    or self.epoch == cfg.epochs
+                    or self.epoch == cfg.total_epochs
                     or out_of_time
                 ):
                     self.save()

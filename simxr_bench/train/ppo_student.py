@@ -8,9 +8,12 @@ reward is PHC's imitation reward against the reference
 (:mod:`simxr_bench.teachers.ppo.reward`, which only the trainer reads), and
 PPO (clipped surrogate, GAE) updates the student and a critic. The critic is an
 MLP on the student's normalised proprioception and headset feature and its
-image latent (detached, so only the actor's loss trains the backbone). PD
-targets only: with no teacher to bound it, a residual force would be a free
-hand for RL, so the student predicts none.
+image latent (detached, so only the actor's loss trains the backbone).
+
+Where the student predicts a residual (``residual``), the Gaussian covers its
+six numbers too and :func:`~simxr_bench.policies.action_space.decode` holds the
+sampled wrench to the same ``residual_bound`` x body weight as the distilled
+students': the ablation then differs from them by its training signal alone.
 """
 
 from __future__ import annotations
@@ -22,7 +25,7 @@ import torch
 from torch import nn
 
 from ..layers import mlp
-from ..policies.action_space import decode
+from ..policies.action_space import action_dim, decode
 from ..policies.simxr.policy import as_tensors, student_inputs
 from ..sim.batched import BatchedEnv
 from ..sim.features import PROPRIO_DIM
@@ -57,10 +60,12 @@ class Critic(nn.Module):
 class StudentPPOTrainer(DistillTrainer):
     """PPO on the student (module doc)."""
 
-    def __init__(self, stream, student, config: RLConfig, run_dir):
-        if student.residual:
-            raise ValueError("the RL ablation predicts PD targets only: build the student with residual=False")
-        super().__init__(stream, student, config, run_dir)
+    def check_configs(self) -> None:
+        student, config = self.student_config, self.config
+        if student.residual and student.residual_bound != config.teacher_residual:
+            raise ValueError(
+                f"the student's residual bound ({student.residual_bound}) must be the run's ({config.teacher_residual})"
+            )
 
     @property
     def training_objective(self) -> str:
@@ -69,7 +74,7 @@ class StudentPPOTrainer(DistillTrainer):
     def extra_modules(self) -> nn.ModuleDict:
         cfg: RLConfig = self.config
         width = PROPRIO_DIM + self.student_config.headset_dim + self.model.latent_dim
-        log_std = nn.Parameter(torch.full((69,), cfg.init_log_std))
+        log_std = nn.Parameter(torch.full((action_dim(self.student_config.residual),), cfg.init_log_std))
         return nn.ModuleDict({"critic": Critic(width), "log_std": nn.ParameterList([log_std])})
 
     def _open_env(self) -> BatchedEnv:
@@ -118,8 +123,10 @@ class StudentPPOTrainer(DistillTrainer):
                 act = mean + dist.stddev * torch.randn(mean.shape, generator=gen).to(self.device)
                 logp = dist.log_prob(act).sum(-1)
             act, logp, value = act.cpu(), logp.cpu(), value.cpu()
-            pd, _ = decode(act.double().numpy(), step.state, step.weight)
-            nxt = env.step(pd)
+            student = self.student_config
+            bound = student.residual_bound if student.residual else None
+            pd, res = decode(act.double().numpy(), step.state, step.weight, bound)
+            nxt = env.step(pd, res)
             rew = step_reward(nxt)
             length += 1
             done = nxt.done | (length >= cfg.episode_length)

@@ -18,6 +18,13 @@ stage's epochs and falls linearly over the second (UnrealEgo's ``niter`` +
 ``niter_decay``). The stage-2 pose head's offset (``mean_pose``) is the mean
 headset-frame pose of the training frames.
 
+With ``patience`` > 0 a validation part of the training split (``validation``
+of its sequences, drawn with the seed; never the test split) is held out, the
+stage's loss on it is measured after every epoch, and a stage ends early once
+it has not fallen for ``patience`` epochs: the run trains until its validation
+loss stops falling, its epochs only an upper bound. The log records the
+validation loss and the cost (steps, frames, seconds) of every epoch.
+
 The run folder holds ``checkpoint.pt`` (:mod:`simxr_bench.checkpoint`, written
 atomically every ``checkpoint_every`` steps, at each epoch's end and when
 stopped), ``config.json``, ``log.jsonl`` (one entry per epoch) and
@@ -78,8 +85,12 @@ class UnrealEgoTrainConfig:
     device: str = "cpu"
     seed: int = 0
     feasible_only: bool = False  # train on the sequences a flat floor allows (SensorStream.feasibility)
+    patience: int = 0  # epochs without a lower validation loss before a stage ends (0: no validation)
+    validation: float = 0.1  # share of the training sequences held out for validation (with patience)
 
     def __post_init__(self) -> None:
+        if not 0.0 < self.validation < 1.0 or self.patience < 0:
+            raise ValueError("validation must lie in (0, 1) and patience be >= 0")
         if self.batch < 2 or self.frame_stride < 1 or self.checkpoint_every < 1:
             raise ValueError("batch >= 2 (batch norm), frame_stride >= 1 and checkpoint_every >= 1 are needed")
         if self.heatmap_epochs < 0 or self.pose_epochs < 0:
@@ -94,6 +105,14 @@ class UnrealEgoTrainConfig:
 
 
 # ------------------------------------------------------------------ losses
+def validation_sequences(train: list[str], config: UnrealEgoTrainConfig) -> list[str]:
+    """The training sequences held out for validation: ``config.validation`` of them (at
+    least one, and one fewer than all), drawn with the run's seed."""
+    count = min(max(1, round(config.validation * len(train))), len(train) - 1)
+    order = rng_for(config.seed, METHOD, "validation").permutation(len(train))
+    return sorted(train[i] for i in order[:count])
+
+
 def heatmap_loss(pred: torch.Tensor, target: torch.Tensor) -> torch.Tensor:
     """Stage 1: mean squared error over every view, joint and pixel."""
     return F.mse_loss(pred, target)
@@ -182,7 +201,13 @@ class UnrealEgoTrainer:
         self.run_dir = Path(run_dir)
         self.train_seqs = stream.require_split("train", config.feasible_only)
         check_fits(network, stream, stream.root)
-        self.frames = frames if frames is not None else load_frames(stream, self.train_seqs, config.frame_stride)
+        self.validation_seqs = validation_sequences(self.train_seqs, config) if config.patience else []
+        fit = [s for s in self.train_seqs if s not in set(self.validation_seqs)]
+        self.frames = frames if frames is not None else load_frames(stream, fit, config.frame_stride)
+        self.val_frames = (
+            load_frames(stream, self.validation_seqs, config.frame_stride) if self.validation_seqs else None
+        )
+        self.best_val, self.stalled_epochs = float("inf"), 0
         if len(self.frames) < 2:
             raise InputError(stream.root, "fewer than 2 training frames (batch norm needs 2)")
         torch.manual_seed(config.seed)
@@ -219,6 +244,8 @@ class UnrealEgoTrainer:
             "heatmap_epochs_done": self.heatmap_epochs_done,
             "steps": self.steps,
             "running": self.running,
+            "best_val": self.best_val,
+            "stalled_epochs": self.stalled_epochs,
         }
 
     def _train_config(self) -> dict:
@@ -248,6 +275,7 @@ class UnrealEgoTrainer:
             pos["steps"],
             dict(pos["running"]),
         )
+        self.best_val, self.stalled_epochs = float(pos.get("best_val", float("inf"))), int(pos.get("stalled_epochs", 0))
         self.samples, self.history = ckpt.samples, list(ckpt.history)
         self.set_stage()
         self.opt = self._optimizer()
@@ -285,6 +313,7 @@ class UnrealEgoTrainer:
 
     def begin_pose_stage(self) -> None:
         self.stage, self.stage_epoch, self.step_in_epoch, self.running = 1, 0, 0, {}
+        self.best_val, self.stalled_epochs = float("inf"), 0
         with torch.no_grad():
             self.model.autoencoder.mean_pose.copy_(torch.from_numpy(self.frames.joints.mean(axis=0)))
         self.set_stage()
@@ -296,9 +325,10 @@ class UnrealEgoTrainer:
         order = rng_for(self.config.seed, METHOD, STAGES[stage], epoch).permutation(len(self.frames))
         return np.sort(order[step * self.batch : (step + 1) * self.batch])
 
-    def tensors(self, idx: np.ndarray) -> dict[str, torch.Tensor]:
-        """Images (uint8), heatmap targets and headset-frame joints of frames ``idx``."""
-        f, j = self.frames, list(self.network.heatmap_joints)
+    def tensors(self, idx: np.ndarray, frames: FrameSet | None = None) -> dict[str, torch.Tensor]:
+        """Images (uint8), heatmap targets and headset-frame joints of frames ``idx`` (of the
+        training frames, or of ``frames``)."""
+        f, j = frames if frames is not None else self.frames, list(self.network.heatmap_joints)
         uv = torch.from_numpy(f.uv[idx][:, :, j])
         in_frame = torch.from_numpy(f.in_frame[idx][:, :, j])
         targets = gaussian_targets(uv, in_frame, self.network.heatmap_size, self.network.sigma)
@@ -330,6 +360,28 @@ class UnrealEgoTrainer:
             "reconstruction": float(loss.reconstruction.detach()),
         }
 
+    @torch.no_grad()
+    def validation_loss(self) -> float:
+        """The current stage's loss on the validation frames (eval mode), frame-weighted."""
+        self.model.eval()
+        total, count = 0.0, 0
+        for start in range(0, len(self.val_frames), self.batch):
+            idx = np.arange(start, min(start + self.batch, len(self.val_frames)))
+            batch = self.tensors(idx, self.val_frames)
+            heatmaps = self.model.heatmap(batch["images"])
+            if self.stage == 0:
+                loss = heatmap_loss(heatmaps, batch["targets"])
+            else:
+                joints, rec = self.model.autoencoder(heatmaps)
+                loss = pose_loss(joints, batch["joints"], rec, heatmaps, self.config).total
+            total, count = total + float(loss) * idx.size, count + idx.size
+        self.set_stage()
+        return total / count
+
+    def stalled(self) -> bool:
+        """The current stage's validation loss has not fallen for ``patience`` epochs."""
+        return self.config.patience > 0 and self.stalled_epochs >= self.config.patience
+
     def _stage_epochs(self) -> int:
         return self.config.heatmap_epochs if self.stage == 0 else self.config.pose_epochs
 
@@ -350,12 +402,17 @@ class UnrealEgoTrainer:
             "seconds": seconds,
             "frames_per_second": n * self.batch / seconds if seconds > 0 else float("nan"),
         }
+        if self.val_frames is not None:
+            log["val_loss"] = self.validation_loss()
+            improved = log["val_loss"] < self.best_val
+            self.best_val = min(self.best_val, log["val_loss"])
+            self.stalled_epochs = 0 if improved else self.stalled_epochs + 1
         self.history.append(log)
         self.step_in_epoch, self.running = 0, {}
         return log
 
     def done(self) -> bool:
-        return self.stage == 1 and self.stage_epoch >= self.config.pose_epochs
+        return self.stage == 1 and (self.stage_epoch >= self.config.pose_epochs or self.stalled())
 
     def train(
         self,
@@ -381,7 +438,7 @@ class UnrealEgoTrainer:
         atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
         dirty = False
         while True:
-            if self.stage == 0 and self.stage_epoch >= cfg.heatmap_epochs:
+            if self.stage == 0 and (self.stage_epoch >= cfg.heatmap_epochs or self.stalled()):
                 self.heatmap_epochs_done = self.stage_epoch
                 self.begin_pose_stage()
             if self.done():

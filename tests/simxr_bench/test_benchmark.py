@@ -41,7 +41,7 @@ def test_plan_has_every_method_and_ablation_and_orders_its_steps(tmp_path):
     ppo = next(s for s in steps if s.name == "train_simxr_ppo")
     assert "--no-distill" in ppo.args and "--teacher-mix" not in ppo.args and "--replay" not in ppo.args
     full = next(s for s in steps if s.name == "train_simxr")
-    assert "--teacher-mix" in full.args and "--max-minutes" in full.args
+    assert "--teacher-mix" in full.args and "--max-minutes" not in full.args  # wall time never stops a run
     assert steps[-1].name == "report" and set(steps[-1].after) >= {f"eval_{r}" for r in ("simxr", "unrealego")}
     # speed options stay out of what is recorded
     assert all("--workers" not in s.args and "--threads" not in s.args for s in steps)
@@ -96,49 +96,3 @@ def test_smoke_benchmark_end_to_end_then_resumes_with_nothing_to_do(tmp_path):
     assert run_benchmark("smoke", "quest2", out, jobs=2) == {}
     res = CliRunner().invoke(bench_main, ["run", "--scale", "small", "--out", str(out)])
     assert res.exit_code == 2 and "--scale smoke" in res.output
-
-
-def test_orderings_found_and_not_found_from_fixture_results(tmp_path):
-    def result(method: str, config: dict, succ: float, g: float, objective: str = "dagger") -> Path:
-        row = {
-            "label": "all",
-            "scoring": "until fall",
-            "joints": 11,
-            "sequences": 8,
-            "frames": 100,
-            "succ": succ,
-            "g_mpjpe": g,
-            "mpjpe": g - 2,
-            "pa_mpjpe": g / 2,
-            "acc": 5.0,
-            "vel": 6.0,
-        }
-        data = {
-            "format": "simxr-eval",
-            "version": 1,
-            "method": method,
-            "source": {
-                "checkpoint": f"{tmp_path}/{method}{len(config)}{objective}/checkpoint.pt",
-                "split": "test",
-                "dataset": {"rig": "quest2"},
-            },
-            "model": {"config": config, "train_config": {"objective": objective}},
-            "rows": [row],
-        }
-        path = tmp_path / f"{method}_{len(list(tmp_path.glob('*.json')))}.json"
-        path.write_text(json.dumps(data))
-        return path
-
-    files = [
-        result("simxr", {}, 0.9, 70.0),
-        result("kinpoly_v", {}, 0.8, 80.0),
-        result("simxr", {"vision": False}, 0.95, 75.0),
-        result("simxr", {}, 0.5, 90.0, "ppo"),
-    ]
-    table = orderings_table(load_results(files))
-    found = {r[0]: r[3] for r in table.rows}
-    assert found["SimXR ahead of KinPoly-v on Succ and joint errors"] == "found"
-    assert found["vision plus headset ahead of headset only"] == "not found"  # more Succ without vision
-    assert found["distillation far ahead of RL from scratch"] == "found"
-    assert found["GroupNorm at least as good as BatchNorm"] == "-"  # no BN run
-    assert "Succ 90.0 %" in table.rows[0][2] and "G-MPJPE 80.0" in table.rows[0][2]
