@@ -37,7 +37,7 @@ from ..policies.unrealego.data import global_joints
 from ..policies.unrealego.model import UnrealEgoNet
 from ..sensors import SensorStream
 from ..train.unrealego import METHOD, check_fits
-from .method import MethodTable, score_episodes
+from .method import MethodTable, episode_scores, score_episodes
 from .policy_rollout import PolicyEpisode
 
 
@@ -107,7 +107,8 @@ def evaluate_unrealego(
         "seconds": seconds,
         "batch": batch,
     }
-    eps = [{"name": e.name, "frames": e.frames} for e in episodes]
+    scores = episode_scores(episodes, stream)
+    eps = [{"name": e.name, "frames": e.frames, **scores[e.name]} for e in episodes]
     return MethodTable(METHOD, {}, rows, per_joint, analysis, speed, eps, trajectories=episodes)
 
 
@@ -141,6 +142,8 @@ def evaluate_checkpoint(
         "checkpoint": str(where),
         "epoch": ckpt.epoch,
         "samples": ckpt.samples,
+        "train_seconds": float(sum(h.get("seconds") or 0.0 for h in ckpt.history)),
+        "train_steps": int(ckpt.sampler.get("steps", 0)) if isinstance(ckpt.sampler, dict) else None,
         "split": split,
         "feasible_only": feasible_only,
         "dataset": stream.identity(),

@@ -376,6 +376,9 @@ def reference_row(rows: list[Row]) -> Row | None:
 def conditions(row: Row, reference: Row | None) -> str:
     """``as the table`` or what differs from ``reference`` (budget and :data:`SETTINGS`), and
     ``incomplete`` where a seed stopped before its budget."""
+    if not row.first.data.get("model", {}).get("physics", True):
+        stop = "until its validation loss stopped falling" if row.first.train_config.get("patience") else "its epochs"
+        return f"supervised on the training frames, {stop} (no simulation budget)"
     notes = [] if row.complete else ["incomplete (stopped before its budget)"]
     if reference is not None and reference is not row:
         mine, theirs = row.first.settings(), reference.first.settings()

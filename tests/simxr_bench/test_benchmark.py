@@ -14,7 +14,7 @@ from simxr_bench.benchmark.runner import BenchmarkState, Identity, StepFailed, r
 from simxr_bench.benchmark.scales import SCALES, SMOKE
 from simxr_bench.cli import main as bench_main
 from simxr_bench.report.orderings import orderings_table
-from simxr_bench.report.tables import load_results
+from simxr_bench.report.tables import group_rows, load_results
 
 TINY = dataclasses.replace(SMOKE, name="tiny", sequences=3, frames=12)
 
@@ -90,7 +90,7 @@ def test_smoke_benchmark_end_to_end_then_resumes_with_nothing_to_do(tmp_path):
         assert run in page, run
     results = load_results(sorted((out / "runs").glob("*/test.json")))
     assert {r.data["method"] for r in results} == {"simxr", "kinpoly_v", "unrealego"}
-    table = orderings_table(results)
+    table = orderings_table(group_rows(results))
     assert [r[3] for r in table.rows] != ["-"] * 4  # every ordering has its rows
     assert run_benchmark("smoke", "quest2", out, jobs=2) == {}
     res = CliRunner().invoke(bench_main, ["run", "--scale", "small", "--out", str(out)])

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import json
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ import pytest
 from simxr_bench.report.intervals import Estimate, SequenceScores, interval, paired_difference, verdict
 from simxr_bench.report.orderings import orderings_table
 from simxr_bench.report.tables import group_rows, load_results, reference_row
+from tests.simxr_bench.report.fixtures import eval_file
 
 
 def _scores(values: np.ndarray, counts: np.ndarray | None = None) -> SequenceScores:
@@ -71,53 +71,6 @@ def test_verdicts():
     assert verdict(Estimate(3.0)) == "not resolved"
 
 
-def _eval_file(folder: Path, method: str, config: dict, succ: np.ndarray, g: np.ndarray, seed: int = 0) -> Path:
-    """A constructed simxr-eval file: per sequence a success and G-MPJPE (20 frames each)."""
-    names = [f"seq{i:03d}" for i in range(len(succ))]
-    errors = {"g_mpjpe": g, "mpjpe": g - 2.0, "pa_mpjpe": g / 2.0, "acc": np.full_like(g, 5.0), "vel": g / 10}
-    episodes = [
-        {
-            "name": n,
-            "frames": 21,
-            "success": bool(succ[i]),
-            "errors": {k: [float(v[i]) * 20, 20] for k, v in errors.items()},
-        }
-        for i, n in enumerate(names)
-    ]
-    row = {
-        "label": "all",
-        "scoring": "until fall",
-        "joints": 11,
-        "sequences": len(names),
-        "frames": 20 * len(names),
-        "succ": float(np.mean(succ)),
-        **{k: float(np.mean(v)) for k, v in errors.items()},
-    }
-    run = folder / f"{method}_{len(list(folder.iterdir()))}_seed{seed}"
-    run.mkdir(parents=True)
-    data = {
-        "format": "simxr-eval",
-        "version": 1,
-        "method": method,
-        "source": {
-            "checkpoint": f"{run}/checkpoint.pt",
-            "split": "test",
-            "dataset": {"rig": "quest2", "config_hash": "abc"},
-            "samples": 1200,
-            "budget": 1200,
-        },
-        "model": {
-            "config": config,
-            "train_config": {"objective": "dagger", "seed": seed, "num_envs": 8, "horizon": 150, "epochs": 1},
-        },
-        "rows": [row],
-        "episodes": episodes,
-        "assistance": {"residual_bound": 0.3, "mean": 0.05, "p95": 0.2, "steps": 100},
-    }
-    (run / "test.json").write_text(json.dumps(data))
-    return run / "test.json"
-
-
 def test_orderings_found_not_resolved_and_reversed_on_constructed_files(tmp_path):
     rng = np.random.default_rng(4)
     n = 128
@@ -125,13 +78,13 @@ def test_orderings_found_not_resolved_and_reversed_on_constructed_files(tmp_path
     files = []
     for seed in (0, 1):
         files += [
-            _eval_file(tmp_path, "simxr", {}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed),
+            eval_file(tmp_path, "simxr", {}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed),
             # clearly worse: found
-            _eval_file(tmp_path, "kinpoly_v", {}, rng.random(n) < 0.5, hard + 30 + rng.normal(0, 1, n), seed),
+            eval_file(tmp_path, "kinpoly_v", {}, rng.random(n) < 0.5, hard + 30 + rng.normal(0, 1, n), seed),
             # the same up to noise: not resolved
-            _eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed),
+            eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed),
             # clearly better: reversed
-            _eval_file(
+            eval_file(
                 tmp_path, "simxr", {"norm": "batch"}, rng.random(n) < 0.99, hard - 20 + rng.normal(0, 1, n), seed
             ),
         ]
@@ -149,9 +102,9 @@ def test_orderings_found_not_resolved_and_reversed_on_constructed_files(tmp_path
 def test_orderings_keep_unequal_rows_out(tmp_path):
     rng = np.random.default_rng(5)
     n = 32
-    a = _eval_file(tmp_path, "simxr", {}, rng.random(n) < 0.9, rng.normal(80, 5, n))
-    b = _eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.5, rng.normal(120, 5, n))
-    c = _eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.5, rng.normal(120, 5, n), seed=1)
+    a = eval_file(tmp_path, "simxr", {}, rng.random(n) < 0.9, rng.normal(80, 5, n))
+    b = eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.5, rng.normal(120, 5, n))
+    c = eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.5, rng.normal(120, 5, n), seed=1)
     rows = group_rows(load_results([a, b, c]))
     (line,) = [r for r in orderings_table(rows, reference_row(rows)).rows if r[0].startswith("vision")]
     assert line[3] == "not compared" and "1 seeds against 2" in line[2]
