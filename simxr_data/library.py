@@ -8,8 +8,11 @@ Layout::
 
 Every entry is a *sequence*: importers resample clips to 30 fps and split them
 into pieces of at most 450 frames before adding them. The train/test split is
-by sequence, 8:2, from a seeded permutation of the sorted ids of the sequences
-one import adds; sequences already in the library keep their side when it is
+8:2 by source clip: the pieces of one clip (one ``source_file``) are on one
+side, so no test sequence shares a clip with a training sequence; the clips are
+drawn from a seeded permutation of the sorted clip keys of the sequences one
+import adds, whole clips going to test until a fifth of the sequences are
+there; sequences already in the library keep their side when it is
 extended (:meth:`MotionLibrary.resplit` draws the whole library anew). The same
 imports with the same seed always give the same split.
 
@@ -86,14 +89,36 @@ def sha256_file(path: str | Path) -> str:
 
 
 def assign_split(
-    ids: Iterable[str], seed: int = DEFAULT_SPLIT_SEED, test_fraction: float = TEST_FRACTION
+    ids: Iterable[str],
+    seed: int = DEFAULT_SPLIT_SEED,
+    test_fraction: float = TEST_FRACTION,
+    groups: dict[str, str] | None = None,
 ) -> dict[str, str]:
-    """Seeded train/test assignment by sequence: ``round(test_fraction * n)`` go to test."""
+    """Seeded train/test assignment: ``round(test_fraction * n)`` of the ``n`` sequences go to
+    test, by whole groups (``groups``: sequence id -> group key, e.g. its source clip; each
+    sequence its own group where not given). Groups are taken in a seeded permutation of
+    their sorted keys until the test side holds that many sequences, so with one sequence
+    per group exactly that many go to test."""
     ordered = sorted(set(ids))
-    order = np.random.default_rng(seed).permutation(len(ordered))
+    key = {i: (groups or {}).get(i, i) for i in ordered}
+    members: dict[str, list[str]] = {}
+    for i in ordered:
+        members.setdefault(key[i], []).append(i)
+    keys = sorted(members)
+    order = np.random.default_rng(seed).permutation(len(keys))
     n_test = round(test_fraction * len(ordered))
-    test = {ordered[i] for i in order[:n_test]}
+    test: set[str] = set()
+    for g in order:
+        if len(test) >= n_test:
+            break
+        test.update(members[keys[g]])
     return {i: ("test" if i in test else "train") for i in ordered}
+
+
+def clip_groups(rows: Iterable[dict]) -> dict[str, str]:
+    """Index rows' sequence id -> the clip it was cut from (its ``source_file``; the id where
+    there is none, as for generated clips)."""
+    return {r["id"]: (r.get("source_file") or r["id"]) for r in rows}
 
 
 class MotionLibrary:
@@ -244,7 +269,8 @@ class MotionLibrary:
             # sequences already in the library keep their side (also when their source changed):
             # a model trained on the train split never finds its training data in the test split
             # of the extended library; the new ones are split 8:2 among themselves
-            split = assign_split([i for i in new_rows if i not in existing], self.split_seed)
+            fresh = [i for i in new_rows if i not in existing]
+            split = assign_split(fresh, self.split_seed, groups=clip_groups(new_rows[i] for i in fresh))
             for i, r in new_rows.items():
                 r["split"] = existing[i]["split"] if i in existing else split[i]
             rows = [r for i, r in existing.items() if i not in new_rows] + list(new_rows.values())
@@ -258,7 +284,7 @@ class MotionLibrary:
             if r.get("feasible") is None:
                 r.update(feasibility_columns(clip_feasibility(MotionClip.load(self.root / r["file"]))))
         if resplit:
-            split = assign_split([r["id"] for r in rows], self.split_seed)
+            split = assign_split([r["id"] for r in rows], self.split_seed, groups=clip_groups(rows))
             for r in rows:
                 r["split"] = split[r["id"]]
         table = pa.Table.from_pylist(rows, schema=INDEX_SCHEMA)

@@ -335,8 +335,8 @@ def test_no_distill_trains_the_same_network_with_ppo(tmp_path, stream):
     v, h, w = stream.image_shape
     student = replace(SMALL, views=v, image_size=(h, w), residual=False)
     cfg = RLConfig(epochs=2, num_envs=2, horizon=6, mini_epochs=2, minibatch=6, eval_every=2, workers=0)
-    with pytest.raises(ValueError, match="residual"):
-        StudentPPOTrainer(stream, replace(student, residual=True), cfg, tmp_path / "x")
+    with pytest.raises(ValueError, match="residual bound"):  # the run's bound, as the distilled students'
+        StudentPPOTrainer(stream, replace(student, residual=True, residual_bound=0.5), cfg, tmp_path / "x")
     before = {k: t.clone() for k, t in SimXRNet(student).state_dict().items()}
     StudentPPOTrainer(stream, student, cfg, tmp_path / "rl").train()
     policy, ckpt = load_policy(tmp_path / "rl")
@@ -345,6 +345,23 @@ def test_no_distill_trains_the_same_network_with_ppo(tmp_path, stream):
     assert any(not torch.equal(before[k], ckpt.model[k]) for k in before if "norm" not in k)
     act = policy.act(stream.observe([stream.split("all")[0]], np.array([0]), _reset_state(stream)))
     assert act.pd_targets.shape == (1, 69) and act.residual is None
+
+
+def test_no_distill_keeps_the_residual_action_and_its_bound(tmp_path, stream):
+    from simxr_bench.sim.assistance import wrench_share
+    from simxr_bench.train.ppo_student import RLConfig, StudentPPOTrainer
+
+    v, h, w = stream.image_shape
+    student = replace(SMALL, views=v, image_size=(h, w), residual=True, residual_bound=0.3)
+    cfg = RLConfig(epochs=1, num_envs=2, horizon=6, mini_epochs=1, minibatch=6, eval_every=0, workers=0)
+    trainer = StudentPPOTrainer(stream, student, cfg, tmp_path / "rl")
+    assert trainer.extra["log_std"][0].shape == (75,)  # the Gaussian covers the residual's six numbers
+    trainer.train()
+    policy, _ = load_policy(tmp_path / "rl")
+    obs = stream.observe([stream.split("all")[0]], np.array([0]), _reset_state(stream))
+    act = policy.act(obs)
+    assert act.residual.shape == (1, 6)
+    assert wrench_share(act.residual, obs.body_weight) <= 0.3 + 1e-9
 
 
 def _reset_state(stream):
