@@ -423,6 +423,25 @@ TRAINING = ["budget", "training samples", "training minutes", "teacher mixture",
 M6 = ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
 
 
+def settings_note(reference: Row | None) -> str:
+    """One sentence of the reference row's training conditions, for a table's note."""
+    if reference is None or reference.first.kind != "method":
+        return ""
+    r, t = reference.first, reference.first.train_config
+    parts = [
+        f"teacher {t.get('teacher', '-')}",
+        f"residual bound {t.get('teacher_residual', '-')}",
+        f"teacher mixture {_mix(t)}",
+        f"replay {t.get('replay', '-')}",
+        f"budget {r.budget:,} samples" if r.budget else "budget -",
+        f"backbone {r.backbone}",
+        f"head {_head(r.config)}",
+        f"encoder {r.encoder}",
+        f"seeds {reference.seeds}",
+    ]
+    return f"Conditions of the reference row ({reference.run}): " + ", ".join(parts) + "."
+
+
 def _figures(row: Row, label: str = "all") -> list:
     return [row.estimate(k, label) for k in METRICS]
 
@@ -458,6 +477,8 @@ def build_tables(results: list[Result]) -> list[Table]:
         note="Succ: headset within 0.5 m throughout; errors on 11 joints, failed sequences scored until the "
         "fall; MPJPE device-relative; [low, high]: 95 % bootstrap interval over test sequences (and seeds). "
         + RESIDUAL_NOTE
+        + " "
+        + settings_note(reference)
         + " "
         + paper.PAPER_SCALE,
     )
