@@ -59,7 +59,9 @@ def train_kinpoly_v_command(
     feasible_only,
     teacher_mix,
     teacher_mix_epochs,
+    teacher_mix_samples,
     epochs,
+    samples,
     envs,
     horizon,
     mini_epochs,
@@ -122,6 +124,8 @@ def train_kinpoly_v_command(
         hard_negatives=not no_hard_negatives,
         teacher_mix=teacher_mix,
         teacher_mix_epochs=teacher_mix_epochs,
+        teacher_mix_samples=teacher_mix_samples,
+        samples=samples,
         teacher=teacher,
         teacher_residual=teacher_residual,
         workers=workers,
@@ -139,7 +143,7 @@ def train_kinpoly_v_command(
         f"teacher {teacher} (residual bound {teacher_residual:g}); {len(trainer.train_seqs)} training "
         f"sequences; starting at epoch {trainer.epoch}"
     )
-    train_with_progress(trainer, "kinpoly-v", epochs, max_minutes, quiet, out)
+    train_with_progress(trainer, "kinpoly-v", max_minutes, quiet, out)
 
 
 @click.command("kinpoly-v")
