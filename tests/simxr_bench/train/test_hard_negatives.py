@@ -15,10 +15,10 @@ from simxr_data.render import RenderConfig, render_dataset
 
 @pytest.fixture(scope="module")
 def mixed_stream(tmp_path_factory) -> SensorStream:
-    """Seven built-in sequences (walk, jog, turn, sidestep, walk backward, reach, wave): an untrained
-    student that holds its pose keeps up with the arm motions and falls behind the gaits."""
+    """Seven built-in sequences of 44 frames: an untrained student loses some of them (its body
+    sinks or falls behind within the 1.5 s) and keeps up with others (the walk, at this seed)."""
     out = tmp_path_factory.mktemp("hard") / "data"
-    render_dataset(RenderConfig(out=out, sequences=7, frames_per_sequence=24, render_size=(80, 60), progress=False))
+    render_dataset(RenderConfig(out=out, sequences=7, frames_per_sequence=44, render_size=(80, 60), progress=False))
     return SensorStream(out)
 
 
