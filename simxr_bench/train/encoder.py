@@ -20,7 +20,9 @@ nothing gets).
 
 The run folder holds ``checkpoint.pt`` (:mod:`simxr_bench.policies.encoder.file`,
 readable with ``torch.load(weights_only=True)``), ``config.json`` and
-``log.jsonl`` (one entry per epoch and learning rate). The same command again
+``log.jsonl`` (one entry per epoch and learning rate, written as they end;
+the checkpoint is written once, at the end, so a killed run starts over). The
+same command again
 with the same settings reports the finished encoder and trains nothing.
 """
 
@@ -142,6 +144,12 @@ def _epoch(
     return float(np.mean(losses))
 
 
+def _write_log(out: Path, history: list[dict]) -> None:
+    """``log.jsonl``: one line per epoch and learning rate so far (``selected`` marks the
+    weights kept once training ends)."""
+    atomic_write_bytes(out / "log.jsonl", "".join(json.dumps(h) + "\n" for h in history).encode())
+
+
 def _identity(stream: SensorStream, net: EncoderConfig, cfg: EncoderTrainConfig) -> dict:
     keep = {k: v for k, v in cfg.to_dict().items() if k not in ("threads", "device")}
     return {"network": net.to_dict(), "train": keep, "dataset": stream.identity().get("config_hash")}
@@ -171,6 +179,7 @@ def train_encoder(
     val = load_frames(stream, val_names, cfg.frame_stride)
     mean_pose = torch.from_numpy(fit.joints.mean(0))
     mean_pose_error = float(torch.linalg.vector_norm(torch.from_numpy(val.joints) - mean_pose, dim=-1).mean())
+    out.mkdir(parents=True, exist_ok=True)
     history: list[dict] = []
     best: tuple[float, dict, dict] | None = None  # (validation MPJPE, state, entry)
     for li, lr in enumerate(cfg.lrs):
@@ -191,6 +200,7 @@ def train_encoder(
                 "selected": False,
             }
             history.append(entry)
+            _write_log(out, history)
             if progress:
                 progress(entry)
             if best is None or val_error < best[0]:
@@ -226,9 +236,8 @@ def train_encoder(
         samples=int(sum(len(fit) for h in history)),
         history=history,
     )
-    out.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(out / "config.json", json.dumps(_identity(stream, net_config, cfg), indent=1).encode())
-    atomic_write_bytes(out / "log.jsonl", "".join(json.dumps(h) + "\n" for h in history).encode())
+    _write_log(out, history)
     save_checkpoint(out, ckpt)
     return EncoderResult(
         load_encoder(target),
