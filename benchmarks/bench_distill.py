@@ -13,8 +13,9 @@
    over a frozen, pose-pretrained encoder's per-frame latent cache with the
    ``--cached-mlp`` trunk (``--encoder``, or one pretrained here for one epoch:
    the speed does not depend on its weights; the cache's one-off computation is
-   timed apart). Both run in one invocation, so their ratio is on one machine
-   under one load.
+   timed apart; ``--cached-epochs`` measured epochs, 8 by default, as they are
+   fast). Both run in one invocation, so their ratio is on one machine under
+   one load.
    Then one more epoch of each runs with the simulation in this process
    (``--workers 0``), timed by part: the share of a step in the **network**
    (the student's forward in the rollout, and the update), the **simulation**
@@ -83,9 +84,14 @@ def distill_config(args, workers: int, epochs: int) -> DistillConfig:
 
 
 def distillation(
-    stream: SensorStream, student: SimXRConfig, args, run: Path, encoder: PretrainedEncoder | None = None
+    stream: SensorStream,
+    student: SimXRConfig,
+    args,
+    run: Path,
+    encoder: PretrainedEncoder | None = None,
+    epochs: int | None = None,
 ) -> dict:
-    cfg = distill_config(args, args.workers, args.epochs + 1)
+    cfg = distill_config(args, args.workers, (epochs or args.epochs) + 1)
     t0 = time.perf_counter()
     trainer = DistillTrainer(stream, student, cfg, run, encoder)
     setup = time.perf_counter() - t0  # with a frozen encoder: the latent cache's computation, once
@@ -246,6 +252,7 @@ def main() -> None:
         choices=["small", "resnet18"],
         help="backbones of frozen-encoder runs over cached latents (none: skip)",
     )
+    ap.add_argument("--cached-epochs", type=int, default=8, help="measured epochs of the cached runs (they are fast)")
     ap.add_argument("--cached-mlp", default="cpu", help="trunk of the cached runs: paper, cpu or W1,W2,...")
     ap.add_argument("--encoder", help="a pretrained encoder (simxr-bench train encoder) for the cached runs")
     ap.add_argument("--out")
@@ -294,7 +301,7 @@ def main() -> None:
                 frozen_encoder=encoder.sha256,
             )
             count, mb = parameter_count(SimXRNet(student))
-            dist = distillation(stream, student, args, Path(tmp) / f"cached_{name}", encoder)
+            dist = distillation(stream, student, args, Path(tmp) / f"cached_{name}", encoder, args.cached_epochs)
             frames = sum(stream.frames(s) for s in stream.split("train"))
             entry = {"parameters": count, "size_mb": mb, "mlp": list(mlp), "cache_frames": frames, **dist}
             base = results["backbones"].get(name)
