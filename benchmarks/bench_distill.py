@@ -16,7 +16,8 @@
    timed apart; ``--cached-epochs`` measured epochs, 8 by default, as they are
    fast). Both run in one invocation, so their ratio is on one machine under
    one load.
-   Then one more epoch of each runs with the simulation in this process
+   The fastest measured epoch's rate is printed beside (on shared cores the
+   least disturbed one). Then one more epoch of each runs with the simulation in this process
    (``--workers 0``), timed by part: the share of a step in the **network**
    (the student's forward in the rollout, and the update), the **simulation**
    (MuJoCo steps), the **teacher** (its labels) and the rest (observations,
@@ -96,7 +97,7 @@ def distillation(
     trainer = DistillTrainer(stream, student, cfg, run, encoder)
     setup = time.perf_counter() - t0  # with a frozen encoder: the latent cache's computation, once
     env = trainer._open_env()
-    rollout = update = 0.0
+    rollout = update = best = 0.0
     samples = 0
     try:
         for epoch in range(cfg.epochs):
@@ -111,11 +112,14 @@ def distillation(
             if epoch == 0:
                 continue  # warm-up
             rollout, update = rollout + t1 - t0, update + t2 - t1
-            samples += data["label"].shape[0] * data["label"].shape[1]
+            n = data["label"].shape[0] * data["label"].shape[1]
+            samples += n
+            best = max(best, n / (t2 - t0))
     finally:
         env.close()
     return {
         "samples_per_second": samples / (rollout + update),
+        "best_epoch_samples_per_second": best,  # the least disturbed epoch, on shared cores
         "rollout_share": rollout / (rollout + update),
         "samples": samples,
         "seconds": rollout + update,
@@ -281,7 +285,8 @@ def main() -> None:
             results["backbones"][name] = {"parameters": count, "size_mb": mb, **dist, **inf}
             print(
                 f"{name:9s} {mb:6.1f} MB | distillation {dist['samples_per_second']:8.1f} samples/s "
-                f"(rollout {100 * dist['rollout_share']:.0f} %, {args.envs} envs x {args.horizon} steps, "
+                f"(best epoch {dist['best_epoch_samples_per_second']:.1f}; rollout {100 * dist['rollout_share']:.0f} %, "
+                f"{args.envs} envs x {args.horizon} steps, "
                 f"{args.mini_epochs} x minibatch {args.minibatch}) | inference {inf['fps']:6.1f} FPS, one avatar "
                 f"(network {100 * inf['network_share']:.0f} %), network alone "
                 f"{inf['batch_observations_per_second']:.0f} obs/s at batch {args.envs}",
@@ -311,7 +316,8 @@ def main() -> None:
             versus = f", x{entry['speed_up']:.1f} the end-to-end {name}" if base else ""
             print(
                 f"{name:9s} cached latents, mlp {args.cached_mlp} ({mb:.1f} MB) | distillation "
-                f"{dist['samples_per_second']:8.1f} samples/s{versus} (rollout {100 * dist['rollout_share']:.0f} %) "
+                f"{dist['samples_per_second']:8.1f} samples/s{versus} (best epoch "
+                f"{dist['best_epoch_samples_per_second']:.0f}; rollout {100 * dist['rollout_share']:.0f} %) "
                 f"| cache of {frames} frames computed in {dist['setup_seconds']:.1f} s, once",
                 flush=True,
             )
