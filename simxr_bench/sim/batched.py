@@ -9,6 +9,10 @@ each worker's own teacher imitator act for its environments (no actions cross
 the process boundary), which is how a teacher is benchmarked or queried in
 bulk. Environments that are done stay done until reset.
 
+Each call that changes the environments returns their new states in the same
+round trip (:meth:`_Worker.then_collect`): one message each way per worker and
+step.
+
 The worker processes are :class:`simxr_data.pool.Actors`: one thread each, they
 die with the parent, and a worker that dies raises
 :class:`~simxr_data.pool.WorkerDied` in the caller within a second.
@@ -142,6 +146,10 @@ class _Worker:
     def weights(self) -> np.ndarray:
         return np.array([e.humanoid.weight for e in self.envs])
 
+    def then_collect(self, method: str, args: tuple, light: bool) -> tuple:
+        """``method(*args)`` then :meth:`collect`: a step and its result in one round trip."""
+        return getattr(self, method)(*args), self.collect(light)
+
     def collect(self, light: bool) -> dict:
         out = {
             "done": self.done.copy(),
@@ -206,10 +214,20 @@ class BatchedEnv:
     def _parts(self) -> int:
         return 1 if self._actors is None else len(self._actors)
 
+    def _run(self, cmd: str, per_worker_args: list[tuple], light: bool) -> tuple[list, list[dict]]:
+        """Each worker's ``cmd(*args)`` and its environments' states after it, in one round trip."""
+        replies = self._call("then_collect", [(cmd, args, light) for args in per_worker_args])
+        return [r[0] for r in replies], [r[1] for r in replies]
+
     def _gather(
-        self, light: bool, actions: np.ndarray | None = None, residuals: np.ndarray | None = None
+        self,
+        light: bool,
+        actions: np.ndarray | None = None,
+        residuals: np.ndarray | None = None,
+        parts: list[dict] | None = None,
     ) -> BatchStep | dict:
-        parts = self._call("collect", [(light,)] * self._parts)
+        if parts is None:
+            parts = self._call("collect", [(light,)] * self._parts)
         flat = {k: np.concatenate([p[k] for p in parts]) for k in ("done", "terminated", "frame")}
         if light:
             return flat
@@ -250,8 +268,8 @@ class BatchedEnv:
         for sl in self._slices:
             pick = [k for k, i in enumerate(env_ids) if i in set(sl.tolist())]
             args.append(([env_ids[k] - int(sl[0]) for k in pick], [names[k] for k in pick], [frames[k] for k in pick]))
-        self._call("reset", args)
-        return self._gather(False)
+        _, parts = self._run("reset", args, False)
+        return self._gather(False, parts=parts)
 
     def step(self, actions: np.ndarray, residuals: np.ndarray | None = None, light: bool = False):
         """Step every running environment with ``actions`` [N, 69] (and residuals [N, 6])."""
@@ -259,13 +277,18 @@ class BatchedEnv:
         if actions.shape != (self.num_envs, 69):
             raise ValueError(f"actions must be [{self.num_envs}, 69], got {actions.shape}")
         args = [(actions[sl], None if residuals is None else np.asarray(residuals)[sl]) for sl in self._slices]
-        self._call("step", args)
-        return self._gather(light)
+        _, parts = self._run("step", args, light)
+        return self._gather(light, parts=parts)
 
     def step_teacher(self, light: bool = False):
         """Each environment's teacher acts and its environment steps (module doc)."""
-        acts = np.concatenate(self._call("step_teacher", [()] * self._parts))
-        return self._gather(light, acts) if not light else {**self._gather(True), "actions": acts}
+        results, parts = self._run("step_teacher", [()] * self._parts, light)
+        acts = np.concatenate(results)
+        return (
+            self._gather(light, acts, parts=parts)
+            if not light
+            else {**self._gather(True, parts=parts), "actions": acts}
+        )
 
     def set_termination(self, termination: Termination) -> None:
         """The rule that ends episodes from now on, in every environment."""
@@ -286,10 +309,10 @@ class BatchedEnv:
             (actions[sl], None if residuals is None else np.asarray(residuals)[sl], None if mask is None else mask[sl])
             for sl in self._slices
         ]
-        parts = self._call("step_labelled", args)
-        labels = np.concatenate([p[0] for p in parts])
-        label_res = np.concatenate([p[1] for p in parts])
-        return self._gather(False, labels, label_res)
+        results, parts = self._run("step_labelled", args, False)
+        labels = np.concatenate([r[0] for r in results])
+        label_res = np.concatenate([r[1] for r in results])
+        return self._gather(False, labels, label_res, parts)
 
     def close(self) -> None:
         """Stop the worker processes (also on leaving a ``with`` block)."""
