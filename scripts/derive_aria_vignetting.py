@@ -1,5 +1,5 @@
 """Derive the Aria SLAM cameras' radial vignetting profile shipped as
-``simxr_data/rig/data/aria_slam_vignetting.json`` from the measured vignetting image.
+``camera_rigs/aria_slam_vignetting.json`` from the measured vignetting image.
 
 Source: ``slam_vignetting_full_reso_mask.png`` of projectaria_tools
 (https://github.com/facebookresearch/projectaria_tools, ``data/gen1/vignetting_mask/``,
@@ -42,7 +42,7 @@ from scipy.optimize import least_squares
 SAMPLES = 64
 RHO_MAX = 0.8
 FIT_DEGREE = 4  # polynomial in r^2 for the centre fit
-OUT = Path(__file__).resolve().parents[1] / "simxr_data" / "rig" / "data" / "aria_slam_vignetting.json"
+OUT = Path(__file__).resolve().parents[1] / "camera_rigs" / "aria_slam_vignetting.json"
 SOURCE = (
     "Measured vignetting of the Aria Gen1 SLAM cameras (640x480): slam_vignetting_full_reso_mask.png of "
     "projectaria_tools (https://github.com/facebookresearch/projectaria_tools, data/gen1/vignetting_mask/, "

@@ -14,7 +14,12 @@ from .base import size_option as _size
 
 
 @click.command("render", short_help="Render a worn headset's camera views into MCAP shards.")
-@click.option("--rig", default="quest2", show_default=True, help="quest2, aria, unrealego or a rig YAML file.")
+@click.option(
+    "--rig",
+    default="quest2",
+    show_default=True,
+    help="A rig YAML file, or the file name of one in camera_rigs/ (`simxr-data rig list`).",
+)
 @click.option(
     "--motions",
     default="builtin",

@@ -14,6 +14,18 @@ def rig_group() -> None:
     """Camera rigs: the cameras of a headset and how it is worn (docs/cameras.md)."""
 
 
+@rig_group.command("list", short_help="List the shipped rigs (camera_rigs/) and where they are.")
+def list_command() -> None:
+    """Print the folder of the shipped rigs and, per rig, its name and cameras. Any NAME.yaml
+    in that folder is a rig that `--rig NAME` finds (camera_rigs/README.md)."""
+    from ..rig import load_rig, rigs_folder, shipped_rig_names
+
+    click.echo(f"rigs folder: {rigs_folder()}")
+    for name in shipped_rig_names():
+        rig = load_rig(name)
+        click.echo(f"  {name}: {len(rig.cameras)} cameras ({', '.join(rig.labels)})")
+
+
 @rig_group.command("show", short_help="Print a rig's cameras, FOVs, baselines; draw its frusta (PNG).")
 @click.argument("rig")
 @click.option(
@@ -26,7 +38,7 @@ def rig_group() -> None:
 def show_command(rig: str, png: Path | None) -> None:
     """Print RIG's cameras, FOV per axis, baselines and axis angles; draw its frusta.
 
-    RIG is a rig file (YAML) or a shipped rig name: quest2, aria, unrealego.
+    RIG is a rig file (YAML) or the name of a shipped rig (`simxr-data rig list`).
     """
     from ..rig import load_rig
     from ..rig.diagram import draw_rig, rig_summary

@@ -10,8 +10,9 @@
   calibration) into rigs, through projectaria_tools where it is installed;
 * :mod:`~simxr_data.rig.diagram` - text summary and PNG of a rig (imported on demand:
   matplotlib is slow to import);
-* ``data/`` - the shipped rigs (``quest2.yaml``, ``aria.yaml``, ``unrealego.yaml``) and
-  the Aria SLAM cameras' vignetting profile (``aria_slam_vignetting.json``).
+The shipped rigs and the Aria SLAM cameras' vignetting profile live in the top-level
+``camera_rigs/`` folder (installed with the package; camera_rigs/README.md); ``--rig NAME``
+finds any ``camera_rigs/NAME.yaml``.
 """
 
 from __future__ import annotations
@@ -22,7 +23,7 @@ from .model import (
     BODY_VIEW_MARGIN_RAD,
     EYES_IN_HEAD_M,
     Q_HEAD_HEADSET_LEVEL,
-    SHIPPED_RIGS,
+    RIGS_PACKAGE,
     RenderSettings,
     Rig,
     RigCamera,
@@ -31,6 +32,8 @@ from .model import (
     invert,
     make_transform,
     packaged_file,
+    rigs_folder,
+    shipped_rig_names,
     transform_parts,
     upright_rig,
     upright_turns,
@@ -54,8 +57,8 @@ __all__ = [
     "MAX_HEADSET_OFFSET_M",
     "QUATERNION_TOLERANCE",
     "Q_HEAD_HEADSET_LEVEL",
+    "RIGS_PACKAGE",
     "SCHEMA",
-    "SHIPPED_RIGS",
     "RenderSettings",
     "Rig",
     "RigCamera",
@@ -73,7 +76,9 @@ __all__ = [
     "rig_from_aria_calibration",
     "rig_from_dict",
     "rig_to_dict",
+    "rigs_folder",
     "save_rig",
+    "shipped_rig_names",
     "shipped_rig_path",
     "transform_parts",
     "upright_rig",

@@ -1,4 +1,4 @@
-"""Rig files: the shipped rigs (``simxr_data/rig/data/*.yaml``), loading and saving YAML.
+"""Rig files: the shipped rigs (``camera_rigs/*.yaml`` at the top of the project), loading and saving YAML.
 
 The schema and its validation are :mod:`simxr_data.rig.schema`; docs/cameras.md
 describes the keys.
@@ -12,27 +12,28 @@ import yaml
 
 from ..atomic import atomic_path
 from ..errors import InputError
-from .model import SHIPPED_RIGS, Rig, packaged_file
+from .model import Rig, packaged_file, shipped_rig_names
 from .schema import rig_from_dict, rig_to_dict
 
-FILE_HEADER = "# SimXR camera rig; schema: docs/cameras.md (simxr-rig/1)\n"
+FILE_HEADER = "# SimXR camera rig; schema: camera_rigs/README.md (simxr-rig/1)\n"
 
 
 def shipped_rig_path(name: str) -> Path:
-    """Path of a rig shipped with the package (``simxr_data/rig/data/<name>.yaml``)."""
-    if name not in SHIPPED_RIGS:
-        raise InputError(name, f"no shipped rig of that name; shipped: {', '.join(SHIPPED_RIGS)}")
-    return packaged_file(f"{name}.yaml")
+    """Path of a rig shipped with the package: ``camera_rigs/<name>.yaml``."""
+    path = packaged_file(f"{name}.yaml")
+    if Path(name).name != name or not path.is_file():
+        raise InputError(name, f"no shipped rig of that name; shipped: {', '.join(shipped_rig_names())}")
+    return path
 
 
 def resolve_rig_path(spec: str | Path) -> Path:
-    """A rig given as a file path or a shipped name (quest2, aria, unrealego)."""
+    """A rig given as a file path or the file name (without ``.yaml``) of a rig in ``camera_rigs/``."""
     p = Path(spec)
     if p.is_file():
         return p
-    if str(spec) in SHIPPED_RIGS:
-        return shipped_rig_path(str(spec))
-    raise InputError(spec, f"no such rig file, and not a shipped rig ({', '.join(SHIPPED_RIGS)})")
+    if Path(str(spec)).name == str(spec) and packaged_file(f"{spec}.yaml").is_file():
+        return packaged_file(f"{spec}.yaml")
+    raise InputError(spec, f"no such rig file, and not a shipped rig ({', '.join(shipped_rig_names())})")
 
 
 def load_rig(spec: str | Path) -> Rig:

@@ -37,7 +37,6 @@ from ..rotations import rotmat_to_quat
 from ..skeleton import DEFAULT_SKELETON, JOINT_INDEX, JOINT_NAMES
 from .vignetting import VignettingProfile
 
-SHIPPED_RIGS: tuple[str, ...] = ("quest2", "aria", "unrealego")
 Q_HEAD_HEADSET_LEVEL: tuple[float, float, float, float] = (0.5, 0.5, 0.5, 0.5)
 #: midpoint of the eyes in the Head joint frame (m) for the default (PHC mean-shape)
 #: body: about 9 cm in front of and 8 cm above the joint. An estimate, not a measurement;
@@ -46,9 +45,25 @@ EYES_IN_HEAD_M: tuple[float, float, float] = (0.09, 0.0, 0.08)
 BODY_VIEW_MARGIN_RAD = math.radians(60.0)  # see check_camera_sees_body
 
 
+#: the package that holds the shipped rigs: the top-level ``camera_rigs/`` folder, installed with
+#: the toolkit (a data package; see camera_rigs/README.md)
+RIGS_PACKAGE = "camera_rigs"
+
+
+def rigs_folder() -> Path:
+    """The folder of the shipped rigs and vignetting profiles (``camera_rigs/``, installed with the package)."""
+    return Path(str(resources.files(RIGS_PACKAGE)))
+
+
 def packaged_file(filename: str) -> Path:
-    """Path of a file shipped in the package's ``data/`` folder (rigs, vignetting profiles)."""
-    return Path(str(resources.files(__package__) / "data" / filename))
+    """Path of a file in the shipped rigs' folder ``camera_rigs/`` (rigs, vignetting profiles)."""
+    return rigs_folder() / filename
+
+
+def shipped_rig_names() -> tuple[str, ...]:
+    """Names of the shipped rigs: the ``*.yaml`` file names in ``camera_rigs/``, sorted, without the suffix.
+    A rig file added there is found by its name; no list of names is kept in code."""
+    return tuple(sorted(p.stem for p in rigs_folder().glob("*.yaml")))
 
 
 # ------------------------------------------------------------------ transforms

@@ -26,7 +26,7 @@ from simxr_data.render.frame_renderer import FrameRenderer, head_poses, headset_
 from simxr_data.render.scene import Light
 from simxr_data.render.shading import vertex_luma
 from simxr_data.render.tiles import plan_cameras
-from simxr_data.rig import EYES_IN_HEAD_M, SHIPPED_RIGS, invert, load_rig
+from simxr_data.rig import EYES_IN_HEAD_M, invert, load_rig, shipped_rig_names
 from simxr_data.skeleton import JOINT_INDEX
 from tests.simxr_data.render.lights_by_hand import light_at
 
@@ -70,7 +70,7 @@ def _render_spheres(camera, centres, radius):
     return alpha, rng, plan
 
 
-@pytest.mark.parametrize("rig_name", SHIPPED_RIGS)
+@pytest.mark.parametrize("rig_name", shipped_rig_names())
 def test_projection_truth_spheres_land_on_the_model_projection(rig_name):
     """Blob centroids of rendered spheres sit within 1 px of the camera model's projection of
     their centres, over the whole field of view, for every camera (640x480); the range image
@@ -198,7 +198,7 @@ def test_drawn_luma_is_the_vertices_luma():
     assert (la[10:86, 10:86, 1] == 255).all() and (la[:6, :, 1] == 0).all() and (la[:, 90:, 1] == 0).all()
 
 
-@pytest.mark.parametrize("rig_name", SHIPPED_RIGS)
+@pytest.mark.parametrize("rig_name", shipped_rig_names())
 def test_tiles_cover_every_valid_pixel_at_full_density(rig_name):
     rig = load_rig(rig_name)
     for size in ((160, 120),):  # 640x480: the projection test renders through those plans

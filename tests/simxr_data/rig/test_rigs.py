@@ -9,6 +9,7 @@ import hashlib
 import importlib.util
 import json
 import math
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -20,7 +21,6 @@ from simxr_data.cameras.fov import valid_pixels_and_rays
 from simxr_data.cli.rig_cmds import rig_group
 from simxr_data.errors import InputError
 from simxr_data.rig import (
-    SHIPPED_RIGS,
     dump_rig,
     invert,
     load_rig,
@@ -28,9 +28,11 @@ from simxr_data.rig import (
     rig_from_dict,
     rig_to_dict,
     save_rig,
+    shipped_rig_names,
     shipped_rig_path,
     upright_rig,
 )
+from simxr_data.rig import model as rig_model
 from simxr_data.rig.aria import CAD_T_SLAMLEFT_CPF, rig_from_aria_calibration
 
 ROOT = Path(__file__).resolve().parents[3]
@@ -42,6 +44,7 @@ VIGNETTING_PNG = MPS_SAMPLE / "slam_vignetting_full_reso_mask.png"
 needs_reference = pytest.mark.skipif(not ARIA_JSON.exists(), reason="../shared/reference missing")
 needs_mps_sample = pytest.mark.skipif(not VIGNETTING_PNG.exists(), reason="../shared/data/aria_mps_sample missing")
 SLAM = ("camera-slam-left", "camera-slam-right")
+SHIPPED_RIGS = shipped_rig_names()
 
 
 @pytest.fixture(scope="module")
@@ -68,16 +71,40 @@ FILE_FORM_SHA256 = {
 }
 
 
-def test_shipped_rigs_are_package_data_in_one_copy():
-    data = ROOT / "simxr_data" / "rig" / "data"
-    assert not (ROOT / "camera_rigs").exists() and not (ROOT / "simxr_data" / "rigs_data").exists()
+def test_shipped_rigs_are_camera_rigs_at_the_top_in_one_copy():
+    folder = ROOT / "camera_rigs"
+    assert not (ROOT / "simxr_data" / "rig" / "data").exists() and not (ROOT / "simxr_data" / "rigs_data").exists()
+    assert set(SHIPPED_RIGS) >= {"quest2", "aria", "unrealego"}
+    assert SHIPPED_RIGS == tuple(sorted(p.stem for p in folder.glob("*.yaml")))
     for name in SHIPPED_RIGS:
-        assert shipped_rig_path(name).resolve() == (data / f"{name}.yaml").resolve()
+        assert shipped_rig_path(name).resolve() == (folder / f"{name}.yaml").resolve()
         assert load_rig(name).name == name
     tomllib = pytest.importorskip("tomllib")
-    patterns = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["package-data"]
-    for f in data.iterdir():  # pip install . ships every file of data/
-        assert any(fnmatch.fnmatch(f"data/{f.name}", p) for p in patterns["simxr_data.rig"]), f.name
+    setuptools = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
+    assert "camera_rigs" in setuptools["packages"]["find"]["include"]
+    for f in folder.iterdir():  # pip install . ships every file of camera_rigs/ (the wheel test checks it)
+        if f.name != "__init__.py" and f.name != "__pycache__":
+            assert any(fnmatch.fnmatch(f.name, p) for p in setuptools["package-data"]["camera_rigs"]), f.name
+
+
+def test_a_rig_file_added_to_the_folder_is_found_by_its_name(tmp_path, monkeypatch):
+    """--rig NAME takes any NAME.yaml of the rigs' folder; no list of names is kept in code."""
+    package = tmp_path / "my_rigs"
+    shutil.copytree(ROOT / "camera_rigs", package)
+    d = yaml.safe_load((package / "quest2.yaml").read_text())
+    d["name"] = "my-headset"
+    (package / "my-headset.yaml").write_text(yaml.safe_dump(d))
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(rig_model, "RIGS_PACKAGE", "my_rigs")
+    assert "my-headset" in shipped_rig_names()
+    assert load_rig("my-headset").name == "my-headset" and load_rig("aria").name == "aria"
+    listed = CliRunner().invoke(rig_group, ["list"])
+    assert listed.exit_code == 0 and f"rigs folder: {package}" in listed.output
+    assert "my-headset: 4 cameras (cam0, cam1, cam2, cam3)" in listed.output
+    with pytest.raises(InputError, match=r"not a shipped rig \(aria, my-headset, quest2, unrealego\)"):
+        load_rig("quest3")
+    with pytest.raises(InputError, match="no shipped rig of that name"):
+        shipped_rig_path("../my_rigs/quest2")
 
 
 @pytest.mark.parametrize("name", sorted(FILE_FORM_SHA256))
@@ -406,7 +433,7 @@ def test_profile_describes_the_measured_image(rigs):
 @needs_mps_sample
 def test_derivation_script_reproduces_the_shipped_profile():
     profile = _derivation_script().derive(VIGNETTING_PNG)
-    shipped = json.loads((ROOT / "simxr_data" / "rig" / "data" / "aria_slam_vignetting.json").read_text())
+    shipped = json.loads((ROOT / "camera_rigs" / "aria_slam_vignetting.json").read_text())
     assert profile["radius"] == shipped["radius"] and profile["source"] == shipped["source"]
     np.testing.assert_allclose(profile["gain"], shipped["gain"], atol=1e-5)
 

@@ -1,4 +1,4 @@
-# SimXR camera rig; schema: docs/cameras.md (simxr-rig/1)
+# SimXR camera rig; schema: camera_rigs/README.md (simxr-rig/1)
 schema: simxr-rig/1
 name: aria
 description: >-
