@@ -52,7 +52,13 @@ RIGS_PACKAGE = "camera_rigs"
 
 def rigs_folder() -> Path:
     """The folder of the shipped rigs and vignetting profiles (``camera_rigs/``, installed with the package)."""
-    return Path(str(resources.files(RIGS_PACKAGE)))
+    try:
+        return Path(str(resources.files(RIGS_PACKAGE)))
+    except ModuleNotFoundError:  # an install made before camera_rigs/ existed (e.g. an old editable one)
+        raise InputError(
+            RIGS_PACKAGE,
+            "the shipped rigs are not installed: reinstall the toolkit (pip install -e . or pip install .)",
+        ) from None
 
 
 def packaged_file(filename: str) -> Path:

@@ -105,6 +105,9 @@ def test_a_rig_file_added_to_the_folder_is_found_by_its_name(tmp_path, monkeypat
         load_rig("quest3")
     with pytest.raises(InputError, match="no shipped rig of that name"):
         shipped_rig_path("../my_rigs/quest2")
+    monkeypatch.setattr(rig_model, "RIGS_PACKAGE", "no_such_rigs_package")
+    with pytest.raises(InputError, match="the shipped rigs are not installed: reinstall"):
+        load_rig("quest2")
 
 
 @pytest.mark.parametrize("name", sorted(FILE_FORM_SHA256))
