@@ -15,6 +15,7 @@ def main() -> None:
 
 
 from .commands.benchmark import run_command
+from .commands.checkpoint import checkpoint_group
 from .commands.imitator import eval_group, humanoid_command, train_group
 from .commands.report import report_command
 
@@ -23,3 +24,4 @@ main.add_command(train_group)
 main.add_command(eval_group)
 main.add_command(report_command)
 main.add_command(run_command)
+main.add_command(checkpoint_group)

@@ -7,11 +7,13 @@ joints stand in for the hands, and every finger, jaw and eye joint is merged
 into its hand or head segment (:data:`SMPLX_HANDS`, :func:`_groups_smplx`).
 SMPL's bind pose is already the T-pose, so C_j = I. Axes: SMPL is Y up
 facing +z with its left at +x, ours is Z up facing +x with the left at +y.
+Model files are read without running code from them (:mod:`.model_pickle`).
 """
 
 from __future__ import annotations
 
 import functools
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -19,6 +21,7 @@ import numpy as np
 from ..errors import InputError
 from ..skeleton import JOINT_INDEX, NUM_JOINTS, Skeleton
 from .model import RiggedBody, offsets_from_rest
+from .model_pickle import numeric_arrays, read_model_file
 from .surface import joint_depths, surface_coords
 
 R_OURS_SMPL = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
@@ -72,12 +75,15 @@ def _build(kind: str, path: str, betas: tuple[float, ...]) -> RiggedBody:
     except ImportError:
         raise InputError(path, "--body smpl/smplx needs the 'smplx' package (pip install smplx)") from None
     file = model_file(kind, Path(path))
+    data = read_model_file(file)  # never smplx's own unrestricted pickle.load / np.load(allow_pickle=True)
     try:  # the class is the user's --body, not guessed from the file's name as smplx.create does
         if kind == "smpl":
-            data = np.load(file, allow_pickle=True) if file.suffix == ".npz" else _unpickle(file)
             model = smplx.SMPL(str(file), data_struct=smplx.utils.Struct(**data), num_betas=max(10, len(betas)))
-        else:
-            model = smplx.SMPLX(str(file), ext=file.suffix[1:], num_betas=max(10, len(betas)), gender="neutral")
+        else:  # smplx.SMPLX reads its file itself: give it a pickle-free copy of the arrays
+            with tempfile.TemporaryDirectory(prefix="simxr-smplx-") as tmp:
+                clean = Path(tmp) / "SMPLX_NEUTRAL.npz"
+                np.savez(clean, **numeric_arrays(data))
+                model = smplx.SMPLX(str(clean), ext="npz", num_betas=max(10, len(betas)), gender="neutral")
     except Exception as exc:  # noqa: BLE001 - smplx raises assorted errors for bad files
         raise InputError(file, f"cannot load the {kind} model: {exc}") from None
     if len(model.parents) != (24 if kind == "smpl" else 55):
@@ -146,13 +152,6 @@ def model_file(kind: str, path: Path) -> Path:
         if candidate.is_file():
             return candidate
     raise InputError(path, f"no {' or '.join(names)} in this folder or in its {kind}/ subfolder")
-
-
-def _unpickle(file: Path) -> dict:
-    import pickle
-
-    with open(file, "rb") as f:
-        return pickle.load(f, encoding="latin1")  # SMPL's official files are Python 2 pickles
 
 
 def smpl_body(kind: str, model_path: str | Path | None, shape: dict[str, float] | None = None) -> RiggedBody:
