@@ -2,7 +2,8 @@
 
 A checkpoint is one ``torch.save`` file (``RUN/checkpoint.pt``), written to a
 temporary name and renamed (:func:`simxr_data.atomic.atomic_path`), so a run
-killed at any moment leaves the previous checkpoint whole. It holds:
+killed at any moment leaves the previous checkpoint whole; the same contents
+give the same bytes. It holds:
 
 ``format``, ``version``; ``method`` (registry name); ``config`` (the method's
 configuration, a dict); ``train_config`` (the trainer's); ``model`` (state
@@ -112,8 +113,8 @@ def save_checkpoint(path: str | Path, ckpt: TrainingCheckpoint) -> Path:
     target = checkpoint_file(path)
     target.parent.mkdir(parents=True, exist_ok=True)
     payload = plain({"format": FORMAT, "version": VERSION, **ckpt.__dict__})
-    with atomic_path(target) as tmp:
-        torch.save(payload, tmp)
+    with atomic_path(target) as tmp, open(tmp, "wb") as f:
+        torch.save(payload, f)  # a file object: the archive is named "archive", not after the temporary name
     return target
 
 

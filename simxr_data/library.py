@@ -165,15 +165,28 @@ class MotionLibrary:
         rows = self._table.filter(pa.compute.equal(self._table["id"], clip_id)).to_pylist()
         if not rows:
             raise KeyError(clip_id)
-        return MotionClip.load(self.root / rows[0]["file"])
+        return self._load_row(rows[0])
 
     def clips(self, split: str | None = None, feasible_only: bool = False) -> Iterator[tuple[str, MotionClip]]:
         """(id, clip) pairs in index order, optionally of one split and only the feasible ones."""
         for row in self.rows():
             if split is None or row["split"] == split:
-                clip = MotionClip.load(self.root / row["file"])
+                clip = self._load_row(row)
                 if not feasible_only or not self.feasibility(row["id"], clip):
                     yield row["id"], clip
+
+    def _load_row(self, row: dict) -> MotionClip:
+        """The clip of an index row; one that does not read is named as damaged where its bytes
+        differ from the index's checksum (not with the reader's own advice)."""
+        path = self.root / row["file"]
+        try:
+            return MotionClip.load(path)
+        except InputError:
+            if path.is_file() and row.get("checksum") and sha256_file(path) != row["checksum"]:
+                raise InputError(
+                    path, f"clip of {row['id']} does not match the library index (damaged?); re-import it"
+                ) from None
+            raise
 
     def feasibility(self, clip_id: str, clip: MotionClip | None = None) -> list[FeasibilityFlag]:
         """The sequence's feasibility flags (empty: feasible), from the index; computed from
@@ -216,8 +229,8 @@ class MotionLibrary:
                 rel = f"{CLIPS_DIR}/{entry.id}.npz"
                 final = self.root / rel
                 tmp = temporary_sibling(final)
+                staged.append((tmp, final))  # before writing: a write that fails (disk full) is removed too
                 tmp.write_bytes(data)
-                staged.append((tmp, final))
                 clip, meta = entry.clip, entry.clip.metadata
                 new_rows[entry.id] = {
                     "id": entry.id,

@@ -33,6 +33,10 @@ except ImportError:  # pragma: no cover - Windows
 LOCK_NAME = ".simxr.lock"
 
 
+#: the errors of a disk that cannot take what is written (full, quota, file-size limit, read-only, permission)
+DISK_ERRNOS = (errno.ENOSPC, errno.EDQUOT, errno.EFBIG, errno.EROFS, errno.EACCES, errno.EPERM)
+
+
 def os_problem(exc: OSError) -> str:
     """A short phrase for a file-system error (read-only, no space, permission...)."""
     if exc.errno == errno.ENOSPC:

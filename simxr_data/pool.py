@@ -23,7 +23,9 @@ What it guarantees, and how:
   multiprocessing resource tracker then ends as its last client is gone;
 * **Ctrl-C is the parent's**: workers ignore SIGINT; the parent's
   KeyboardInterrupt stops and reaps them, and the caller removes its
-  temporary files (the CLI prints one line, exit 130);
+  temporary files (the CLI prints one line, exit 130); SIGTERM to the parent
+  does the same (:mod:`simxr_data.signals`; exit 143), a worker ends at its
+  own SIGTERM;
 * **one thread per worker** unless asked otherwise: OMP/OpenBLAS/MKL through
   the environment of the started workers, torch and OpenCV in the worker,
   and ``threadpoolctl``'s limits where that package is installed.
@@ -103,6 +105,7 @@ def worker_setup(threads: int = 1, parent_pid: int | None = None) -> None:
     parent, use ``threads`` threads per pool."""
     _die_with_parent(os.getppid() if parent_pid is None else parent_pid)
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)  # a forked worker does not keep the CLI's handler
     for name in THREAD_ENV:
         os.environ.setdefault(name, str(threads))
     cap_threads(threads)

@@ -531,6 +531,10 @@ def eval_imitator_command(
         from ..teachers.residual.imitator import ResidualImitator
 
         description = ResidualImitator.load(checkpoint, residual_bound=residual).describe()
+    elif kind == "ppo":  # likewise
+        from ..teachers.ppo.policy import Checkpoint
+
+        Checkpoint.load(checkpoint)
     if dataset is not None:
         from ..sensors import SensorStream
 

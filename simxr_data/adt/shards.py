@@ -137,6 +137,12 @@ def _output_rig(rig: Rig, output_size: tuple[int, int], where: Path) -> tuple[Ri
     """``rig``'s cameras turned upright and rescaled to ``output_size``."""
     rig, turns = upright_rig(rig)
     w, h = rig.cameras[0].camera.size
+    if output_size[0] > w or output_size[1] > h:
+        raise InputError(
+            where,
+            f"output size {output_size[0]}x{output_size[1]} is larger than the upright {w}x{h} images: "
+            f"they would be stored upscaled; use at most {w}x{h}, e.g. {w // 4}x{h // 4}",
+        )
     if abs(output_size[0] / w - output_size[1] / h) > 1e-9:
         raise InputError(
             where,
@@ -398,7 +404,9 @@ def _config_hash(cfg: AdtShardConfig) -> str:
     return config_hash(cfg.hashed())
 
 
-def _description(cfg: AdtShardConfig, rig: Rig, complete: bool, sequences=0, frames=0, shards=0) -> dict:
+def _description(
+    cfg: AdtShardConfig, rig: Rig, complete: bool, sequences=0, frames=0, shards=0, planned: int = 0
+) -> dict:
     upright, _ = upright_rig(rig)
     out = _output_size(cfg, rig)
     return describe_dataset(
@@ -414,6 +422,7 @@ def _description(cfg: AdtShardConfig, rig: Rig, complete: bool, sequences=0, fra
         sequences,
         frames,
         shards,
+        planned_shards=planned,  # what verify reports of a run that stopped
         source="adt",
         calibration="per sequence, from each video.vrs (see the /sequence messages); "
         "'rig' is the shipped rig, turned upright",
@@ -474,7 +483,7 @@ def _write_locked(
         if progress:
             progress("", len(todo))
         jobs = _run_jobs(todo, cfg.workers)
-        with folder_writer.writing(_description(cfg, rig, False)), contextlib.closing(jobs):
+        with folder_writer.writing(_description(cfg, rig, False, planned=len(folders))), contextlib.closing(jobs):
             for job, outcome in jobs:
                 folder, i = job[0], job[2]
                 if progress:
@@ -488,7 +497,9 @@ def _write_locked(
                 report.shards_written += 1
     rows = index_rows(done)
     report.sequences, report.frames = len(rows), sum(int(r["frames"]) for r in rows)
-    folder_writer.finish(rows, _description(cfg, rig, True, report.sequences, report.frames, len(done)))
+    folder_writer.finish(
+        rows, _description(cfg, rig, True, report.sequences, report.frames, len(done), planned=len(folders))
+    )
     report.seconds = time.perf_counter() - t_start
     return report
 

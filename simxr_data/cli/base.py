@@ -1,5 +1,7 @@
 """Shared CLI plumbing: bad input becomes one line on stderr and exit code 2, a dead worker
-process one line and exit code 1, Ctrl-C one line and exit code 130."""
+process one line and exit code 1, Ctrl-C one line and exit code 130, SIGTERM (a scheduler,
+``timeout``, ``kill``) the same clean-up as Ctrl-C, one line and exit code 143
+(:mod:`simxr_data.signals`)."""
 
 from __future__ import annotations
 
@@ -9,21 +11,28 @@ import click
 
 from ..errors import InputError
 from ..pool import WorkerDied
+from ..signals import EXIT_CODE as TERMINATED_EXIT
+from ..signals import Terminated, sigterm_raises
 
 
 class SimxrGroup(click.Group):
     """A click group that turns :class:`InputError` into ``error: <line>`` and exit 2,
-    :class:`~simxr_data.pool.WorkerDied` into that line and exit 1, Ctrl-C into exit 130."""
+    :class:`~simxr_data.pool.WorkerDied` into that line and exit 1, Ctrl-C into exit 130,
+    SIGTERM into exit 143 (both after the run's clean-up)."""
 
     def invoke(self, ctx: click.Context):
         try:
-            return super().invoke(ctx)
+            with sigterm_raises():
+                return super().invoke(ctx)
         except InputError as err:
             click.echo(f"error: {err}", err=True)
             sys.exit(2)
         except WorkerDied as err:  # a worker process was killed: one line, exit 1
             click.echo(f"error: {err}", err=True)
             sys.exit(1)
+        except Terminated:  # SIGTERM: cleaned up as for Ctrl-C
+            click.echo("error: terminated (SIGTERM); re-run the same command to resume", err=True)
+            sys.exit(TERMINATED_EXIT)
         except KeyboardInterrupt:  # Ctrl-C: workers stopped, temporary files removed
             click.echo("error: interrupted; re-run the same command to resume", err=True)
             sys.exit(130)

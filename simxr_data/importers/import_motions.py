@@ -2,10 +2,11 @@
 
 The library folder is locked for the run (a second import into it is refused
 at once, naming the holder's pid; :mod:`simxr_data.locking`) and temporary
-clip files a killed import left are removed. All inputs are read, retargeted,
+clip and index files a killed import left are removed. All inputs are read, retargeted,
 resampled and split in memory first; any bad file raises
 :class:`~simxr_data.errors.InputError` before the library is touched. Only then are the sequences written (temporary names, renames, then
-the index). Sequence ids are stable (``<source>_<stem>_<k>``), so re-running an
+the index); a full or size-limited disk is one line and leaves the library as it was.
+Sequence ids are stable (``<source>_<stem>_<k>``), so re-running an
 import over the same files adds nothing twice.
 """
 
@@ -13,6 +14,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import shutil
 import time
 from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
@@ -21,8 +23,8 @@ from pathlib import Path
 from tqdm import tqdm
 
 from ..errors import InputError
-from ..library import CLIPS_DIR, DEFAULT_SPLIT_SEED, LibraryEntry, MotionLibrary, sha256_file
-from ..locking import folder_lock
+from ..library import CLIPS_DIR, DEFAULT_SPLIT_SEED, INDEX_NAME, LibraryEntry, MotionLibrary, sha256_file
+from ..locking import DISK_ERRNOS, folder_lock, os_problem
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES, MIN_SEQUENCE_FRAMES, MotionClip
 from .amass import import_amass_clip
 from .bvh_retarget import import_bvh_clip
@@ -96,13 +98,32 @@ def import_motions(
     MotionLibrary.check_writable(out)
     with folder_lock(out, "simxr-data import"):
         remove_temporaries(Path(out) / CLIPS_DIR)
+        remove_temporaries(Path(out), f".{INDEX_NAME}.")
         return _import_locked(source, out, inputs, builtin, fps, max_frames, min_frames, split_seed, progress, start)
 
 
-def remove_temporaries(folder: Path) -> None:
-    """Remove the hidden ``.*.tmp`` clip files an import killed while writing left behind."""
-    for tmp in folder.glob(".*.tmp") if folder.is_dir() else ():
+def remove_temporaries(folder: Path, prefix: str = ".") -> None:
+    """Remove the hidden ``<prefix>*.tmp`` files (clips, or the index) an import killed while
+    writing left behind."""
+    for tmp in folder.glob(f"{prefix}*.tmp") if folder.is_dir() else ():
         tmp.unlink(missing_ok=True)
+
+
+def _write_library(out: Path, entries: list[LibraryEntry], split_seed: int) -> tuple[int, int]:
+    """Add ``entries`` to the library at ``out`` (created if new): (added, skipped). A full,
+    size-limited or read-only disk is one line; a library this import created is then
+    removed again (no empty index left), an existing one keeps its index as it was."""
+    new = not (out / INDEX_NAME).exists()
+    try:
+        return MotionLibrary.open_or_create(out, split_seed).add(entries)
+    except OSError as exc:
+        if exc.errno not in DISK_ERRNOS:
+            raise
+        if new:
+            (out / INDEX_NAME).unlink(missing_ok=True)
+            shutil.rmtree(out / CLIPS_DIR, ignore_errors=True)
+        kept = "nothing was written" if new else "the library index is as it was"
+        raise InputError(out, f"{os_problem(exc)} ({kept}; free space and re-run the import)") from None
 
 
 def _import_locked(
@@ -119,8 +140,7 @@ def _import_locked(
         entries += seqs
     report.sequences = len(entries)
     report.frames = sum(e.clip.num_frames for e in entries)
-    library = MotionLibrary.open_or_create(out, split_seed)
-    report.added, report.skipped = library.add(entries)
+    report.added, report.skipped = _write_library(Path(out), entries, split_seed)
     report.seconds = time.perf_counter() - start
     return report
 

@@ -196,6 +196,14 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         )
     render_size = _check_size(cfg.render_size, rig.render.size, "--render-size")
     output_size = _check_size(cfg.output_size, rig.render.output_size, "--output-size")
+    if output_size[0] > render_size[0] or output_size[1] > render_size[1]:
+        given = "--render-size" if cfg.render_size is not None else f"the rig's render size ({cfg.rig})"
+        raise InputError(
+            None,
+            f"--output-size {output_size[0]}x{output_size[1]} is larger than {given} "
+            f"{render_size[0]}x{render_size[1]}: the stored images would be upscaled renders; "
+            "give an output size at most the render size",
+        )
     photos = list_photos(cfg.backgrounds) if cfg.backgrounds is not None else ()
     textures = list_textures(cfg.textures) if cfg.textures is not None else ()
     if cfg.motions == "builtin":

@@ -219,6 +219,7 @@ def dataset_json(
         sequences,
         frames,
         shards,
+        planned_shards=len(plan.shards),  # what verify reports of a run that stopped
         **({} if visibility is None else {"joint_visibility": visibility}),
     )
 

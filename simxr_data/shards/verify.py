@@ -9,7 +9,9 @@ index, no sequence is listed twice, and the index's counts of sequences,
 shards and frames are dataset.json's. Shard files on disk that the index does
 not list and index entries that are folders are reported too; leftover
 temporary files and stray files or folders only warn. A folder whose run
-stopped before writing its index is reported as such (re-run the command).
+stopped before writing its index is reported as such, with the number of shards
+it planned (re-run the command); a finished one whose index is gone, with the
+command that rebuilds it.
 """
 
 from __future__ import annotations
@@ -97,15 +99,26 @@ def _unfinished(root: Path, meta: dict) -> VerifyReport:
     """The report of a folder whose run wrote dataset.json but no index yet."""
     report = VerifyReport()
     finished = len(list(root.glob("shard-*.mcap")))
+    planned = meta.get("planned_shards") or meta.get("shards") or "?"  # (folders of older versions: "?")
     if finished:
         problem = (
-            f"the run stopped after {finished} of {meta.get('shards') or '?'} shards, before writing "
+            f"the run stopped after {finished} of {planned} shards, before writing "
             "the index; re-run the command to finish it"
         )
     else:
-        problem = "render stopped before its first shard finished; re-run the command"
+        problem = f"the run stopped before its first of {planned} shards finished; re-run the command"
     report.problems.append((DATASET_NAME, problem))
     return report
+
+
+def _index_missing(root: Path, meta: dict) -> VerifyReport:
+    """The report of a finished dataset whose index.parquet is gone."""
+    command = " ".join(meta.get("command") or []) or "the command that wrote it"
+    problem = (
+        f"missing, though dataset.json says the run finished ({meta.get('shards', '?')} shards); rebuild it "
+        f"by re-running the same command ({command}): the intact shards are kept and the index written again"
+    )
+    return VerifyReport(problems=[(INDEX_NAME, problem)])
 
 
 def _shard_sequences(path: Path) -> list[str] | None:
@@ -120,8 +133,8 @@ def verify_dataset(root: str | Path) -> VerifyReport:
     """Check a dataset folder (see module doc); raises InputError if it is not one."""
     root = Path(root)
     meta = read_dataset_json(root)
-    if not (root / INDEX_NAME).exists() and not meta.get("complete"):
-        return _unfinished(root, meta)
+    if not (root / INDEX_NAME).exists():
+        return _index_missing(root, meta) if meta.get("complete") else _unfinished(root, meta)
     rows = read_index(root)
     report = VerifyReport(sequences=len(rows))
     if not meta.get("complete"):

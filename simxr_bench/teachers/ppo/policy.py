@@ -22,7 +22,9 @@ import numpy as np
 import torch
 from torch import nn
 
-from ...checkpoint import TrainingCheckpoint, load_checkpoint, save_checkpoint
+from simxr_data.errors import InputError
+
+from ...checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
 from ...layers import RunningNorm, mlp
 from ...sim.features import OBS_DIM
 from ...sim.hinges import NUM_HINGES
@@ -109,10 +111,14 @@ class Checkpoint:
     @classmethod
     def load(cls, path: str | Path) -> Checkpoint:
         ckpt = load_checkpoint(path, METHOD)
-        cfg = dict(ckpt.config)
-        cfg["hidden"] = tuple(cfg["hidden"])
-        config = PolicyConfig(**cfg)
-        model = ActorCritic(config)
-        model.load_state_dict(ckpt.model)
+        try:
+            cfg = dict(ckpt.config)
+            cfg["hidden"] = tuple(cfg["hidden"])
+            config = PolicyConfig(**cfg)
+            model = ActorCritic(config)
+            model.load_state_dict(ckpt.model)
+        except (KeyError, RuntimeError, TypeError, ValueError) as exc:  # weights or settings of another version
+            first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+            raise InputError(checkpoint_file(path), f"does not fit this toolkit's PPO imitator: {first}") from None
         model.eval()
         return cls(config, model, ckpt.epoch, list(ckpt.history))
