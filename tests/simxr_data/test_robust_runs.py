@@ -428,7 +428,9 @@ def test_verify_finds_everything(tiny, tmp_path):
     unfinished.mkdir()
     meta = json.loads((tiny / "dataset.json").read_text())
     (unfinished / "dataset.json").write_text(json.dumps({**meta, "complete": False}))
-    assert problems(unfinished) == ["dataset.json: render stopped before its first shard finished; re-run the command"]
+    assert problems(unfinished) == [
+        "dataset.json: the run stopped before its first of 2 shards finished; re-run the command"
+    ]
 
 
 # ------------------------------------------------------------------ item 7: bad inputs, one line each
