@@ -24,7 +24,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..body.smpl_body import R_OURS_SMPL, SMPL_ORDER
+from ..body.model_pickle import read_model_file
+from ..body.smpl_body import R_OURS_SMPL, SMPL_ORDER, model_file
 from ..errors import InputError
 from ..skeleton import JOINT_INDEX, PARENTS, Skeleton
 from .reader import ADT_JOINT_NAMES
@@ -75,7 +76,8 @@ class ShapeSpace:
 
 @functools.lru_cache(maxsize=4)
 def load_shape_space(model_path: str, num_betas: int = 10) -> ShapeSpace:
-    """The :class:`ShapeSpace` of an SMPL model file (or folder), read with ``smplx``."""
+    """The :class:`ShapeSpace` of an SMPL model file (or folder), read without running code
+    from it (:mod:`simxr_data.body.model_pickle`) and built with ``smplx``."""
     path = Path(model_path)
     if not path.exists():
         raise InputError(path, "SMPL model file or folder not found")
@@ -83,8 +85,10 @@ def load_shape_space(model_path: str, num_betas: int = 10) -> ShapeSpace:
         import smplx
     except ImportError:
         raise InputError(path, "fitting betas needs the 'smplx' package: pip install 'simxr[smpl]'") from None
+    file = model_file("smpl", path)
+    data = read_model_file(file)  # never smplx's own unrestricted pickle.load
     try:
-        model = smplx.create(str(path), model_type="smpl", num_betas=num_betas, gender="neutral")
+        model = smplx.SMPL(str(file), data_struct=smplx.utils.Struct(**data), num_betas=num_betas)
     except Exception as exc:  # noqa: BLE001 - smplx raises assorted errors for missing or bad files
         raise InputError(path, f"cannot load the SMPL model: {exc}") from None
     regressor = model.J_regressor.double().numpy()  # [24, V]

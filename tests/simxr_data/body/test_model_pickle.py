@@ -24,6 +24,9 @@ from click.testing import CliRunner
 from simxr_data.body.model_pickle import numeric_arrays, read_model_file
 from simxr_data.cli import main
 from simxr_data.errors import InputError
+from tests.conftest import SHARED
+
+ADT_SAMPLE = SHARED / "data" / "adt_sample"
 
 
 class _Evil:
@@ -82,6 +85,22 @@ def test_render_refuses_a_crafted_smpl_file_in_one_line(tmp_path):
     assert len(lines) == 1 and lines[0].startswith(f"error: {file}: holds a pickled posix.system"), lines
     assert not marker.exists()
     assert not out.exists() or not any(out.iterdir())  # nothing half-written
+
+
+@pytest.mark.skipif(not ADT_SAMPLE.is_dir(), reason="../shared/data/adt_sample not present")
+def test_fit_smpl_refuses_a_crafted_smpl_file_in_one_line(tmp_path):
+    pytest.importorskip("smplx")
+    marker = tmp_path / "pwned"
+    file = _evil_pickle(tmp_path / "SMPL_NEUTRAL.pkl", marker)
+    lib = tmp_path / "lib"
+    args = ["fit-smpl", str(ADT_SAMPLE), "--out", str(lib), "--body-model", str(file), "--workers", "1"]
+    result = CliRunner().invoke(main, args)
+    assert result.exit_code == 2, result.output
+    lines = result.stderr.strip().splitlines()
+    assert lines[-1].startswith(f"error: {file}: holds a pickled posix.system"), lines
+    assert sum(line.startswith("error:") for line in lines) == 1 and "Traceback" not in result.stderr
+    assert not marker.exists()
+    assert not lib.exists() or not any(lib.iterdir())
 
 
 def test_other_classes_are_refused_by_name(tmp_path):
