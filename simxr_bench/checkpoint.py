@@ -131,10 +131,10 @@ def _read_safely(target: Path) -> Any:
     try:
         return torch.load(target, map_location="cpu", weights_only=True)
     except pickle.UnpicklingError as exc:
-        if "weights only" not in str(exc).lower() and "weights_only" not in str(exc):
-            raise InputError(target, f"not a readable checkpoint (UnpicklingError: {_first_line(exc)})") from None
         names = _unsafe_globals(target)
-        what = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "") if names else "objects"
+        if not names:  # not a pickle of objects: damaged, or not a checkpoint at all
+            raise InputError(target, f"not a readable checkpoint (UnpicklingError: {_unpickler_says(exc)})") from None
+        what = ", ".join(names[:3]) + (", ..." if len(names) > 3 else "")
         raise InputError(
             target,
             f"refused: loading it needs Python objects ({what}) that the safe loader does not allow, as "
@@ -144,6 +144,16 @@ def _read_safely(target: Path) -> Any:
         ) from None
     except Exception as exc:  # noqa: BLE001 - torch.load raises many types for a bad file
         raise InputError(target, f"not a readable checkpoint ({type(exc).__name__}: {_first_line(exc)})") from None
+
+
+def _unpickler_says(exc: BaseException) -> str:
+    """What torch's restricted unpickler found ("Unsupported operand 110"), without its advice
+    to load the file unsafely."""
+    text = str(exc)
+    if "WeightsUnpickler error:" in text:
+        text = text.split("WeightsUnpickler error:", 1)[1]
+        text = text.split("Check the documentation of torch.load", 1)[0]
+    return " ".join(text.split()) or type(exc).__name__
 
 
 def _first_line(exc: BaseException) -> str:
