@@ -23,7 +23,9 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import signal
 import socket
+import threading
 from collections import deque
 from collections.abc import Callable, Iterable, Iterator
 from typing import Any
@@ -55,6 +57,7 @@ def _connect(address: str, workers: int) -> bool:
         return False
     quiet = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.ERROR}
     os.environ.setdefault("RAY_ENABLE_UV_RUN_RUNTIME_ENV", "0")  # workers use this Python environment
+    sigterm = signal.getsignal(signal.SIGTERM)
     try:
         if address == LOCAL:
             ray.init(num_cpus=workers, **quiet)
@@ -62,6 +65,9 @@ def _connect(address: str, workers: int) -> bool:
             ray.init(address=address, **quiet)
     except (ConnectionError, RuntimeError, ValueError) as exc:
         raise InputError(None, f"cannot reach a Ray cluster at {address!r}: {exc}".splitlines()[0]) from None
+    finally:  # ray.init sets its own SIGTERM handler (exit 15, silently): keep the CLI's (simxr_data.signals)
+        if callable(sigterm) and threading.current_thread() is threading.main_thread():
+            signal.signal(signal.SIGTERM, sigterm)
     return True
 
 

@@ -12,7 +12,7 @@ import click
 from ..errors import InputError
 from ..pool import WorkerDied
 from ..signals import EXIT_CODE as TERMINATED_EXIT
-from ..signals import Terminated, sigterm_raises
+from ..signals import sigterm_raises, was_terminated
 
 
 class SimxrGroup(click.Group):
@@ -30,10 +30,10 @@ class SimxrGroup(click.Group):
         except WorkerDied as err:  # a worker process was killed: one line, exit 1
             click.echo(f"error: {err}", err=True)
             sys.exit(1)
-        except Terminated:  # SIGTERM: cleaned up as for Ctrl-C
-            click.echo("error: terminated (SIGTERM); re-run the same command to resume", err=True)
-            sys.exit(TERMINATED_EXIT)
-        except KeyboardInterrupt:  # Ctrl-C: workers stopped, temporary files removed
+        except KeyboardInterrupt as exc:  # Ctrl-C or SIGTERM: workers stopped, temporary files removed
+            if was_terminated(exc):
+                click.echo("error: terminated (SIGTERM); re-run the same command to resume", err=True)
+                sys.exit(TERMINATED_EXIT)
             click.echo("error: interrupted; re-run the same command to resume", err=True)
             sys.exit(130)
 
