@@ -21,7 +21,7 @@ import torch
 
 from simxr_data.errors import InputError
 
-from ...checkpoint import FORMAT, VERSION, checkpoint_file
+from ...checkpoint import checkpoint_file, load_checkpoint
 from .config import EncoderConfig
 
 METHOD = "encoder"
@@ -60,33 +60,24 @@ class PretrainedEncoder:
 
 
 def load_encoder(path: str | Path) -> PretrainedEncoder:
-    """Read an encoder's checkpoint (a file or its run folder) with ``weights_only=True``;
-    anything else is a one-line :class:`~simxr_data.errors.InputError` naming the file."""
+    """Read an encoder's checkpoint (a file or its run folder; :func:`~simxr_bench.checkpoint.load_checkpoint`,
+    ``weights_only=True``); anything else is a one-line :class:`~simxr_data.errors.InputError`
+    naming the file."""
     target = checkpoint_file(path)
     if not target.exists():
         raise InputError(target, "encoder not found (train one: simxr-bench train encoder)")
+    ckpt = load_checkpoint(target, METHOD)
     try:
-        data = torch.load(target, map_location="cpu", weights_only=True)
-    except Exception as exc:  # noqa: BLE001 - torch.load raises many types for a bad file
-        first = (str(exc).strip().splitlines() or [type(exc).__name__])[0]
-        raise InputError(target, f"not a readable encoder checkpoint ({type(exc).__name__}: {first})") from None
-    if not isinstance(data, dict) or data.get("format") != FORMAT:
-        raise InputError(target, f"not a {FORMAT} file")
-    if int(data.get("version", 0)) > VERSION:
-        raise InputError(target, f"checkpoint version {data['version']} is newer than this toolkit's {VERSION}")
-    if data.get("method") != METHOD:
-        raise InputError(target, f"holds a {data.get('method')!r} model, not an encoder (simxr-bench train encoder)")
-    try:
-        config = EncoderConfig.from_dict(data["config"])
-        state = dict(data["model"])
-    except (KeyError, TypeError, ValueError) as exc:
+        config = EncoderConfig.from_dict(ckpt.config)
+        state = dict(ckpt.model)
+    except (TypeError, ValueError) as exc:
         raise InputError(target, f"not an encoder of this toolkit's version ({exc})") from None
     return PretrainedEncoder(
         target,
         file_sha256(target),
         config,
         state,
-        dict(data.get("dataset") or {}),
-        dict(data.get("train_config") or {}),
-        list(data.get("history") or []),
+        dict(ckpt.dataset or {}),
+        dict(ckpt.train_config or {}),
+        list(ckpt.history or []),
     )

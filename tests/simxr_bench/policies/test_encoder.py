@@ -90,7 +90,7 @@ def test_encoder_cli_reports_validation_and_refuses_other_settings(tmp_path, que
 def test_bad_encoder_files_are_one_line_errors(tmp_path):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
-    with pytest.raises(InputError, match="not a readable encoder"):
+    with pytest.raises(InputError, match="not a readable checkpoint"):
         load_encoder(bad)
     with pytest.raises(InputError, match="encoder not found"):
         load_encoder(tmp_path / "none")
