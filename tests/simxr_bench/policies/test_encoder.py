@@ -127,3 +127,12 @@ def test_a_run_saved_before_the_encoder_fields_resumes(tmp_path, stream):
     save_checkpoint(run, ckpt)
     resumed = DistillTrainer(stream, student, replace(cfg, epochs=2), run)
     assert resumed.epoch == 1
+
+
+def test_a_resnet18_encoder_fits_the_papers_student_backbone():
+    net = PoseEncoderNet(EncoderConfig(backbone="resnet18"))
+    student = SimXRNet(SimXRConfig(backbone="resnet18", frozen_encoder="ab" * 32))
+    student.load_frozen_encoder(
+        {k[len("encoder.") :]: v for k, v in net.state_dict().items() if k.startswith("encoder.")}
+    )
+    assert net.latent_dim == student.latent_dim == 4 * 512 and net.head.out_features == 72
