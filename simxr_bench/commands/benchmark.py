@@ -106,10 +106,9 @@ def run_command(scale, rig, out, motions, seed, seeds, jobs, device, dry_run, qu
         bar.close()
         click.echo(f"error: {exc}", err=True)
         sys.exit(1)
-    except KeyboardInterrupt:
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: every step's process group is stopped; the CLI says which
         bar.close()
-        click.echo("interrupted: re-run the same command to go on", err=True)
-        sys.exit(130)
+        raise
     bar.close()
     click.echo(
         f"{out}: {len(times)} steps run in {(time.perf_counter() - start) / 60:.1f} min "
