@@ -9,6 +9,7 @@ import click
 
 from ..body import BODY_MODELS
 from ..randomize.sampler import RANDOMIZE_MODES, SCENES
+from ..scene_mesh.loading import UNITS, UP_AXES
 from .base import ray_option
 from .base import size_option as _size
 
@@ -75,6 +76,29 @@ from .base import size_option as _size
     help="A folder of images for the room's floors and walls (each surface takes one half the time) "
     "[default: procedural planks, tiles, carpet, concrete, paint].",
 )
+@click.option(
+    "--scene-mesh",
+    type=click.Path(path_type=Path),
+    default=None,
+    help="Your own 3-D scene instead of the room: a glTF/GLB, OBJ or PLY file, or a folder of them (one drawn "
+    "per sequence); the wearer is placed on its floor where the motion fits (docs/rendering.md).",
+)
+@click.option(
+    "--scene-units",
+    type=click.Choice(tuple(UNITS)),
+    default=None,
+    help="The scene files' units [as the file says; glTF: m; else m].",
+)
+@click.option(
+    "--scene-up", type=click.Choice(UP_AXES), default=None, help="The scene files' up axis [glTF, OBJ: y; PLY: z]."
+)
+@click.option(
+    "--scene-floor",
+    type=float,
+    default=None,
+    help="The floor's height along the up axis, in the files' coordinates and units [found: the largest "
+    "horizontal area near the lowest level].",
+)
 @click.option("--render-size", callback=_size, default=None, help="Render at WxH [rig default, 640x480].")
 @click.option("--output-size", callback=_size, default=None, help="Store WxH images [rig default, 160x120].")
 @click.option(
@@ -104,6 +128,10 @@ def render_command(
     scene,
     backgrounds,
     textures,
+    scene_mesh,
+    scene_units,
+    scene_up,
+    scene_floor,
     render_size,
     output_size,
     body,
@@ -121,6 +149,7 @@ def render_command(
       simxr-data render --out data/quest2                      # small dataset, built-in motions
       simxr-data render --rig aria --motions motions/ --out data/aria --workers 4
       simxr-data render --out data/x --render-size 320x240 --randomize sequence
+      simxr-data render --out data/scan --scene-mesh my_room.glb              # inside your own scene
       simxr-data render --out /nfs/simxr/big --sequences 5000 --workers 64 --ray auto   # on a Ray cluster
     """
     from ..render import RenderConfig, render_dataset
@@ -139,6 +168,10 @@ def render_command(
         backgrounds=backgrounds,
         scene=scene,
         textures=textures,
+        scene_mesh=scene_mesh,
+        scene_units=scene_units,
+        scene_up=scene_up,
+        scene_floor=scene_floor,
         render_size=render_size,
         output_size=output_size,
         body=body,

@@ -14,7 +14,7 @@ the shards record for each frame.
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -23,6 +23,7 @@ import numpy as np
 
 from ..randomness import rng_for
 from ..render.scene import Background
+from ..scene_mesh.model import ScenePlacement
 from .background import load_photo, procedural_background
 from .clothing import Outfit, sample_outfit
 from .lights import Lighting, sample_lighting
@@ -31,6 +32,10 @@ from .sensor import SensorParams, sample_sensor
 
 RANDOMIZE_MODES = ("frame", "sequence")
 SCENES = ("room", "sphere")
+#: the scene kind of ``--scene-mesh`` (a user's mesh; not a choice of ``--scene``)
+MESH_SCENE = "mesh"
+#: a scene mesh's albedo tint: overall gain (log-uniform) and each channel's jitter
+TINT_GAIN, TINT_JITTER = (0.75, 1.33), 0.08
 
 
 @dataclass(frozen=True)
@@ -47,12 +52,28 @@ class BackgroundDraw:
 
 
 @dataclass(frozen=True)
+class MeshDraw:
+    """A user's scene mesh around the body: the file (``file``, its name), where the wearer
+    stands in it (the motion's world turned by ``yaw`` rad about z around ``origin``, its first
+    pelvis point on the floor, world x, y m, and moved to ``start``, scene x, y m; drawn per
+    sequence when the plan is made, see :mod:`simxr_data.scene_mesh.placement`) and the
+    albedo ``tint`` (linear RGB factors, drawn like the other values)."""
+
+    file: str
+    start: tuple[float, float]
+    yaw: float
+    origin: tuple[float, float]
+    tint: tuple[float, float, float]
+
+
+@dataclass(frozen=True)
 class SceneDraw:
-    """What surrounds the body: ``kind`` "room" (then ``room`` holds its one room) or "sphere"
-    (the background alone; ``room`` empty)."""
+    """What surrounds the body: ``kind`` "room" (then ``room`` holds its one room), "sphere"
+    (the background alone; ``room`` empty) or "mesh" (a user's scene, ``mesh`` holds it)."""
 
     kind: str
     room: tuple[RoomDraw, ...]
+    mesh: tuple[MeshDraw, ...] = ()
 
 
 @dataclass(frozen=True)
@@ -82,8 +103,10 @@ def _as_dict(value: Any) -> Any:
 
 class DomainRandomizer:
     """Draws :class:`Randomization` values; ``photos`` switches backgrounds to user images,
-    ``scene`` picks a room around the body or none (:data:`SCENES`), ``textures`` adds user
-    images to the rooms' floor and wall textures."""
+    ``scene`` picks a room around the body or none (:data:`SCENES`) or a user's scene mesh
+    (:data:`MESH_SCENE`, placed per sequence by ``placements``: sequence id ->
+    :class:`~simxr_data.scene_mesh.ScenePlacement`), ``textures`` adds user images to the
+    rooms' floor and wall textures."""
 
     def __init__(
         self,
@@ -92,15 +115,17 @@ class DomainRandomizer:
         photos: Sequence[Path] = (),
         scene: str = "room",
         textures: Sequence[Path] = (),
+        placements: Mapping[str, ScenePlacement] | None = None,
     ):
         if mode not in RANDOMIZE_MODES:
             raise ValueError(f"randomize mode must be one of {RANDOMIZE_MODES}, got {mode!r}")
-        if scene not in SCENES:
+        if scene not in (*SCENES, MESH_SCENE):
             raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
         self.seed, self.mode, self.photos = int(seed), mode, tuple(Path(p) for p in photos)
         self.scene = scene
         self.texture_files = {Path(p).name: Path(p) for p in textures}
         self._last_image: tuple[BackgroundDraw, np.ndarray] | None = None
+        self.placements = dict(placements or {})
 
     def draw(self, sequence_id: str, frame: int) -> Randomization:
         """The values for ``frame`` of ``sequence_id`` (same arguments, same values)."""
@@ -131,9 +156,20 @@ class DomainRandomizer:
         if self.scene == "room":
             room = sample_room(rng_for(self.seed, "room", sequence_id, key), tuple(self.texture_files))
             scene = SceneDraw("room", (room,))
+        elif self.scene == MESH_SCENE:
+            scene = SceneDraw(MESH_SCENE, (), (self._mesh_draw(sequence_id, key),))
         else:
             scene = SceneDraw("sphere", ())
         return Randomization(key, outfit, lighting, bg, sensor, scene)
+
+    def _mesh_draw(self, sequence_id: str, key: int) -> MeshDraw:
+        """The sequence's placement and a tint from a generator of its own (so every other value
+        is what the same sequence draws around a room)."""
+        placement = self.placements[sequence_id]
+        rng = rng_for(self.seed, "scene-mesh", sequence_id, key)
+        gain = float(np.exp(rng.uniform(*np.log(TINT_GAIN))))
+        tint = tuple(float(gain * (1.0 + v)) for v in rng.uniform(-TINT_JITTER, TINT_JITTER, 3))
+        return MeshDraw(placement.scene, placement.start, placement.yaw, placement.origin, tint)
 
     def noise_seeds(self, sequence_id: str, frame: int, cameras: Sequence[str]) -> dict[str, int]:
         """Camera label -> seed (1 .. 2^31 - 1) of that camera's sensor noise in one frame

@@ -45,6 +45,10 @@ back only inside the rectangle the drawn parts' bounding spheres can cover
 (:func:`.culling.footprint`) and zero-filled elsewhere; :meth:`render_into`
 returns that rectangle, so the caller shrinks only it.
 
+A scene mesh (:meth:`set_scene`, ``channels=3``) is drawn after the body into the same
+target, depth-tested (:mod:`.scene_gl`): every tile is then drawn and read whole, and the
+colour has a third channel, the scene's coverage.
+
 Frames: tile poses are OpenCV camera frames (x right, y down, z forward) in
 the world; pyrender's cameras look down -z with y up, so the pose handed to
 pyrender is ``T_world_tile @ diag(1, -1, -1, 1)``.
@@ -53,12 +57,16 @@ pyrender is ``T_world_tile @ diag(1, -1, -1, 1)``.
 from __future__ import annotations
 
 import os
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .culling import Rect, footprint, hull_view, in_frustum, union
-from .gl_targets import SEGMENT_ATTACHMENT, BoxResolve, make_framebuffer
+from .gl_targets import COLOUR_FORMATS, SEGMENT_ATTACHMENT, BoxResolve, make_framebuffer
 from .platform import configure_platform
+
+if TYPE_CHECKING:
+    from ..scene_mesh.model import SceneMesh
 
 _CV_TO_GL = np.diag([1.0, -1.0, -1.0, 1.0])
 
@@ -95,6 +103,8 @@ class PyrenderBackend:
         resolve_in_gl: whether that box filter runs in OpenGL (then :attr:`resolve` is
             ``resolve``) or is left to the caller (:attr:`resolve` 1, full-size colour);
             None: in OpenGL unless the renderer runs on the CPU (:func:`is_software_renderer`).
+        channels: colour channels, 2 (luma, body coverage) or 3 (and scene coverage, for
+            :meth:`set_scene`).
     """
 
     def __init__(
@@ -108,15 +118,22 @@ class PyrenderBackend:
         zfar: float = 50.0,
         resolve: int = 1,
         resolve_in_gl: bool | None = None,
+        channels: int = 2,
     ):
         self.platform = configure_platform()
+        self.channels = int(channels)
+        self._pixel_format = COLOUR_FORMATS[self.channels][1]
+        self._scene_drawer = None
+        self._scene_drawers: dict = {}
         import pyrender
 
         self._pyrender = pyrender
         self.size = (int(size[0]), int(size[1]))
         self.znear, self.zfar = float(znear), float(zfar)
         self._context = _open_context(self.platform, self.size)
-        self._target = make_framebuffer(self.size, depth=True, colour_texture=True, segments=True)
+        self._target = make_framebuffer(
+            self.size, depth=True, colour_texture=True, segments=True, channels=self.channels
+        )
         self._renderer = _renderer_drawing_into(self._target, self.size)
         from .shading import BodyProgramCache
 
@@ -165,7 +182,7 @@ class PyrenderBackend:
         if resolve_in_gl is None:
             resolve_in_gl = not is_software_renderer(self.renderer_name)
         in_gl = resolve > 1 and resolve_in_gl
-        self._resolve = BoxResolve(self._target, self.size, int(resolve)) if in_gl else None
+        self._resolve = BoxResolve(self._target, self.size, int(resolve), self.channels) if in_gl else None
         W, H = self.size
         #: full-size colour is read back only inside the body's footprint, a rectangle aligned to
         #: this (the caller's shrink factor where it divides the tile, so that shrinking the
@@ -253,6 +270,42 @@ class PyrenderBackend:
         self._primitive._indices = faces  # pyrender draws indices.size elements
         self._drawn = parts
 
+    def set_scene(self, scene: SceneMesh | None) -> None:
+        """Draw ``scene`` (a :class:`~simxr_data.scene_mesh.SceneMesh`; None: none) with the body
+        from now on (its OpenGL objects made once per scene name and kept); needs ``channels=3``."""
+        if scene is None:
+            self._scene_drawer = None
+            return
+        if self.channels != 3:
+            raise ValueError("a scene mesh needs a backend made with channels=3")
+        if scene.name not in self._scene_drawers:
+            from .scene_gl import SceneDrawer
+
+            self._context.make_current()
+            self._scene_drawers[scene.name] = SceneDrawer(scene)
+        self._scene_drawer = self._scene_drawers[scene.name]
+
+    @property
+    def scene_drawer(self):
+        """The :class:`~.scene_gl.SceneDrawer` drawn with the body (None: none)."""
+        return self._scene_drawer
+
+    def _draw_scene(self, T_world_tile: np.ndarray, intrinsics, body_drawn: bool) -> None:
+        """Draw the scene mesh into the target after the body (clearing it first if no body was
+        drawn), with the body's projection."""
+        from OpenGL import GL
+
+        W, H = self.size
+        GL.glBindFramebuffer(GL.GL_DRAW_FRAMEBUFFER, self._target)
+        GL.glViewport(0, 0, W, H)
+        if not body_drawn:
+            GL.glDepthMask(GL.GL_TRUE)
+            GL.glClearColor(0.0, 0.0, 0.0, 0.0)
+            GL.glClear(GL.GL_COLOR_BUFFER_BIT | GL.GL_DEPTH_BUFFER_BIT)
+        P = self._camera.get_projection_matrix(W, H)
+        V = np.linalg.inv(T_world_tile @ _CV_TO_GL)
+        self._scene_drawer.draw(P @ V, T_world_tile, self.size, intrinsics, self.znear)
+
     # ------------------------------------------------------------ drawing
     def render_into(
         self,
@@ -283,29 +336,36 @@ class PyrenderBackend:
         self._scene.set_pose(self._camera_node, T_world_tile @ _CV_TO_GL)
         W, H = self.size
         rect: Rect | None = (0, 0, W, H)
+        body_drawn = True
         if self._primitive._in_context():  # else the first draw: every part, uploaded by pyrender
             parts, rect = self._parts_in_view(T_world_tile, intrinsics)
             self._blank = not parts or rect is None
-            if self._blank:  # nothing to draw: an empty tile, without OpenGL
+            if self._blank and self._scene_drawer is None:  # nothing to draw: an empty tile, without OpenGL
                 if zero_outside:
                     colour.fill(0)
                 if depth is not None:
                     depth.fill(1.0)
                 return None
-            self._select(parts)
+            body_drawn = not self._blank
+            if body_drawn:
+                self._select(parts)
         from OpenGL import GL
 
-        self._renderer.render(self._scene, self._pyrender.RenderFlags.FLAT)
+        if body_drawn:
+            self._renderer.render(self._scene, self._pyrender.RenderFlags.FLAT)
+        if self._scene_drawer is not None:  # the scene around the body: the whole tile, read whole
+            self._draw_scene(T_world_tile, intrinsics, body_drawn)
+            rect, self._blank = (0, 0, W, H), False
         GL.glBindFramebuffer(GL.GL_READ_FRAMEBUFFER, self._target)
         if depth is not None:
             GL.glReadPixels(0, 0, W, H, GL.GL_DEPTH_COMPONENT, GL.GL_FLOAT, depth.ctypes.data)
         if self._resolve is not None:
             self._resolve.run()  # binds its output for reading
             w, h = self.colour_size
-            GL.glReadPixels(0, 0, w, h, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour.ctypes.data)
+            GL.glReadPixels(0, 0, w, h, self._pixel_format, GL.GL_UNSIGNED_BYTE, colour.ctypes.data)
             rect = (0, 0, w, h)
         else:
-            rect = _read_rect(colour, rect, zero_outside)
+            rect = _read_rect(colour, rect, zero_outside, self._pixel_format)
         GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, self._target)  # read_depth reads the tile's depth
         return rect
 
@@ -356,6 +416,9 @@ class PyrenderBackend:
         if self._context is None:
             return
         self._context.make_current()
+        for drawer in self._scene_drawers.values():
+            drawer.delete()
+        self._scene_drawers, self._scene_drawer = {}, None
         if self._resolve is not None:
             self._resolve.delete()
         self._target.delete()
@@ -365,8 +428,8 @@ class PyrenderBackend:
         self._context = None
 
 
-def _read_rect(colour: np.ndarray, rect: Rect, zero_outside: bool) -> Rect:
-    """Read the bound framebuffer's two-channel colour inside ``rect`` (top-left origin) into
+def _read_rect(colour: np.ndarray, rect: Rect, zero_outside: bool, pixel_format=None) -> Rect:
+    """Read the bound framebuffer's two-channel (``pixel_format`` GL_RG; or GL_RGB) colour inside ``rect`` (top-left origin) into
     ``colour`` [H, W, 2] (rows bottom-up), zeroing the rest if ``zero_outside``; returns
     the rectangle in ``colour``'s rows."""
     from OpenGL import GL
@@ -380,7 +443,8 @@ def _read_rect(colour: np.ndarray, rect: Rect, zero_outside: bool) -> Rect:
         colour[y0:y1, :x0] = 0
         colour[y0:y1, x1:] = 0
     GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, W)
-    GL.glReadPixels(x0, y0, x1 - x0, y1 - y0, GL.GL_RG, GL.GL_UNSIGNED_BYTE, colour[y0, x0:].ctypes.data)
+    fmt = GL.GL_RG if pixel_format is None else pixel_format
+    GL.glReadPixels(x0, y0, x1 - x0, y1 - y0, fmt, GL.GL_UNSIGNED_BYTE, colour[y0, x0:].ctypes.data)
     GL.glPixelStorei(GL.GL_PACK_ROW_LENGTH, 0)
     return x0, y0, x1, y1
 

@@ -24,6 +24,7 @@ from ..library import MotionLibrary, assign_split
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
 from ..rig import Rig, load_rig, rig_to_dict
 from ..shards.dataset_writer import config_hash
+from .scene_plan import ScenePlan, plan_scenes
 
 FORMAT_VERSION = 1
 DEFAULT_SEQUENCES = 8  # builtin motions
@@ -57,6 +58,10 @@ class RenderConfig:
     command: tuple[str, ...] = ()
     ray: str | None = None  # None: local processes; else "local", "auto" or a cluster address (simxr_data.ray_pool)
     collect: bool = False  # with ray: each worker sends its finished shards here, where they are written
+    scene_mesh: Path | None = None  # a scene file or a folder of them, instead of the room (render/scene_plan.py)
+    scene_units: str | None = None  # the scene files' units and up axis (None: as the files say)
+    scene_up: str | None = None
+    scene_floor: float | None = None  # the floor's height in the files' coordinates (None: found)
 
 
 @dataclass(frozen=True)
@@ -97,6 +102,7 @@ class DatasetPlan:
     config_hash: str
     background_files: tuple[Path, ...] = field(default=())
     texture_files: tuple[Path, ...] = field(default=())
+    scenes: ScenePlan | None = None  # --scene-mesh: the scenes and every sequence's place in one
 
     @property
     def sequences(self) -> list[SequenceJob]:
@@ -181,6 +187,10 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         raise InputError(None, f"--randomize must be one of {', '.join(RANDOMIZE_MODES)}")
     if cfg.scene not in SCENES:
         raise InputError(None, f"--scene must be one of {', '.join(SCENES)}")
+    if cfg.scene_mesh is not None and cfg.textures is not None:
+        raise InputError(cfg.textures, "--textures dresses the procedural room's floor and walls, not a --scene-mesh")
+    if cfg.scene_mesh is None and (cfg.scene_units, cfg.scene_up, cfg.scene_floor) != (None, None, None):
+        raise InputError(None, "--scene-units, --scene-up and --scene-floor describe a --scene-mesh: give one")
     if cfg.textures is not None and cfg.scene != "room":
         raise InputError(cfg.textures, "--textures dresses the room's floor and walls: it needs --scene room")
     if cfg.sequences is not None and cfg.sequences < 1:
@@ -202,6 +212,10 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         jobs, motion_sums = _builtin_sequences(cfg), ["builtin-generator-v1"]
     else:
         jobs, motion_sums = _library_sequences(cfg)
+    scenes = None
+    if cfg.scene_mesh is not None:
+        scenes = plan_scenes(cfg, jobs)
+        jobs = [j for j in jobs if j.sequence_id in scenes.placements]
     k = max(1, cfg.sequences_per_shard)
     shards = tuple(ShardJob(i, shard_name(i), tuple(jobs[j : j + k])) for i, j in enumerate(range(0, len(jobs), k)))
     hashed = {
@@ -223,4 +237,9 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         "depth": cfg.depth,
         "sequences_per_shard": k,
     }
-    return DatasetPlan(cfg, rig, render_size, output_size, shards, config_hash(hashed), tuple(photos), tuple(textures))
+    if scenes is not None:  # only then: the hashes of other runs stay what they were
+        hashed.update(scenes.hashed)
+        hashed["scene"] = "mesh"
+    return DatasetPlan(
+        cfg, rig, render_size, output_size, shards, config_hash(hashed), tuple(photos), tuple(textures), scenes
+    )

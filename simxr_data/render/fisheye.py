@@ -79,8 +79,13 @@ def composite(body: np.ndarray, coverage: np.ndarray, background: np.ndarray) ->
     return body + (1.0 - coverage) * background
 
 
-def body_luma(la: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Premultiplied body luma and coverage [h, w] float32 in [0, 1] of a luma-coverage image
-    [h, w, 2] uint8."""
+def body_luma(la: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Premultiplied luma, body coverage and total coverage [h, w] float32 in [0, 1] of a
+    luma-coverage image [h, w, 2] uint8 (luma and coverage of the body), or [h, w, 3] (the
+    body's and a scene mesh's luma, the body's coverage, the scene's coverage: the total is
+    the sum)."""
     f = la.astype(np.float32) * np.float32(1.0 / 255.0)
-    return np.ascontiguousarray(f[..., 0]), np.ascontiguousarray(f[..., 1])
+    body = np.ascontiguousarray(f[..., 1])
+    if la.shape[-1] == 2:
+        return np.ascontiguousarray(f[..., 0]), body, body
+    return np.ascontiguousarray(f[..., 0]), body, np.minimum(body + f[..., 2], np.float32(1.0))

@@ -16,7 +16,8 @@ from ..body.posing import PosedBody
 from ..randomize.room import lights_inside, resolve_room
 from ..randomize.sampler import DomainRandomizer, Randomization
 from ..randomize.sensor import SensorParams
-from .scene import Background, FrameScene, Surface
+from ..scene_mesh.model import ScenePlacement
+from .scene import Background, FrameScene, SceneInFrame, Surface
 
 #: the background of a closed room: never seen (every ray meets a wall, the floor or the ceiling),
 #: so not made; mid grey should a ray slip through an edge
@@ -55,6 +56,11 @@ def build_scene(
         body = posed.joints[t, 0].copy()
         body[2] = max(body[2] - 0.3, 0.0)  # the lights' aim: around the trunk (see randomize.lights)
         lights = lights_inside(lights, room, body)
+    mesh = None
+    if draw.scene.mesh:
+        m = draw.scene.mesh[0]
+        T = ScenePlacement(m.file, m.start, m.yaw, m.origin).T_world_scene()
+        mesh = SceneInFrame(m.file, T, m.tint)
     return FrameScene(
         vertices=posed.vertices[t],
         normals=posed.normals[t],
@@ -65,6 +71,7 @@ def build_scene(
         T_world_cameras=cameras,
         eye=T_world_headset[:3, 3],
         room=room,
+        mesh=mesh,
     )
 
 

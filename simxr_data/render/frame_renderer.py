@@ -120,6 +120,8 @@ class FrameRenderer:
         resolve_in_gl: where the tiles are shrunk to the output scale: in OpenGL (True),
             by OpenCV (False), or as the backend picks for the renderer (None; see
             :class:`~.backend.PyrenderBackend`).
+        scene_meshes: whether scene meshes will be drawn (:meth:`set_scene`; the tiles then
+            carry a third channel, the scene's coverage).
     """
 
     def __init__(
@@ -131,8 +133,10 @@ class FrameRenderer:
         timer: StageTimer | None = None,
         plans: list[TilePlan] | None = None,
         resolve_in_gl: bool | None = None,
+        scene_meshes: bool = False,
     ):
         self.rig = rig
+        channels = 3 if scene_meshes else 2
         self.rig_render = rig.rescaled(tuple(render_size))
         self.rig_out = rig.rescaled(tuple(output_size))
         self.timer = timer or StageTimer()
@@ -148,16 +152,17 @@ class FrameRenderer:
             body.surface.group,
             resolve=_resolve_factor((W, H), (ws, hs)),
             resolve_in_gl=resolve_in_gl,
+            channels=channels,
         )
         self._segment_window = segment_window_radius(render_size[0] / output_size[0])  # (half-size, radius) px
         rows = max(len(p.tiles) for p in self.plans) * H
-        self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, 2), dtype=np.uint8)
+        self._atlas = np.zeros((rows // self.backend.resolve, W // self.backend.resolve, channels), dtype=np.uint8)
         self._z_atlas = np.ones((rows, W), dtype=np.float32)
         # whether tiles are shrunk here by their footprint rectangles alone (then the backend need
         # not zero the rest of them); the shrink factor if so, else 0
         align = self.backend.crop_align
         self._rect_shrink = align if align > 1 and (ws * align, hs * align) == self.backend.colour_size else 0
-        self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, 2), dtype=np.uint8)
+        self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, channels), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
         self.room_cameras = RoomCameras(self.rig_out)
         self._out_valid = [image_rays(c.camera)[1] for c in self.rig_out.cameras]
@@ -168,6 +173,11 @@ class FrameRenderer:
 
     def close(self) -> None:
         self.backend.close()
+
+    def set_scene(self, scene_mesh) -> None:
+        """The :class:`~simxr_data.scene_mesh.SceneMesh` drawn around the body from now on (None:
+        none); frames name it in :attr:`~.scene.FrameScene.mesh`."""
+        self.backend.set_scene(scene_mesh)
 
     def camera_poses(self, T_world_headset: np.ndarray) -> dict[str, np.ndarray]:
         """Camera label -> ``T_world_camera`` [..., 4, 4] for headset poses [..., 4, 4]."""
@@ -290,6 +300,11 @@ class FrameRenderer:
                 surface.shininess,
             )
             self.backend.set_body(scene.vertices, luma)
+            if scene.mesh is not None:
+                drawer = self.backend.scene_drawer
+                if drawer is None or drawer.name != scene.mesh.name:
+                    raise ValueError(f"frame names scene mesh {scene.mesh.name!r}; set_scene() it first")
+                drawer.set_frame(scene.mesh.T_world_scene, scene.lights, scene.ambient, scene.eye, scene.mesh.tint)
         out: dict[str, CameraRender] = {}
         with tm.stage("remapping"):
             bg_luma = background_luma(scene.background)
@@ -314,10 +329,10 @@ class FrameRenderer:
                 if all(rect is None for rect in rects):  # no body in view: the background alone
                     lum, mask = bg, np.zeros(size[::-1], bool)
                 else:
-                    lum_body, coverage = body_luma(
+                    lum_body, coverage, cover = body_luma(
                         shrink(assemble(self.out_plans[i], self._shrunk_atlas(rects)).la, size)
                     )
-                    lum = composite(lum_body, coverage, bg)
+                    lum = composite(lum_body, cover, bg)
                     mask = (coverage >= 0.5) & self._out_valid[i]
                 rng_out = None
                 if with_range:

@@ -68,20 +68,26 @@ class Framebuffer(int):
             GL.glDeleteTextures(1, [self.colour_texture])
 
 
+#: colour formats by channel count: (internal format, pixel format); 3 channels when a scene mesh
+#: is drawn with the body (its coverage in the third, see :mod:`.scene_gl`)
+COLOUR_FORMATS = {2: (GL.GL_RG8, GL.GL_RG), 3: (GL.GL_RGB8, GL.GL_RGB)}
+
+
 def make_framebuffer(
-    size: tuple[int, int], depth: bool, colour_texture: bool = False, segments: bool = False
+    size: tuple[int, int], depth: bool, colour_texture: bool = False, segments: bool = False, channels: int = 2
 ) -> Framebuffer:
-    """A complete framebuffer of ``size``: RG8 colour (a linearly filtered texture if
+    """A complete framebuffer of ``size``: RG8 colour (RGB8 with ``channels`` 3; a linearly filtered texture if
     ``colour_texture``, else a renderbuffer), if ``segments`` an R8 renderbuffer as the
     second colour attachment (:data:`SEGMENT_ATTACHMENT`; both drawn into, the first
     read), and, if ``depth``, a 24-bit depth buffer."""
     fb = Framebuffer(GL.glGenFramebuffers(1))
     GL.glBindFramebuffer(GL.GL_FRAMEBUFFER, fb)
     renderbuffers = []
+    internal_format, pixel_format = COLOUR_FORMATS[channels]
     if colour_texture:
         fb.colour_texture = int(GL.glGenTextures(1))
         GL.glBindTexture(GL.GL_TEXTURE_2D, fb.colour_texture)
-        GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, GL.GL_RG8, *size, 0, GL.GL_RG, GL.GL_UNSIGNED_BYTE, None)
+        GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, internal_format, *size, 0, pixel_format, GL.GL_UNSIGNED_BYTE, None)
         for name, value in (
             (GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR),
             (GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR),
@@ -92,7 +98,7 @@ def make_framebuffer(
         GL.glFramebufferTexture2D(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D, fb.colour_texture, 0)
         GL.glBindTexture(GL.GL_TEXTURE_2D, 0)
     attachments = (
-        ([] if colour_texture else [(GL.GL_RG8, GL.GL_COLOR_ATTACHMENT0)])
+        ([] if colour_texture else [(internal_format, GL.GL_COLOR_ATTACHMENT0)])
         + ([(GL.GL_R8, SEGMENT_ATTACHMENT)] if segments else [])
         + ([(GL.GL_DEPTH_COMPONENT24, GL.GL_DEPTH_ATTACHMENT)] if depth else [])
     )
@@ -119,7 +125,7 @@ class BoxResolve:
     """Box-filters the colour texture of ``source`` (``size``) by ``factor`` into a framebuffer
     of ``size / factor`` (:attr:`output`), in one draw."""
 
-    def __init__(self, source: Framebuffer, size: tuple[int, int], factor: int):
+    def __init__(self, source: Framebuffer, size: tuple[int, int], factor: int, channels: int = 2):
         from OpenGL.GL import shaders
 
         W, H = size
@@ -127,7 +133,7 @@ class BoxResolve:
             raise ValueError(f"resolve factor {factor} must be a power of two >= 2 dividing the tile size {size}")
         self.source, self.factor = source, factor
         self.size = (W // factor, H // factor)
-        self.output = make_framebuffer(self.size, depth=False)
+        self.output = make_framebuffer(self.size, depth=False, channels=channels)
         self._program = shaders.compileProgram(
             shaders.compileShader(_FULLSCREEN_VERTEX, GL.GL_VERTEX_SHADER),
             shaders.compileShader(_BOX_FILTER_FRAGMENT, GL.GL_FRAGMENT_SHADER),

@@ -220,10 +220,11 @@ def describe_plan(plan: DatasetPlan, kept: int, frames_todo: int) -> str:
     cfg, (w, h) = plan.config, plan.output_size
     kept_part = f"; {kept} finished shards kept, {frames_todo:,} frames to go" if kept else ""
     where = f" on Ray ({cfg.ray})" if cfg.ray else ""
+    scenes = plan.scenes.describe() if plan.scenes is not None else ""
     return (
         f"rendering {len(plan.sequences)} sequences, {plan.frames:,} frames ({plan.rig.name}: "
         f"{len(plan.rig.cameras)} cameras, {w}x{h}) into {len(plan.shards)} shards in {cfg.out}, "
-        f"{max(1, min(cfg.workers, len(plan.shards)))} worker(s){where}{kept_part}"
+        f"{max(1, min(cfg.workers, len(plan.shards)))} worker(s){where}{kept_part}{scenes}"
     )
 
 

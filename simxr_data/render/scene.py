@@ -142,6 +142,17 @@ class Room:
 
 
 @dataclass(frozen=True, eq=False)
+class SceneInFrame:
+    """A user's scene mesh around the body in one frame: which (``name``, its file's name; the
+    mesh itself is handed to the renderer once per sequence), where (``T_world_scene``, 4x4,
+    scene frame -> world) and its albedo ``tint`` (linear RGB factors)."""
+
+    name: str
+    T_world_scene: np.ndarray
+    tint: tuple[float, float, float] = (1.0, 1.0, 1.0)
+
+
+@dataclass(frozen=True, eq=False)
 class FrameScene:
     """One frame: posed body, material, lights, background, camera poses.
 
@@ -154,6 +165,7 @@ class FrameScene:
         T_world_cameras: camera label -> 4x4 pose (OpenCV camera frame in the world).
         eye: point the specular highlights are computed for (the headset), world.
         room: the room around the body (None: the background alone, a sphere at infinity).
+        mesh: a scene mesh around the body instead of a room (None: none).
     """
 
     vertices: np.ndarray
@@ -165,3 +177,4 @@ class FrameScene:
     T_world_cameras: dict[str, np.ndarray] = field(default_factory=dict)
     eye: np.ndarray = field(default_factory=lambda: np.zeros(3))
     room: Room | None = None
+    mesh: SceneInFrame | None = None

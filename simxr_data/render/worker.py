@@ -20,8 +20,10 @@ from ..body import RiggedBody, Skinner, load_body, pose_body, sample_phenotypes
 from ..builtin.generator import generate_clip
 from ..motion import MotionClip
 from ..randomize.clothing import body_surface
-from ..randomize.sampler import DomainRandomizer
+from ..randomize.sampler import MESH_SCENE, DomainRandomizer
 from ..randomness import rng_for
+from ..scene_mesh.loading import load_scene_mesh
+from ..scene_mesh.model import SceneMesh
 from ..shards.calibration import calibration_fields
 from ..shards.frames import write_frame
 from ..shards.index import VISIBILITY_KEY
@@ -66,12 +68,25 @@ class Worker:
             default_body = load_body(cfg.body, None, cfg.body_model)
         self.default_body = default_body
         self.renderer = FrameRenderer(
-            plan.rig, self.default_body, plan.render_size, plan.output_size, self.timer, tile_plans
+            plan.rig,
+            self.default_body,
+            plan.render_size,
+            plan.output_size,
+            self.timer,
+            tile_plans,
+            scene_meshes=plan.scenes is not None,
         )
         self.sensors = CameraSensors(self.renderer.rig_out)
+        scenes = plan.scenes
         self.randomizer = DomainRandomizer(
-            cfg.seed, cfg.randomize, plan.background_files, cfg.scene, plan.texture_files
+            cfg.seed,
+            cfg.randomize,
+            plan.background_files,
+            cfg.scene if scenes is None else MESH_SCENE,
+            plan.texture_files,
+            None if scenes is None else scenes.placements,
         )
+        self._scene_meshes: dict[str, SceneMesh] = {}
         self.calibrations = {c.label: calibration_fields(c.camera) for c in self.renderer.rig_out.cameras}
         self._skinners: dict[int, Skinner] = {}
 
@@ -90,6 +105,14 @@ class Worker:
                 for i, b in enumerate(rng_for(cfg.seed, "body-shape", seq.sequence_id).normal(0, 1, 10))
             }
         return load_body(cfg.body, shape, cfg.body_model)
+
+    def scene_mesh(self, name: str) -> SceneMesh:
+        """A planned scene, read from its file once per worker (the parent checked it)."""
+        if name not in self._scene_meshes:
+            cfg = self.plan.config
+            path = self.plan.scenes.files[name]
+            self._scene_meshes[name] = load_scene_mesh(path, cfg.scene_units, cfg.scene_up, cfg.scene_floor)
+        return self._scene_meshes[name]
 
     def _skinner(self, body: RiggedBody) -> Skinner:
         key = id(body)
@@ -110,6 +133,8 @@ class Worker:
         """Write one sequence; returns its index row (without the shard columns)."""
         cfg, tm, rz = self.plan.config, self.timer, self.randomizer
         body = self.body_for(seq)
+        if self.plan.scenes is not None:
+            self.renderer.set_scene(self.scene_mesh(self.plan.scenes.placements[seq.sequence_id].scene))
         with tm.stage("posing"):
             posed = pose_body(body, sequence_clip(seq), self._skinner(body))
             T_heads = head_poses(posed) @ headset_mount(self.plan.rig, body)
