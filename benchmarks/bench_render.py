@@ -3,6 +3,7 @@
     python benchmarks/bench_render.py                  # quest2, the settings below
     python benchmarks/bench_render.py --frames 120 --workers 1 2
     python benchmarks/bench_render.py --scenes room sphere --workers 1   # the room's cost
+    python benchmarks/bench_render.py --scenes room mesh --workers 1     # a 100 k-triangle --scene-mesh
 
 For each setting it renders a fresh dataset (built-in motions, per-frame
 randomisation, exact fisheye) with ``render_dataset`` and reports
@@ -28,6 +29,10 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   the body's footprint, the rest zero-filled) and shrunk by OpenCV (how it
   does it on llvmpipe).
 
+``--scenes mesh`` renders with ``--scene-mesh``, a scene generated here (a furnished room
+with a doorway, ``--scene-triangles`` triangles, vertex colours, written as PLY); with
+``room`` in the same run the ratio of their frames/s is printed.
+
 The load average before each run is printed: other processes on the machine
 take cores from the workers and lower the figures.
 """
@@ -52,8 +57,50 @@ SETTINGS = {
 }
 
 
+def mesh_scene(path: Path, triangles: int) -> int:
+    """Write a furnished room (7 x 6 x 2.7 m, a doorway, a table, shelves, a sofa, stools) of
+    about ``triangles`` triangles (subdivided evenly) with random vertex colours to ``path``
+    (PLY, z up); returns its triangle count."""
+    import numpy as np
+    import trimesh
+
+    def box(size, centre):
+        return trimesh.creation.box(size, trimesh.transformations.translation_matrix(centre))
+
+    W, D, H, t = 7.0, 6.0, 2.7, 0.1
+    parts = [box((W, D, t), (0, 0, -t / 2)), box((W, D, t), (0, 0, H + t / 2))]
+    parts += [box((t, D, H), (x, 0, H / 2)) for x in (-W / 2, W / 2)] + [box((W, t, H), (0, D / 2, H / 2))]
+    parts += [box(((W - 1) / 2, t, H), (s * (W + 1) / 4, -D / 2, H / 2)) for s in (-1, 1)]
+    parts += [box((1, t, H - 2.1), (0, -D / 2, 2.1 + (H - 2.1) / 2))]  # over the doorway
+    parts += [box((1.4, 0.8, 0.05), (2.0, 1.8, 0.75))]  # table
+    parts += [box((0.05, 0.05, 0.73), (2.0 + dx, 1.8 + dy, 0.365)) for dx in (-0.65, 0.65) for dy in (-0.35, 0.35)]
+    parts += [box((0.4, 1.8, 2.0), (-W / 2 + 0.25, 1.0, 1.0)), box((2.0, 0.9, 0.45), (-1.5, D / 2 - 0.5, 0.225))]
+    for x, y in ((1.2, 1.2), (2.8, 1.2), (1.2, 2.4)):
+        stool = trimesh.creation.cylinder(0.2, 0.45, sections=48)
+        stool.apply_translation((x, y, 0.225))
+        parts.append(stool)
+    base = trimesh.util.concatenate(parts)
+    edge = float(np.sqrt(9.0 * base.area / triangles))
+    for _ in range(6):  # subdivision halves edges, so the count moves in steps: aim within 15 %
+        mesh = base.subdivide_to_size(edge, max_iter=30)
+        if abs(len(mesh.faces) / triangles - 1) < 0.15:
+            break
+        edge *= float(np.sqrt(len(mesh.faces) / triangles)) ** 0.5
+    rng = np.random.default_rng(0)
+    mesh.visual.vertex_colors = rng.uniform(40, 230, (len(mesh.vertices), 3)).astype(np.uint8)
+    mesh.export(path)
+    return len(mesh.faces)
+
+
 def run(
-    name: str, render: tuple[int, int], output: tuple[int, int], workers: int, frames: int, rig: str, scene: str
+    name: str,
+    render: tuple[int, int],
+    output: tuple[int, int],
+    workers: int,
+    frames: int,
+    rig: str,
+    scene: str,
+    scene_mesh: Path | None = None,
 ) -> dict:
     per_seq = 30
     sequences = max(workers * 2, frames // per_seq)
@@ -70,7 +117,8 @@ def run(
                 render_size=render,
                 output_size=output,
                 sequences_per_shard=1,
-                scene=scene,
+                scene="room" if scene == "mesh" else scene,
+                scene_mesh=scene_mesh if scene == "mesh" else None,
                 progress=False,
             )
         )
@@ -148,7 +196,14 @@ def main() -> None:
     ap.add_argument("--frames", type=int, default=240, help="frames per run (30-frame sequences)")
     ap.add_argument("--workers", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--settings", nargs="+", default=list(SETTINGS), choices=list(SETTINGS))
-    ap.add_argument("--scenes", nargs="+", default=["room"], choices=["room", "sphere"], help="--scene of each run")
+    ap.add_argument(
+        "--scenes",
+        nargs="+",
+        default=["room"],
+        choices=["room", "sphere", "mesh"],
+        help="--scene of each run (mesh: --scene-mesh)",
+    )
+    ap.add_argument("--scene-triangles", type=int, default=100_000, help="triangles of the mesh scene")
     ap.add_argument("--resolve-cost", action="store_true", help="also time the OpenGL resolve (OSMesa)")
     args = ap.parse_args()
     if args.resolve_cost:
@@ -158,11 +213,16 @@ def main() -> None:
             f"{c['opengl']:.1f} ms; read at full size {c['full read']:.1f} ms, + OpenCV shrink {c['opencv']:.1f} ms "
             f"[body on {100 * c['coverage']:.0f} % of the tile]"
         )
+    scene_mesh = None
+    if "mesh" in args.scenes:
+        scene_mesh = Path(tempfile.mkdtemp(prefix="bench_scene_")) / "room.ply"
+        n = mesh_scene(scene_mesh, args.scene_triangles)
+        print(f"mesh scene: {n:,} triangles ({scene_mesh})")
     rows = []
     for name in args.settings:
         for w in args.workers:
             for scene in args.scenes:
-                r = run(name, *SETTINGS[name], w, args.frames, args.rig, scene)
+                r = run(name, *SETTINGS[name], w, args.frames, args.rig, scene, scene_mesh)
                 rows.append(r)
                 print(
                     f"{name:28s} {scene:6s} workers {w}: {r['fps']:6.2f} frames/s ({r['images_per_s']:6.1f} images/s), "
@@ -178,6 +238,13 @@ def main() -> None:
             f"{100 * r['non_raster']:.0f} % | {stages} |"
         )
     print("\n(ms per frame are worker-seconds per frame, summed over workers; shares of worker time)")
+    fps = {(r["setting"], r["workers"], r["scene"]): r["fps"] for r in rows}
+    for (setting, w, scene), f in fps.items():
+        room = fps.get((setting, w, "room"))
+        if scene == "mesh" and room:
+            print(f"{setting}, {w} worker(s): mesh scene {f:.2f} frames/s = {f / room:.2f}x the room's {room:.2f}")
+    if scene_mesh is not None:
+        shutil.rmtree(scene_mesh.parent, ignore_errors=True)
 
 
 if __name__ == "__main__":
