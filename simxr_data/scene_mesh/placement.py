@@ -12,8 +12,8 @@ sampled on every triangle at a quarter-cell spacing): *obstacles* are scene poin
 grown sideways by :data:`CLEARANCE_M`; *floor* is where upward-facing faces lie at the floor's
 level. A foot (ankles and toes) is blocked by an obstacle between the floor and 10 cm above
 it, or by no floor under it; the head by an obstacle from 25 cm below it to 15 cm above it
-(a shelf, a low ceiling, a door lintel); the pelvis by one between it and the head (the trunk
-through a table). Up to :data:`MAX_ATTEMPTS` placements are drawn (start on a random floor
+(a shelf, a low ceiling, a door lintel); the pelvis by one anywhere between the floor and the
+head (legs or trunk through a table). Up to :data:`MAX_ATTEMPTS` placements are drawn (start on a random floor
 cell, heading uniform); the first that fits is used (``attempt`` > 0: the wearer was moved),
 none: the sequence is skipped.
 """
@@ -132,7 +132,7 @@ def path_fits(grid: SceneGrid, T_scene_world: np.ndarray, joints: np.ndarray) ->
     head_z = z[:, HEAD]
     if grid.blocked(xy[:, HEAD], head_z - 0.25, head_z + 0.15).any():
         return False
-    return not grid.blocked(xy[:, PELVIS], z[:, PELVIS], head_z).any()
+    return not grid.blocked(xy[:, PELVIS], np.zeros_like(head_z), head_z).any()
 
 
 def place_wearer(
