@@ -11,7 +11,7 @@ import pytest
 
 ROOT = Path(__file__).resolve().parents[2]
 LEAVES = ("cameras", "skeleton", "rotations", "errors", "atomic", "randomness", "frame_records", "timing")
-PRODUCERS = ("body", "randomize", "render", "adt", "builtin", "importers")
+PRODUCERS = ("body", "randomize", "render", "adt", "builtin", "importers", "scene_mesh")
 
 
 def _module_name(path: Path) -> str:
@@ -83,7 +83,7 @@ RULES = {
         tuple(f"simxr_data.{m}" for m in (*PRODUCERS, "shards", "dataset", "library", "cli")),
         (),
     ),
-    "storage (shards/) imports no producer (body, randomize, render, adt, builtin, importers)": (
+    "storage (shards/) imports no producer (body, randomize, render, adt, builtin, importers, scene_mesh)": (
         ("simxr_data.shards",),
         tuple(f"simxr_data.{m}" for m in PRODUCERS),
         (),

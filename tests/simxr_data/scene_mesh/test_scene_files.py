@@ -138,3 +138,31 @@ def test_a_path_through_the_table_or_a_wall_does_not_fit(tmp_path):
     walk = np.concatenate([_standing(x, -0.5, 1) for x in np.linspace(-1.5, 1.5, 12)])
     assert path_fits(grid, T, walk)
     assert not path_fits(grid, T, walk + [0, 1.0, 0])  # the same walk at y = 0.5 crosses the table
+
+
+def test_an_exported_body_loads_back_with_its_vertices_and_bounds(tmp_path):
+    from simxr_data import Dataset
+    from simxr_data.body import anny_body
+    from simxr_data.render import RenderConfig, render_dataset
+    from simxr_data.scene_mesh.body_export import Z_UP_TO_Y_UP
+
+    out = tmp_path / "ds"
+    render_dataset(RenderConfig(out=out, sequences=1, frames_per_sequence=2, render_size=(160, 120), progress=False))
+    seq = Dataset(out).sequence_ids[0]
+    result = CliRunner().invoke(
+        main, ["export-body", str(out), "--sequence", seq, "--frame", "1", "--out", str(tmp_path / "body.glb")]
+    )
+    assert result.exit_code == 0, result.output
+    loaded = trimesh.load_scene(tmp_path / "body.glb")
+    assert {"body", "headset", "camera_cam0", "camera_cam3"} <= set(loaded.graph.nodes_geometry)
+    body_mesh = loaded.dump(concatenate=False)[[g for g in loaded.graph.nodes_geometry].index("body")]
+    body = anny_body()
+    assert len(body_mesh.vertices) == body.num_vertices and len(body_mesh.faces) == len(body.faces)
+    frame = Dataset(out).frame(seq, 1)
+    world = body_mesh.vertices @ Z_UP_TO_Y_UP[:3, :3]  # back to z up
+    assert abs(world[:, 2].min()) < 0.05  # standing on the floor
+    assert np.linalg.norm(world.mean(axis=0)[:2] - frame.joints[0, :2]) < 0.15  # around the pelvis
+    top = world[:, 2].max()
+    assert 1.65 < top < 1.80 and top > frame.joints[JOINT_INDEX["Head"], 2] + 0.15  # the default 1.75 m body
+    bad = CliRunner().invoke(main, ["export-body", str(out), "--sequence", "nope", "--out", str(tmp_path / "x.glb")])
+    assert bad.exit_code == 2 and "no sequence" in bad.output and not (tmp_path / "x.glb").exists()
