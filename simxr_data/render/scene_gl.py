@@ -35,7 +35,7 @@ configure_platform()  # before anything imports OpenGL
 from OpenGL import GL
 from OpenGL.GL import shaders
 
-CHUNK_M = 1.0
+CHUNK_M = 0.5
 MAX_TEXTURE_PX = 4096
 
 _VERTEX = """#version 330 core
@@ -59,7 +59,7 @@ uniform sampler2D albedo;
 layout(location = 0) out vec4 frag_color;    // luma, body coverage, scene coverage
 layout(location = 1) out vec4 frag_segment;  // 0: no body segment
 void main() {{
-    vec3 c = clamp(texture(albedo, v_uv).rgb * v_lit, 0.0, 1.0);
+    vec3 c = clamp(ALBEDO v_lit, 0.0, 1.0);
     frag_color = vec4(dot(c, vec3({LUMA_WEIGHTS[0]}, {LUMA_WEIGHTS[1]}, {LUMA_WEIGHTS[2]})), 0.0, 1.0, 1.0);
     frag_segment = vec4(0.0);
 }}
@@ -111,7 +111,8 @@ class _PartBuffers:
         GL.glBufferData(GL.GL_ELEMENT_ARRAY_BUFFER, self.faces.nbytes, self.faces, GL.GL_DYNAMIC_DRAW)
         GL.glBindVertexArray(0)
         GL.glBindBuffer(GL.GL_ARRAY_BUFFER, 0)
-        self.texture = _texture(part.texture if part.uv is not None else None)
+        self.textured = part.uv is not None and part.texture is not None
+        self.texture = _texture(part.texture if self.textured else None)
         self.drawn = np.ones(len(self.radii), bool)  # chunks at the front of the index buffer now
         self.count = self.faces.size
         self.lit: np.ndarray | None = None
@@ -161,18 +162,25 @@ def _texture(image: np.ndarray | None) -> int:
     return tex
 
 
+def _program(textured: bool) -> tuple[int, int]:
+    """The scene program (with or without the albedo texture) and its PVM uniform's location."""
+    fragment = _FRAGMENT.replace("ALBEDO", "texture(albedo, v_uv).rgb *" if textured else "")
+    program = shaders.compileProgram(
+        shaders.compileShader(_VERTEX, GL.GL_VERTEX_SHADER), shaders.compileShader(fragment, GL.GL_FRAGMENT_SHADER)
+    )
+    GL.glUseProgram(program)
+    GL.glUniform1i(GL.glGetUniformLocation(program, "albedo"), 0)
+    GL.glUseProgram(0)
+    return program, GL.glGetUniformLocation(program, "PVM")
+
+
 class SceneDrawer:
     """Draws one scene mesh (see the module doc); made by the backend with its context current."""
 
     def __init__(self, scene: SceneMesh, chunk: float = CHUNK_M):
         self.name = scene.name
-        self._program = shaders.compileProgram(
-            shaders.compileShader(_VERTEX, GL.GL_VERTEX_SHADER), shaders.compileShader(_FRAGMENT, GL.GL_FRAGMENT_SHADER)
-        )
-        self._pvm = GL.glGetUniformLocation(self._program, "PVM")
-        GL.glUseProgram(self._program)
-        GL.glUniform1i(GL.glGetUniformLocation(self._program, "albedo"), 0)
-        GL.glUseProgram(0)
+        # untextured parts skip the texture lookup (a tenth of a tile's cost on llvmpipe)
+        self._programs = {textured: _program(textured) for textured in (False, True)}
         self._parts = [_PartBuffers(p, chunk) for p in scene.parts]
         self.T_world_scene = np.eye(4)
         self._dirty = False
@@ -208,8 +216,7 @@ class SceneDrawer:
         GL.glDepthMask(GL.GL_TRUE)
         GL.glDisable(GL.GL_BLEND)
         GL.glDisable(GL.GL_CULL_FACE)
-        GL.glUseProgram(self._program)
-        GL.glUniformMatrix4fv(self._pvm, 1, GL.GL_TRUE, (PV @ self.T_world_scene).astype(np.float32))
+        PVM = (PV @ self.T_world_scene).astype(np.float32)
         GL.glActiveTexture(GL.GL_TEXTURE0)
         drew = False
         for p in self._parts:
@@ -218,6 +225,9 @@ class SceneDrawer:
             count = p.select(in_frustum(centres, p.radii, size, intrinsics, znear))
             if not count:
                 continue
+            program, pvm = self._programs[p.textured]
+            GL.glUseProgram(program)
+            GL.glUniformMatrix4fv(pvm, 1, GL.GL_TRUE, PVM)
             GL.glBindTexture(GL.GL_TEXTURE_2D, p.texture)
             GL.glDrawElements(GL.GL_TRIANGLES, count, GL.GL_UNSIGNED_INT, None)
             drew = True
@@ -229,4 +239,5 @@ class SceneDrawer:
     def delete(self) -> None:
         for p in self._parts:
             p.delete()
-        GL.glDeleteProgram(self._program)
+        for program, _ in self._programs.values():
+            GL.glDeleteProgram(program)
