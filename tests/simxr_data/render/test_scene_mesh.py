@@ -57,12 +57,12 @@ def walk():
     return body, rig, posed, head_poses(posed) @ headset_mount(rig, body)
 
 
-def _render(walk, scene=None):
-    """Frame T_FRAME of the walk (at 160x120); with ``scene`` (a SceneMesh in the
-    motion's world) drawn around it, else the background alone. Returns the camera renders
-    and the camera poses."""
+def _render(walk, scene=None, render_size=(160, 120), resolve_in_gl=None):
+    """Frame T_FRAME of the walk (rendered at ``render_size``, stored at 160x120); with ``scene``
+    (a SceneMesh in the motion's world) drawn around it, else the background alone. Returns
+    the camera renders and the camera poses."""
     body, rig, posed, T_heads = walk
-    fr = FrameRenderer(rig, body, (160, 120), (160, 120), scene_meshes=scene is not None)
+    fr = FrameRenderer(rig, body, render_size, (160, 120), resolve_in_gl=resolve_in_gl, scene_meshes=scene is not None)
     try:
         if scene is None:
             rz = DomainRandomizer(0, scene="sphere")
@@ -184,6 +184,19 @@ def test_visibility_labels_agree_with_a_ray_cast_against_the_scene(scenes, walk)
         occluded += int((robust & blocked[0] & before.visible[seen]).sum())
         assert np.array_equal(r.labels.in_frame, before.in_frame)
     assert checked >= 20 and occluded >= 1
+
+
+def test_the_gpu_resolve_renders_the_scene_as_opencv_does(scenes, walk):
+    """Supersampled tiles with the scene's third channel: box-filtered in OpenGL (as on GPUs)
+    or by OpenCV (as on llvmpipe), the same images within 8-bit rounding, the same labels."""
+    scene = scenes[4]
+    gl, _ = _render(walk, scene, (320, 240), resolve_in_gl=True)
+    cv, _ = _render(walk, scene, (320, 240), resolve_in_gl=False)
+    for c in gl:
+        diff = np.abs(gl[c].luma - cv[c].luma)
+        assert diff.max() < 3 / 255 and diff.mean() < 0.3 / 255, c
+        assert (gl[c].mask != cv[c].mask).mean() < 0.002, c
+        assert np.array_equal(gl[c].labels.visible, cv[c].labels.visible), c
 
 
 def test_render_in_a_room_with_a_doorway_and_a_table(tmp_path):
