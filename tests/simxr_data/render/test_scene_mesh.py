@@ -9,6 +9,7 @@ import cv2
 import numpy as np
 import pytest
 import trimesh
+from PIL import Image
 
 from simxr_data import Dataset
 from simxr_data.body import anny_body, pose_body
@@ -200,10 +201,16 @@ def test_the_gpu_resolve_renders_the_scene_as_opencv_does(scenes, walk):
 
 
 def test_render_in_a_room_with_a_doorway_and_a_table(tmp_path):
-    """The command end to end: a trimesh-built GLB (y up, as glTF is), placed, rendered, recorded."""
+    """The command end to end: a trimesh-built GLB (y up, as glTF is; textured: a checker over the
+    floor plan), placed, rendered, recorded."""
     mesh = room_with((0.0, 0.0), (1.4, 1.4), 0.75, 200)
+    uv = (mesh.vertices[:, :2] + 2.5) / 5.0
+    checker = ((np.indices((64, 64)).sum(axis=0) // 8 % 2) * 200 + 30).astype(np.uint8)
+    image = Image.fromarray(np.stack([checker] * 3, axis=-1))
+    mesh = trimesh.Trimesh(mesh.vertices, mesh.faces, visual=trimesh.visual.TextureVisuals(uv=uv, image=image))
     mesh.apply_transform(trimesh.transformations.rotation_matrix(-np.pi / 2, [1, 0, 0]))
     mesh.export(tmp_path / "room.glb")
+    assert load_scene_mesh(tmp_path / "room.glb").parts[0].texture is not None
     out = tmp_path / "ds"
     cfg = RenderConfig(
         out=out,
