@@ -12,6 +12,7 @@ from ..frame_records import CameraFrame
 from ..timing import StageTimer
 from .messages import (
     annotations_message,
+    body_scene_message,
     calibration_message,
     camera_topic,
     depth_message,
@@ -138,6 +139,7 @@ def write_frame_messages(
         writer.write_proto("/headset/pose", head, t_ns)
         writer.write_proto("/tf", tf, t_ns)
         writer.write_proto("/body/joints", joints, t_ns)
+        writer.write_proto("/body", body_scene_message(t_ns, body.joints), t_ns)
         writer.write_project("/body/state", body_state(frame, body), t_ns)
         writer.write_project("/visibility", visibility(frame, cameras), t_ns)
         writer.write_randomization(frame, randomization, t_ns)

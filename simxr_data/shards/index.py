@@ -111,7 +111,16 @@ def topics(cameras: list[str], masks: bool, depth: bool) -> list[str]:
     out = [f"/{c}/{k}" for c in cameras for k in ("image", "calibration", "joints")]
     out += [f"/{c}/mask" for c in cameras] if masks else []
     out += [f"/{c}/depth" for c in cameras] if depth else []
-    return out + ["/headset/pose", "/tf", "/body/joints", "/body/state", "/visibility", "/randomization", "/sequence"]
+    return out + [
+        "/headset/pose",
+        "/tf",
+        "/body/joints",
+        "/body",
+        "/body/state",
+        "/visibility",
+        "/randomization",
+        "/sequence",
+    ]
 
 
 def describe_dataset(

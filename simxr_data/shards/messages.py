@@ -13,6 +13,8 @@ topic                   schema                      content
 /headset/pose           foxglove.PoseInFrame        headset pose in "world"
 /tf                     foxglove.FrameTransforms    world->headset, headset-><camera>
 /body/joints            foxglove.PosesInFrame       24 global joint poses in "world"
+/body                   foxglove.SceneUpdate        the skeleton in "world" (bones as lines,
+                                                    joints as spheres) for the 3D panel
 /body/state             simxr.BodyState             local rotations, root, joint positions
 /visibility             simxr.Visibility            per camera: uv, in_frame, visible,
                                                     visible_depth, range
@@ -39,9 +41,11 @@ from foxglove_schemas_protobuf.PointsAnnotation_pb2 import PointsAnnotation
 from foxglove_schemas_protobuf.PoseInFrame_pb2 import PoseInFrame
 from foxglove_schemas_protobuf.PosesInFrame_pb2 import PosesInFrame
 from foxglove_schemas_protobuf.RawImage_pb2 import RawImage
+from foxglove_schemas_protobuf.SceneUpdate_pb2 import SceneUpdate
 from google.protobuf.timestamp_pb2 import Timestamp
 
 from ..rotations import rotmat_to_quat
+from ..skeleton import PARENTS
 
 WORLD = "world"
 HEADSET = "headset"
@@ -54,7 +58,15 @@ PROTOBUF_TOPICS = {
     "mask": CompressedImage,
     "depth": RawImage,
 }
-GLOBAL_PROTOBUF = {"/headset/pose": PoseInFrame, "/tf": FrameTransforms, "/body/joints": PosesInFrame}
+GLOBAL_PROTOBUF = {
+    "/headset/pose": PoseInFrame,
+    "/tf": FrameTransforms,
+    "/body/joints": PosesInFrame,
+    "/body": SceneUpdate,
+}
+BONE_THICKNESS_M, JOINT_DIAMETER_M = 0.025, 0.05
+_BONES = [(parent, child) for child, parent in enumerate(PARENTS) if parent >= 0]
+_BODY_COLOUR = {"r": 0.85, "g": 0.65, "b": 0.55, "a": 1.0}
 
 
 def camera_topic(camera: str, kind: str) -> str:
@@ -149,6 +161,41 @@ def pose_messages(
     head, cameras, joints = poses[0], poses[1 : len(head_and_cameras)], poses[len(head_and_cameras) :]
     tf = [(WORLD, HEADSET, head)] + [(HEADSET, c, p) for c, p in zip(T_headset_cameras, cameras)]
     return pose_message(t_ns, head), transforms_message(t_ns, tf), joints_message(t_ns, joints)
+
+
+def body_scene_message(t_ns: int, joint_positions: np.ndarray) -> SceneUpdate:
+    """/body: the skeleton of one frame (joint positions [24, 3], m, "world") as one scene entity
+    ``body`` for Foxglove's 3D panel: the bones as a line list, the joints as spheres; each
+    frame's entity replaces the last (same id)."""
+    p = joint_positions.tolist()
+    points = [{"x": x, "y": y, "z": z} for a, b in _BONES for x, y, z in (p[a], p[b])]
+    identity = {"orientation": {"w": 1.0}}
+    return SceneUpdate(
+        entities=[
+            {
+                "timestamp": timestamp(t_ns),
+                "frame_id": WORLD,
+                "id": "body",
+                "lines": [
+                    {
+                        "type": 2,  # LINE_LIST: pairs of points
+                        "pose": identity,
+                        "thickness": BONE_THICKNESS_M,
+                        "color": _BODY_COLOUR,
+                        "points": points,
+                    }
+                ],
+                "spheres": [
+                    {
+                        "pose": {"position": {"x": x, "y": y, "z": z}, "orientation": {"w": 1.0}},
+                        "size": {"x": JOINT_DIAMETER_M, "y": JOINT_DIAMETER_M, "z": JOINT_DIAMETER_M},
+                        "color": _BODY_COLOUR,
+                    }
+                    for x, y, z in p
+                ],
+            }
+        ]
+    )
 
 
 _GREEN = Color(r=0.1, g=0.9, b=0.2, a=1.0)

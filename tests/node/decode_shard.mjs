@@ -62,6 +62,12 @@ const CHECKS = {
   "foxglove.PoseInFrame": (m) => m.frame_id === "world" && unitQuaternion(m.pose.orientation),
   "foxglove.FrameTransforms": (m) => m.transforms.length > 1 && m.transforms.every((t) => unitQuaternion(t.rotation)),
   "foxglove.PosesInFrame": (m) => m.poses.length === JOINTS && m.poses.every((p) => unitQuaternion(p.orientation)),
+  "foxglove.SceneUpdate": (m) =>
+    m.entities.length === 1 &&
+    m.entities[0].frame_id === "world" &&
+    m.entities[0].lines.length === 1 &&
+    m.entities[0].lines[0].points.length === 2 * (JOINTS - 1) &&
+    m.entities[0].spheres.length === JOINTS,
   "simxr.BodyState": (m) =>
     m.local_quats_xyzw.length === JOINTS &&
     m.local_quats_xyzw.every(unitQuaternion) &&
