@@ -11,6 +11,7 @@ runner from ``--jobs``).
 Layout of the benchmark folder ``BENCH/``::
 
     data/              the rendered dataset (train and test splits)
+    encoder/, encoder_bn/   the frozen, pose-pretrained encoders (scales with one; BN: the BN ablation's)
     teacher_train.json teacher_test.json   the teacher's imitation tables (Table A.3)
     runs/<name>/       one training run each (seed 0; runs/<name>_seed<k>/ for seed k), with its test.json
     report/            simxr-bench report of all evaluations
@@ -147,6 +148,13 @@ def plan(
                 kind="eval",
             )
         )
+    encoders = {}
+    if scale.encoder is not None:
+        for norm, name in (("group", "encoder"), ("batch", "encoder_bn")):
+            encoders[norm] = str(out / name)
+            enc = ("train", "encoder", "--dataset", data, "--out", encoders[norm], "--backbone", scale.backbone)
+            enc += ("--norm", norm, *scale.encoder, "--seed", str(seed), "--quiet")
+            steps.append(Step(f"train_{name}", "simxr-bench", enc, ("render",), ("--threads", "{threads}"), "train"))
     evals = []
     for run in method_runs(scale, seeds, seed):
         folder = str(out / "runs" / run.folder)
@@ -181,6 +189,9 @@ def plan(
             )
             ev_speed = ("--threads", "{threads}", "--device", "{device}")
         else:
+            norm = "batch" if "batch" in run.options else "group"
+            vision = () if "--no-vision" in run.options or not encoders else ("--encoder", encoders[norm])
+            needs = ("render", f"train_{Path(encoders[norm]).name}") if vision else ("render",)
             train = (
                 "train",
                 run.method,
@@ -190,6 +201,8 @@ def plan(
                 folder,
                 "--backbone",
                 scale.backbone,
+                *vision,
+                *scale.student,
                 *_distill_options(scale, run),
                 *run.options,
                 "--samples",
@@ -215,7 +228,8 @@ def plan(
                 "--quiet",
             )
             ev_speed = ("--workers", "{threads}", "--device", "{device}")
-        steps.append(Step(f"train_{run.folder}", "simxr-bench", train, ("render",), speed, "train"))
+        needs = ("render",) if run.method == "unrealego" else needs
+        steps.append(Step(f"train_{run.folder}", "simxr-bench", train, needs, speed, "train"))
         steps.append(Step(f"eval_{run.folder}", "simxr-bench", ev, (f"train_{run.folder}",), ev_speed, "eval"))
         evals.append(f"{folder}/test.json")
     teacher = [str(out / f"teacher_{s}.json") for s in ("train", "test")]

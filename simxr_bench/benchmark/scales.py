@@ -7,7 +7,9 @@ the distilled students, and each run's length. Three are defined:
   to check that the whole chain works (minutes on a 2-core CPU). Its numbers
   mean nothing.
 * ``small``: the 2-core CPU scale: 640 sequences x 60 frames (128 test
-  sequences), the narrow CNN, DAgger with replay and a teacher mixture, two
+  sequences), the narrow CNN pretrained on the training split's poses and
+  frozen (its latents cached per frame, so a student distils at simulator
+  speed), a CPU-sized head, DAgger with replay and a teacher mixture, two
   seeds per run.
 * ``paper``: the SimXR paper's scale (Luo et al., CVPR 2024, Tables 1 and
   A.2): about 2.2 M rendered frames, the ResNet-18 student distilled from
@@ -38,6 +40,10 @@ class Scale:
     budget: int  # simulation samples of every distilled run (SimXR, each ablation, KinPoly-v)
     unrealego: tuple[str, ...]  # options of simxr-bench train unrealego
     seeds: int = 1  # training seeds per run (simxr-bench run --seeds overrides)
+    #: options of ``simxr-bench train encoder``: the vision students (and KinPoly-v) train over
+    #: its frozen, pose-pretrained encoder (a BatchNorm one for the BN ablation); None: end to end
+    encoder: tuple[str, ...] | None = None
+    student: tuple[str, ...] = ()  # network options of every distilled run (e.g. the head's widths)
     eval_envs: int = 8
     gru: bool = True  # train the GRU variant (Table A.4)
     note: str = ""
@@ -67,6 +73,8 @@ SMOKE = Scale(
     ),
     budget=40,  # one epoch of 2 environments x 20 steps
     unrealego=("--heatmap-epochs", "1", "--pose-epochs", "1", "--frame-stride", "4", "--batch", "8"),
+    encoder=("--epochs", "1", "--frame-stride", "4", "--batch", "8"),
+    student=("--mlp", "64,64"),
     eval_envs=2,
     note="checks the chain end to end; its numbers mean nothing",
 )
@@ -94,11 +102,13 @@ SMALL = Scale(
         "--teacher-mix",
         "0.9",
         "--teacher-mix-samples",
-        "14400",
+        "57600",
     ),
-    budget=24_000,  # 20 epochs of 8 environments x 150 steps
+    budget=96_000,  # 80 epochs of 8 environments x 150 steps, over cached latents
     unrealego=("--heatmap-epochs", "20", "--pose-epochs", "20", "--frame-stride", "5", "--patience", "2"),
     seeds=2,
+    encoder=("--epochs", "30", "--patience", "4", "--lr", "3e-3", "--lr", "1e-3", "--frame-stride", "2"),
+    student=("--mlp", "cpu"),
     eval_envs=8,
     note="2-core CPU scale: 512 training and 128 test sequences of 2 s, about 1/60 of the paper's training "
     "frames; two seeds per run",

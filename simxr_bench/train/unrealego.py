@@ -262,7 +262,8 @@ class UnrealEgoTrainer:
         if ckpt.dataset.get("config_hash") != self.stream.identity().get("config_hash"):
             raise InputError(path, "was trained on another dataset; use another --out")
         pos = ckpt.sampler
-        if pos["stage"] == 1 and self.config.heatmap_epochs > pos["heatmap_epochs_done"]:
+        # with patience the epochs are upper bounds: stage 1 may have ended early by design
+        if pos["stage"] == 1 and not self.config.patience and self.config.heatmap_epochs > pos["heatmap_epochs_done"]:
             raise InputError(
                 path,
                 f"stage 1 ended after {pos['heatmap_epochs_done']} epochs and stage 2 has begun: "

@@ -18,7 +18,11 @@ def mixed_stream(tmp_path_factory) -> SensorStream:
     """Seven built-in sequences of 44 frames: an untrained student loses some of them (its body
     sinks or falls behind within the 1.5 s) and keeps up with others (the walk, at this seed)."""
     out = tmp_path_factory.mktemp("hard") / "data"
-    render_dataset(RenderConfig(out=out, sequences=7, frames_per_sequence=44, render_size=(80, 60), progress=False))
+    render_dataset(
+        RenderConfig(
+            out=out, sequences=7, frames_per_sequence=44, render_size=(80, 60), output_size=(80, 60), progress=False
+        )
+    )
     return SensorStream(out)
 
 
