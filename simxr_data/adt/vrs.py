@@ -71,6 +71,15 @@ def open_slam_recording(folder: str | Path, cameras: tuple[str, ...] = DEFAULT_C
     path = Path(folder) / VRS_NAME
     if not path.is_file():
         raise InputError(Path(folder), f"no {VRS_NAME} (the SLAM images and the calibration come from it)")
+    return open_slam_vrs(path, cameras)
+
+
+def open_slam_vrs(path: str | Path, cameras: tuple[str, ...] = DEFAULT_CAMERAS) -> SlamRecording:
+    """Open any Aria VRS file holding the SLAM streams and a factory calibration (raises
+    :class:`InputError` naming the file and the problem)."""
+    path = Path(path)
+    if not path.is_file():
+        raise InputError(path, "not found (expected an Aria VRS file)")
     try:
         from projectaria_tools.core import data_provider
         from projectaria_tools.core.sensor_data import TimeDomain
@@ -86,7 +95,7 @@ def open_slam_recording(folder: str | Path, cameras: tuple[str, ...] = DEFAULT_C
         doc = json.loads(provider.get_file_tags()["calib_json"])
     except (KeyError, ValueError) as exc:
         raise InputError(path, f"no readable factory calibration (calib_json tag): {exc}") from None
-    rig = rig_from_calibration_doc(doc, path, cameras, origin_text=f"{path.parent.name}/{VRS_NAME}")
+    rig = rig_from_calibration_doc(doc, path, cameras, origin_text=f"{path.parent.name}/{path.name}")
     streams, times = {}, []
     available = {str(s) for s in provider.get_all_streams()}
     for label in cameras:

@@ -11,6 +11,7 @@ import click
 from .adt_cmds import adt_shards_command, fit_smpl_command
 from .base import SimxrGroup
 from .motion_cmds import import_command, info_command
+from .realism_cmds import realism_command
 from .render_cmds import preview_command, render_command, verify_command
 from .rig_cmds import rig_group
 
@@ -35,3 +36,4 @@ main.add_command(rig_group)
 main.add_command(render_command)
 main.add_command(verify_command)
 main.add_command(preview_command)
+main.add_command(realism_command)

@@ -9,6 +9,7 @@ import click
 
 from ..body import BODY_MODELS
 from ..randomize.sampler import RANDOMIZE_MODES, SCENES
+from ..randomize.sensor import SENSOR_MODELS
 from .base import ray_option
 from .base import size_option as _size
 
@@ -89,6 +90,14 @@ from .base import size_option as _size
 @click.option("--masks", is_flag=True, help="Also store a body mask per camera and frame.")
 @click.option("--depth", is_flag=True, help="Also store range images (16-bit mm) per camera and frame.")
 @click.option("--sequences-per-shard", type=click.IntRange(1), default=2, show_default=True)
+@click.option(
+    "--sensor-model",
+    type=click.Choice(tuple(SENSOR_MODELS)),
+    default="generic",
+    show_default=True,
+    help="The camera sensor's randomisation: generic (wide, noise at the stored size) or aria-slam (calibrated on "
+    "real Aria SLAM frames, noise at the 640x480 sensor size; docs/rendering.md).",
+)
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def render_command(
     rig,
@@ -112,6 +121,7 @@ def render_command(
     masks,
     depth,
     sequences_per_shard,
+    sensor_model,
     quiet,
 ):
     """Render what a worn headset's cameras see into MCAP shards + index.parquet.
@@ -147,6 +157,7 @@ def render_command(
         masks=masks,
         depth=depth,
         sequences_per_shard=sequences_per_shard,
+        sensor_model=sensor_model,
         progress=not quiet,
         command=tuple(["simxr-data"] + sys.argv[1:]),
     )

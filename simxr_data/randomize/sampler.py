@@ -27,7 +27,7 @@ from .background import load_photo, procedural_background
 from .clothing import Outfit, sample_outfit
 from .lights import Lighting, sample_lighting
 from .room import RoomDraw, sample_room
-from .sensor import SensorParams, sample_sensor
+from .sensor import SENSOR_MODELS, SensorParams, sample_sensor
 
 RANDOMIZE_MODES = ("frame", "sequence")
 SCENES = ("room", "sphere")
@@ -83,7 +83,8 @@ def _as_dict(value: Any) -> Any:
 class DomainRandomizer:
     """Draws :class:`Randomization` values; ``photos`` switches backgrounds to user images,
     ``scene`` picks a room around the body or none (:data:`SCENES`), ``textures`` adds user
-    images to the rooms' floor and wall textures."""
+    images to the rooms' floor and wall textures, ``sensor_model`` names the sensor's ranges
+    (:data:`~simxr_data.randomize.sensor.SENSOR_MODELS`)."""
 
     def __init__(
         self,
@@ -92,11 +93,15 @@ class DomainRandomizer:
         photos: Sequence[Path] = (),
         scene: str = "room",
         textures: Sequence[Path] = (),
+        sensor_model: str = "generic",
     ):
         if mode not in RANDOMIZE_MODES:
             raise ValueError(f"randomize mode must be one of {RANDOMIZE_MODES}, got {mode!r}")
         if scene not in SCENES:
             raise ValueError(f"scene must be one of {SCENES}, got {scene!r}")
+        if sensor_model not in SENSOR_MODELS:
+            raise ValueError(f"sensor model must be one of {tuple(SENSOR_MODELS)}, got {sensor_model!r}")
+        self.sensor_model = sensor_model
         self.seed, self.mode, self.photos = int(seed), mode, tuple(Path(p) for p in photos)
         self.scene = scene
         self.texture_files = {Path(p).name: Path(p) for p in textures}
@@ -127,7 +132,7 @@ class DomainRandomizer:
                 float(rng.uniform(0.6, 1.4)),
                 False,
             )
-        sensor: SensorParams = sample_sensor(rng)
+        sensor: SensorParams = sample_sensor(rng, self.sensor_model)
         if self.scene == "room":
             room = sample_room(rng_for(self.seed, "room", sequence_id, key), tuple(self.texture_files))
             scene = SceneDraw("room", (room,))

@@ -7,7 +7,9 @@ mask. The fall-off's *shape* is the rig's measured profile where it ships one
 (:meth:`~simxr_data.rig.Rig.vignetting`: the light lost, ``1 - gain``,
 scaled to 1 at the darkest valid pixel), else the parametric ``(ray angle /
 max ray angle)^2``; its *strength* (the light lost at that darkest point) is
-the frame's drawn ``vignetting``. The renderer produces luminance only;
+the frame's drawn ``vignetting``. ``sensor_scale`` sensor pixels per stored pixel each
+way: 1 draws the noise at the stored size, more at the sensor size
+(:func:`~simxr_data.randomize.sensor.apply_sensor`). The renderer produces luminance only;
 the worker exposes it here with the frame's drawn sensor parameters and noise
 seeds.
 """
@@ -40,12 +42,14 @@ def radial_falloff(camera) -> np.ndarray:
 
 
 class CameraSensors:
-    """Per camera of ``rig_out`` (a rig at the stored size): vignetting fall-off and valid mask."""
+    """Per camera of ``rig_out`` (a rig at the stored size): vignetting fall-off and valid mask;
+    ``sensor_scale``: sensor pixels per stored pixel where the noise is drawn (module doc)."""
 
     falloff: dict[str, np.ndarray]
 
-    def __init__(self, rig_out: Rig):
+    def __init__(self, rig_out: Rig, sensor_scale: int = 1):
         self.labels = rig_out.labels
+        self.sensor_scale = int(sensor_scale)
         self.falloff: dict[str, np.ndarray] = {}
         self._valid: dict[str, np.ndarray] = {}
         for c in rig_out.cameras:
@@ -61,7 +65,9 @@ class CameraSensors:
         the frame's ``params`` and that camera's noise seed."""
         return {
             label: CameraFrame(
-                apply_sensor(r.luma, params, self.falloff[label], self._valid[label], noise_seeds[label]),
+                apply_sensor(
+                    r.luma, params, self.falloff[label], self._valid[label], noise_seeds[label], self.sensor_scale
+                ),
                 r.mask.astype(np.uint8) * 255,
                 r.range,
                 r.T_world_camera,

@@ -57,6 +57,7 @@ class RenderConfig:
     command: tuple[str, ...] = ()
     ray: str | None = None  # None: local processes; else "local", "auto" or a cluster address (simxr_data.ray_pool)
     collect: bool = False  # with ray: each worker sends its finished shards here, where they are written
+    sensor_model: str = "generic"  # simxr_data.randomize.sensor.SENSOR_MODELS
 
 
 @dataclass(frozen=True)
@@ -120,6 +121,26 @@ def _rig_geometry(rig: Rig) -> dict:
     return out
 
 
+def sensor_scale(model: str, rig: Rig, output_size: tuple[int, int]) -> int:
+    """Sensor pixels per stored pixel each way where ``model`` draws its noise: 1 for models
+    drawn at the stored size; for those drawn at the sensor size
+    (:data:`~simxr_data.randomize.sensor.AT_SENSOR_SIZE`), the rig's image size (its sensor)
+    over ``output_size``, which must be a whole factor (:class:`InputError` otherwise)."""
+    from ..randomize.sensor import AT_SENSOR_SIZE
+
+    if model not in AT_SENSOR_SIZE:
+        return 1
+    sensor = rig.cameras[0].camera.size
+    k = sensor[0] // output_size[0]
+    if k < 1 or (output_size[0] * k, output_size[1] * k) != tuple(sensor):
+        raise InputError(
+            None,
+            f"--sensor-model {model} draws noise at the sensor size: the rig's {sensor[0]}x{sensor[1]} must be a "
+            f"whole multiple of the output size {output_size[0]}x{output_size[1]}",
+        )
+    return k
+
+
 def _check_size(size: tuple[int, int] | None, base: tuple[int, int], what: str) -> tuple[int, int]:
     if size is None:
         return base
@@ -176,6 +197,7 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
     from ..randomize.background import list_photos
     from ..randomize.room import list_textures
     from ..randomize.sampler import RANDOMIZE_MODES, SCENES
+    from ..randomize.sensor import SENSOR_MODELS
 
     if cfg.randomize not in RANDOMIZE_MODES:
         raise InputError(None, f"--randomize must be one of {', '.join(RANDOMIZE_MODES)}")
@@ -187,6 +209,8 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         raise InputError(None, "--sequences must be at least 1")
     if cfg.frames_per_sequence is not None and cfg.frames_per_sequence < 1:
         raise InputError(None, "--frames-per-sequence must be at least 1")
+    if cfg.sensor_model not in SENSOR_MODELS:
+        raise InputError(None, f"--sensor-model must be one of {', '.join(SENSOR_MODELS)}")
     if cfg.body != "anny" and cfg.body_model is None:
         raise InputError(None, f"--body {cfg.body} needs --body-model pointing at your own model files")
     rig = load_rig(cfg.rig)
@@ -196,6 +220,7 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         )
     render_size = _check_size(cfg.render_size, rig.render.size, "--render-size")
     output_size = _check_size(cfg.output_size, rig.render.output_size, "--output-size")
+    sensor_scale(cfg.sensor_model, rig, output_size)  # a model drawn at the sensor size needs a whole factor
     photos = list_photos(cfg.backgrounds) if cfg.backgrounds is not None else ()
     textures = list_textures(cfg.textures) if cfg.textures is not None else ()
     if cfg.motions == "builtin":
@@ -223,4 +248,6 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         "depth": cfg.depth,
         "sequences_per_shard": k,
     }
+    if cfg.sensor_model != "generic":  # the generic model's hash stays what it was before models were named
+        hashed["sensor_model"] = cfg.sensor_model
     return DatasetPlan(cfg, rig, render_size, output_size, shards, config_hash(hashed), tuple(photos), tuple(textures))

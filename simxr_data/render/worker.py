@@ -29,7 +29,7 @@ from ..shards.messages import frame_time_ns, sequence_cameras
 from ..shards.writer import ShardInfo, ShardWriter
 from ..timing import StageTimer
 from .camera_sensors import CameraSensors
-from .dataset_plan import DatasetPlan, SequenceJob, ShardJob
+from .dataset_plan import DatasetPlan, SequenceJob, ShardJob, sensor_scale
 from .frame_inputs import resolve_frame
 from .frame_renderer import FrameRenderer, head_poses, headset_mount
 from .labels import VisibilityCounts
@@ -68,9 +68,9 @@ class Worker:
         self.renderer = FrameRenderer(
             plan.rig, self.default_body, plan.render_size, plan.output_size, self.timer, tile_plans
         )
-        self.sensors = CameraSensors(self.renderer.rig_out)
+        self.sensors = CameraSensors(self.renderer.rig_out, sensor_scale(cfg.sensor_model, plan.rig, plan.output_size))
         self.randomizer = DomainRandomizer(
-            cfg.seed, cfg.randomize, plan.background_files, cfg.scene, plan.texture_files
+            cfg.seed, cfg.randomize, plan.background_files, cfg.scene, plan.texture_files, cfg.sensor_model
         )
         self.calibrations = {c.label: calibration_fields(c.camera) for c in self.renderer.rig_out.cameras}
         self._skinners: dict[int, Skinner] = {}
