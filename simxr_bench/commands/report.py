@@ -26,13 +26,21 @@ import click
 )
 @click.option("--video/--no-video", default=True, show_default=True, help="Render the video.")
 @click.option(
+    "--realism",
+    multiple=True,
+    type=click.Path(dir_okay=False, path_type=Path),
+    metavar="FILE",
+    help="A simxr-data realism JSON (realism.json): adds the synthetic-versus-real image-statistics section "
+    "(repeatable).",
+)
+@click.option(
     "--video-seconds",
     default=10.0,
     show_default=True,
     type=click.FloatRange(min=0.1),
     help="Length of the video: the sequence's first seconds.",
 )
-def report_command(sources, out, sequence, video_run, video, video_seconds) -> None:
+def report_command(sources, out, sequence, video_run, video, video_seconds, realism) -> None:
     """The paper's tables and plots from saved evaluations (no re-evaluation).
 
     SOURCES: simxr-eval files (eval simxr --out), run folders holding them, and
@@ -52,7 +60,7 @@ def report_command(sources, out, sequence, video_run, video, video_seconds) -> N
     from ..report.write import write_report
 
     options = MediaOptions(sequence=sequence, video_run=video_run, video=video, video_seconds=video_seconds)
-    written = write_report(load_results(list(sources)), out, options)
+    written = write_report(load_results(list(sources)), out, options, list(realism))
     for note in written.notes:
         click.echo(f"note: {note}")
     click.echo(

@@ -21,6 +21,7 @@ from pathlib import Path
 from simxr_data.atomic import atomic_write_bytes
 
 from .media import Media, MediaOptions, build_media
+from .realism import realism_section
 from .tables import JOINTS, Result, Table, build_tables
 
 TWO_DECIMALS = ("acc", "vel")
@@ -125,8 +126,11 @@ def _video_html(media: Media) -> str:
     )
 
 
-def html_page(tables: list[Table], sources: list[Result], plots: dict[str, bytes], media: Media | None = None) -> str:
-    """The self-contained page: every image (and the MP4 up to :data:`EMBED_MP4_BYTES`) as data."""
+def html_page(
+    tables: list[Table], sources: list[Result], plots: dict[str, bytes], media: Media | None = None, extra: str = ""
+) -> str:
+    """The self-contained page: every image (and the MP4 up to :data:`EMBED_MP4_BYTES`) as data;
+    ``extra``: HTML sections added at the end (the synthetic-versus-real section)."""
     media = media or Media()
     parts = [
         "<!doctype html><html><head><meta charset='utf-8'><title>SimXR benchmark report</title>",
@@ -168,7 +172,7 @@ def html_page(tables: list[Table], sources: list[Result], plots: dict[str, bytes
         if media.video:
             parts.append("<h3>video</h3>" + _video_html(media))
         parts.append("</section>")
-    parts.append(ASSET_CHECK + "</body></html>")
+    parts.append(extra + ASSET_CHECK + "</body></html>")
     return "\n".join(parts)
 
 
@@ -250,11 +254,15 @@ class ReportFiles:
     sequence: str | None
 
 
-def write_report(sources: list[Result], out: str | Path, options: MediaOptions | None = None) -> ReportFiles:
-    """Everything of the module doc into folder ``out``."""
+def write_report(
+    sources: list[Result], out: str | Path, options: MediaOptions | None = None, realism: list[Path] = ()
+) -> ReportFiles:
+    """Everything of the module doc into folder ``out``; ``realism``: ``simxr-data realism`` JSON
+    files, shown as the synthetic-versus-real section (:mod:`.realism`)."""
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     tables = build_tables(sources)
+    section = realism_section(list(realism)) if realism else None  # checked before the long part
     media = build_media(sources, out, options or MediaOptions())
     images = {**plots(sources), **media.images}
     files = {}
@@ -263,13 +271,17 @@ def write_report(sources: list[Result], out: str | Path, options: MediaOptions |
         files[name] = f"{name}.png"
     for t in tables:
         write_csv(out / f"{t.key}.csv", t)
-    atomic_write_bytes(out / "report.md", markdown(tables, sources, files, media).encode())
-    atomic_write_bytes(out / "report.html", html_page(tables, sources, images, media).encode())
+    for name, png in (section.images if section else {}).items():
+        atomic_write_bytes(out / name, png)
+    extra_md, extra_html = (section.markdown, section.html) if section else ("", "")
+    atomic_write_bytes(out / "report.md", (markdown(tables, sources, files, media) + extra_md).encode())
+    atomic_write_bytes(out / "report.html", html_page(tables, sources, images, media, extra_html).encode())
     written = [
         out / "report.md",
         out / "report.html",
         *(out / f"{t.key}.csv" for t in tables),
         *(out / f for f in files.values()),
+        *(out / name for name in (section.images if section else {})),
         *media.video,
     ]
     return ReportFiles(out / "report.html", written, media.notes, media.sequence)

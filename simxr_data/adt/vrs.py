@@ -15,6 +15,7 @@ from __future__ import annotations
 import contextlib
 import json
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -91,18 +92,19 @@ def open_slam_vrs(path: str | Path, cameras: tuple[str, ...] = DEFAULT_CAMERAS) 
         provider = data_provider.create_vrs_data_provider(str(path))
     if provider is None:
         raise InputError(path, f"projectaria_tools cannot open this VRS file ({log.last_line()})")
+    available = {str(s) for s in provider.get_all_streams()}
+    for label in cameras:  # before the calibration: a VRS of other streams says so, not that it lacks one
+        sid = SLAM_STREAMS.get(label)
+        if sid is None or sid not in available:
+            raise InputError(path, f"no SLAM image stream for {label} (streams: {', '.join(sorted(available))})")
     try:
         doc = json.loads(provider.get_file_tags()["calib_json"])
     except (KeyError, ValueError) as exc:
         raise InputError(path, f"no readable factory calibration (calib_json tag): {exc}") from None
     rig = rig_from_calibration_doc(doc, path, cameras, origin_text=f"{path.parent.name}/{path.name}")
     streams, times = {}, []
-    available = {str(s) for s in provider.get_all_streams()}
     for label in cameras:
-        sid = SLAM_STREAMS.get(label)
-        if sid is None or sid not in available:
-            raise InputError(path, f"no image stream for {label} (streams: {', '.join(sorted(available))})")
-        streams[label] = StreamId(sid)
+        streams[label] = StreamId(SLAM_STREAMS[label])
         times.append(np.asarray(provider.get_timestamps_ns(streams[label], TimeDomain.DEVICE_TIME), np.int64))
     n = min(len(t) for t in times)
     if n == 0:
@@ -114,12 +116,15 @@ def open_slam_vrs(path: str | Path, cameras: tuple[str, ...] = DEFAULT_CAMERAS) 
     return SlamRecording(path, rig, T_device_cpf, times[0][:n], provider, streams)
 
 
+_ANSI = re.compile(r"\x1b\[[0-9;]*[A-Za-z]")  # terminal colour codes in native logs
+
+
 class _Log:
     def __init__(self) -> None:
         self.text = ""
 
     def last_line(self) -> str:
-        lines = [ln.strip() for ln in self.text.splitlines() if ln.strip()]
+        lines = [ln.strip() for ln in _ANSI.sub("", self.text).splitlines() if ln.strip()]
         return lines[-1] if lines else "no message"
 
 
