@@ -30,7 +30,7 @@ import cv2
 import numpy as np
 
 from ..cameras import CameraModel
-from ..cameras.fov import image_rays
+from ..cameras.fov import image_rays, valid_pixels_and_rays
 
 #: the scalar statistics, in report order: key -> (label, unit)
 STATISTICS: dict[str, tuple[str, str]] = {
@@ -68,9 +68,31 @@ class ImageGeometry:
         return (self.valid.shape[1], self.valid.shape[0])
 
 
+def valid_mask(camera: CameraModel, stride: int = 4) -> np.ndarray:
+    """The valid pixels [h, w] bool of ``camera`` (as :func:`~simxr_data.cameras.fov.image_rays`
+    marks them), found on a grid of every ``stride``-th pixel and decided exactly wherever
+    that grid changes within a cell (the valid region is one blob, far wider than a cell):
+    a tenth of the unprojections at 640x480."""
+    w, h = camera.size
+    if w * h <= 40_000:
+        return image_rays(camera)[1]
+    us, vs = np.arange(0, w, stride, dtype=np.float64), np.arange(0, h, stride, dtype=np.float64)
+    grid = np.stack(np.meshgrid(us, vs), -1)
+    coarse = valid_pixels_and_rays(camera, grid)[1].astype(np.uint8)
+    kernel = np.ones((3, 3), np.uint8)
+    unsure_coarse = cv2.dilate(coarse, kernel) != cv2.erode(coarse, kernel)
+    up = np.repeat(np.repeat(coarse, stride, 0), stride, 1)[:h, :w] > 0
+    unsure = np.repeat(np.repeat(unsure_coarse, stride, 0), stride, 1)[:h, :w]
+    unsure[:, -2 * stride :] = unsure[-2 * stride :, :] = True  # past the grid's last row and column
+    unsure = cv2.dilate(unsure.astype(np.uint8), np.ones((2 * stride + 1, 2 * stride + 1), np.uint8)) > 0
+    v, u = np.nonzero(unsure)
+    up[v, u] = valid_pixels_and_rays(camera, np.stack([u, v], -1).astype(np.float64))[1]
+    return up
+
+
 def geometry_of(camera: CameraModel) -> ImageGeometry:
     """The :class:`ImageGeometry` of ``camera``'s image (its own size)."""
-    _, valid = image_rays(camera)
+    valid = valid_mask(camera)
     h, w = valid.shape
     cx, cy = camera.principal_point
     u, v = np.meshgrid(np.arange(w, dtype=np.float64) - cx, np.arange(h, dtype=np.float64) - cy)

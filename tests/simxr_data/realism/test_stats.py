@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+from simxr_data.cameras.fov import image_rays
 from simxr_data.realism.compare import compare_statistic, verdict
 from simxr_data.realism.stats import (
     CENTRE_RHO,
@@ -15,6 +16,7 @@ from simxr_data.realism.stats import (
     geometry_of,
     grouped_median_abs,
     noise_estimate,
+    valid_mask,
 )
 from simxr_data.rig import load_rig
 
@@ -128,3 +130,9 @@ def test_verdicts():
     assert row.verdict == "covered" and row.real[0] == pytest.approx(1.05)
     assert row.real_ranks[0] == pytest.approx(100 * np.mean(syn <= 1.05))
     assert compare_statistic("noise", np.array([np.nan]), syn).verdict == "undefined"
+
+
+def test_valid_mask_is_the_exact_one():
+    """The coarse-grid valid mask equals the per-pixel one of ``image_rays``."""
+    camera = load_rig("aria").rescaled((240, 180)).cameras[1].camera
+    np.testing.assert_array_equal(valid_mask(camera), image_rays(camera)[1])
