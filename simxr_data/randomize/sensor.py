@@ -72,7 +72,8 @@ class SensorRanges:
 GENERIC = SensorRanges((0.6, 1.8), (1.0, 4.0), (4000.0, 12000.0), (0.5, 3.0), (0.3, 1.2), 0.5, (0.0, 0.6))
 #: Aria Gen1 SLAM cameras, calibrated on two real recordings (docs/results/realism/): the
 #: photon-transfer slope measured on the real frames at 640x480 (noise variance against
-#: signal, 0.0015 and 0.015 DN per DN) lies inside 255 gain / full well = 0.0009 .. 0.05;
+#: signal, 0.0018 and 0.017 DN per DN, scripts/aria_photon_transfer.py) lies inside 255 gain / full
+#: well = 0.0009 .. 0.05;
 #: read noise below 0.5 DN at the sensor (the real frames' noise at the darkest levels);
 #: exposure as wide as the generic model's (mean and contrast randomised at least as
 #: widely); blur up to 1 sensor pixel; vignetting strength about the shipped measured

@@ -91,12 +91,12 @@ def test_generic_draws_are_the_ones_before_models_were_named():
 def test_aria_model_ranges():
     """As wide as the generic model in exposure (mean and contrast randomised at least as
     widely); conversion gain 255 gain / full well spanning the two recordings' measured
-    photon-transfer slopes (0.0015 and 0.015 DN per DN); vignetting strength about the shipped
+    photon-transfer slopes (0.0018 and 0.017 DN per DN, scripts/aria_photon_transfer.py); vignetting strength about the shipped
     profile's measured light loss at the valid radius."""
     assert ARIA_SLAM.exposure[0] <= GENERIC.exposure[0] and ARIA_SLAM.exposure[1] >= GENERIC.exposure[1]
     lo = 255.0 * ARIA_SLAM.gain[0] / ARIA_SLAM.full_well[1]
     hi = 255.0 * ARIA_SLAM.gain[1] / ARIA_SLAM.full_well[0]
-    assert lo < 0.0015 and hi > 0.015
+    assert lo < 0.0018 and hi > 0.017
     rig = load_rig("aria")
     camera = rig.cameras[0].camera
     loss_at_valid_radius = 1.0 - float(
