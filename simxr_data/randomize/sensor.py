@@ -71,14 +71,14 @@ class SensorRanges:
 #: today's wide model, noise at the stored size
 GENERIC = SensorRanges((0.6, 1.8), (1.0, 4.0), (4000.0, 12000.0), (0.5, 3.0), (0.3, 1.2), 0.5, (0.0, 0.6))
 #: Aria Gen1 SLAM cameras, calibrated on two real recordings (docs/results/realism/): the
-#: photon-transfer slope measured on the real frames at 640x480 (noise variance against
-#: signal, 0.0018 and 0.017 DN per DN, scripts/aria_photon_transfer.py) lies inside 255 gain / full
-#: well = 0.0009 .. 0.05;
-#: read noise below 0.5 DN at the sensor (the real frames' noise at the darkest levels);
-#: exposure as wide as the generic model's (mean and contrast randomised at least as
-#: widely); blur up to 1 sensor pixel; vignetting strength about the shipped measured
-#: profile's light loss at the valid radius (0.41, :mod:`simxr_data.rig.vignetting`), +-20 %.
-ARIA_SLAM = SensorRanges((0.6, 1.8), (0.04, 1.6), (8000.0, 12000.0), (0.1, 0.5), (0.2, 1.0), 0.5, (0.33, 0.5))
+#: photon-transfer slopes measured on their frames at 640x480 (noise variance against signal:
+#: 0.0018 and 0.017 DN per DN, scripts/aria_photon_transfer.py) lie inside 255 gain / full well
+#: = 0.0009 .. 0.05; read noise below 0.5 DN (below what 8 bits resolve on both); exposure a
+#: little wider at the top than the generic model's (its vignetting is never weaker than 33 %),
+#: so mean and contrast are randomised at least as widely; blur up to 1 sensor pixel;
+#: vignetting strength about the shipped measured profile's light loss at the valid radius
+#: (0.41, :mod:`simxr_data.rig.vignetting`), +-20 %.
+ARIA_SLAM = SensorRanges((0.6, 1.9), (0.04, 1.6), (8000.0, 12000.0), (0.1, 0.5), (0.2, 1.0), 0.5, (0.33, 0.5))
 SENSOR_MODELS: dict[str, SensorRanges] = {"generic": GENERIC, "aria-slam": ARIA_SLAM}
 #: models whose noise is drawn at the sensor size (the rig's native image size)
 AT_SENSOR_SIZE = ("aria-slam",)
