@@ -12,6 +12,7 @@ import pytest
 from click.testing import CliRunner
 
 from simxr_bench.report.realism import realism_section
+from simxr_data.adt.shards import AdtShardConfig, write_adt_shards
 from simxr_data.cli import main
 from simxr_data.dataset import Dataset
 from simxr_data.realism.sources import real_source, stored_cameras, vrs_source
@@ -118,3 +119,23 @@ ADT_DEPTH = SHARED / "data" / "adt_sample" / "depth_images.vrs"
 def test_a_vrs_without_slam_streams(aria_sensor_size, tmp_path):
     line = _error(["realism", str(aria_sensor_size), "--real", str(ADT_DEPTH), "--out", str(tmp_path / "r")])
     assert "depth_images.vrs: no SLAM image stream for camera-slam-left" in line
+
+
+@needs_adt
+def test_adt_shards_are_the_vrs_frames(tmp_path):
+    """ADT shards (upright, 120x160) read as a source give the statistics of the same frames
+    read from the VRS file (sideways, 640x480 area-averaged): the orientation does not matter."""
+    shards = tmp_path / "adt"
+    write_adt_shards(AdtShardConfig(ADT_VRS.parent, shards, min_frames=2, max_frames=3, workers=1, progress=False))
+    target = {c.label: c.camera for c in load_rig("aria").rescaled((160, 120)).cameras}
+    from_shards = real_source(shards, target, 10)
+    from_vrs = vrs_source(ADT_VRS, target, 10)
+    assert from_shards.kind == "adt" and from_shards.cameras[0].images[0].shape == (160, 120)
+    n = len(from_shards.cameras[0].images)
+    assert n >= 2
+    for a, b in zip(from_shards.cameras, from_vrs.cameras):
+        assert a.label == b.label
+        for x, y in zip(a.images, b.images[:n]):
+            sx, sy = frame_stats(x, a.geometry).values, frame_stats(y, b.geometry).values
+            assert sx["mean"] == pytest.approx(sy["mean"], abs=0.5)
+            assert sx["noise"] == pytest.approx(sy["noise"], rel=0.05)
