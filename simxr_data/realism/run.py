@@ -44,8 +44,9 @@ def realism(
 ) -> RealismFiles:
     """:func:`measure`, written into folder ``out`` as ``realism.json`` and ``realism.png``."""
     report = measure(dataset, real, max_frames, command)
+    text, png = (json.dumps(report.to_dict(), indent=1) + "\n").encode(), realism_png(report)  # both made first
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(out / JSON_NAME, (json.dumps(report.to_dict(), indent=1) + "\n").encode())
-    atomic_write_bytes(out / PNG_NAME, realism_png(report))
+    atomic_write_bytes(out / JSON_NAME, text)
+    atomic_write_bytes(out / PNG_NAME, png)
     return RealismFiles(report, format_table(report), out / JSON_NAME, out / PNG_NAME)
