@@ -5,8 +5,8 @@
 # settings, docs/results/bench_small), both evaluated on the ADT sample's real shards.
 # A handful of real frames shows a direction, not a significant difference.
 #
-# Both students train the same number of epochs (the same samples), the small scale's distillation
-# settings otherwise; each is also evaluated on the other's test split.
+# Both students train the same number of epochs (the same samples); each is also evaluated on the
+# other's test split.
 #
 # usage: bash scripts/realism_training_effect.sh ADT_SEQUENCE_FOLDER OUT [SEQUENCES FRAMES EPOCHS]
 set -euo pipefail
