@@ -74,11 +74,12 @@ GENERIC = SensorRanges((0.6, 1.8), (1.0, 4.0), (4000.0, 12000.0), (0.5, 3.0), (0
 #: photon-transfer slopes measured on their frames at 640x480 (noise variance against signal:
 #: 0.0018 and 0.017 DN per DN, scripts/aria_photon_transfer.py) lie inside 255 gain / full well
 #: = 0.0009 .. 0.05; read noise below 0.5 DN (below what 8 bits resolve on both); exposure a
-#: little wider at the top than the generic model's (its vignetting is never weaker than 33 %),
-#: so mean and contrast are randomised at least as widely; blur up to 1 sensor pixel;
+#: little wider than the generic model's at both ends (its vignetting is never weaker than 33 %
+#: and its sensor pixels saturate before they are averaged), so mean and contrast are
+#: randomised at least as widely; blur up to 1 sensor pixel;
 #: vignetting strength about the shipped measured profile's light loss at the valid radius
 #: (0.41, :mod:`simxr_data.rig.vignetting`), +-20 %.
-ARIA_SLAM = SensorRanges((0.6, 1.9), (0.04, 1.6), (8000.0, 12000.0), (0.1, 0.5), (0.2, 1.0), 0.5, (0.33, 0.5))
+ARIA_SLAM = SensorRanges((0.55, 2.0), (0.04, 1.6), (8000.0, 12000.0), (0.1, 0.5), (0.2, 1.0), 0.5, (0.33, 0.5))
 SENSOR_MODELS: dict[str, SensorRanges] = {"generic": GENERIC, "aria-slam": ARIA_SLAM}
 #: models whose noise is drawn at the sensor size (the rig's native image size)
 AT_SENSOR_SIZE = ("aria-slam",)
