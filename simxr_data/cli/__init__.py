@@ -12,6 +12,7 @@ from .adt_cmds import adt_shards_command, fit_smpl_command
 from .base import SimxrGroup
 from .mesh_cmds import export_body_command
 from .motion_cmds import import_command, info_command
+from .realism_cmds import realism_command
 from .render_cmds import preview_command, render_command, verify_command
 from .rig_cmds import rig_group
 
@@ -37,3 +38,4 @@ main.add_command(render_command)
 main.add_command(verify_command)
 main.add_command(preview_command)
 main.add_command(export_body_command)
+main.add_command(realism_command)

@@ -31,7 +31,7 @@ from ..shards.messages import frame_time_ns, sequence_cameras
 from ..shards.writer import ShardInfo, ShardWriter
 from ..timing import StageTimer
 from .camera_sensors import CameraSensors
-from .dataset_plan import DatasetPlan, SequenceJob, ShardJob
+from .dataset_plan import DatasetPlan, SequenceJob, ShardJob, sensor_scale
 from .frame_inputs import resolve_frame
 from .frame_renderer import FrameRenderer, head_poses, headset_mount
 from .labels import VisibilityCounts
@@ -76,7 +76,7 @@ class Worker:
             tile_plans,
             scene_meshes=plan.scenes is not None,
         )
-        self.sensors = CameraSensors(self.renderer.rig_out)
+        self.sensors = CameraSensors(self.renderer.rig_out, sensor_scale(cfg.sensor_model, plan.rig, plan.output_size))
         scenes = plan.scenes
         self.randomizer = DomainRandomizer(
             cfg.seed,
@@ -85,6 +85,7 @@ class Worker:
             cfg.scene if scenes is None else MESH_SCENE,
             plan.texture_files,
             None if scenes is None else scenes.placements,
+            cfg.sensor_model,
         )
         self._scene_meshes: dict[str, SceneMesh] = {}
         self.calibrations = {c.label: calibration_fields(c.camera) for c in self.renderer.rig_out.cameras}
