@@ -407,12 +407,13 @@ def training_columns(row: Row) -> list:
     r, t = row.first, row.first.train_config
     minutes = [x.data.get("source", {}).get("train_seconds") for x in row.results]
     wall = None if any(m is None for m in minutes) else float(np.mean(minutes)) / 60.0
+    dagger = "num_envs" in t and t.get("objective") != "ppo"  # a DAgger run (no PPO, no supervised method)
     return [
         r.budget,
         r.trained_samples,
         wall,
-        _mix(t),
-        t.get("replay", "-") if t.get("objective") != "ppo" else "-",
+        _mix(t) if dagger else "-",
+        t.get("replay", "-") if dagger else "-",
         _head(r.config),
         r.encoder,
         row.seeds,

@@ -226,6 +226,7 @@ def test_cli_train_resume_eval_and_report(quest_dir, tmp_path):
     assert cell["method"] == "unrealego" and cell["physics"] == "no"
     assert cell["Succ (%)"] is None and cell["G-MPJPE"] is None and cell["MPJPE"].value == pytest.approx(row["mpjpe"])
     assert cell["conditions"].startswith("supervised on the training frames")
+    assert cell["teacher mixture"] == cell["replay"] == "-" and cell["residual bound"] == "-"
 
 
 def test_bad_input_is_one_line(quest_dir, stream, network, frames, tmp_path):
