@@ -69,6 +69,11 @@ class TrainingCheckpoint:
     samples: int = 0
     history: list[dict] = field(default_factory=list)
 
+    @property
+    def train_seconds(self) -> float:
+        """Wall time the run has trained so far: the sum of its log entries' ``seconds``."""
+        return float(sum(h.get("seconds") or 0.0 for h in self.history))
+
 
 def checkpoint_file(path: str | Path) -> Path:
     """``path`` itself, or ``path/checkpoint.pt`` for a run folder."""

@@ -222,8 +222,7 @@ def train_unrealego_command(
     if trainer.val_frames is not None:
         vals = [h["val_loss"] for h in ckpt.history if "val_loss" in h]
         parts.append(f"last validation loss {vals[-1]:.5f} ({len(trainer.val_frames)} held-out frames)" if vals else "")
-    seconds = sum(h.get("seconds") or 0.0 for h in ckpt.history)
-    parts.append(f"cost {trainer.steps:,} steps, {trainer.samples:,} frames, {seconds / 60:.1f} min")
+    parts.append(f"cost {trainer.steps:,} steps, {trainer.samples:,} frames, {ckpt.train_seconds / 60:.1f} min")
     state = "done" if trainer.done() else "stopped (re-run to go on)"
     click.echo(f"{out}: {state} at step {trainer.steps}; " + "; ".join(p for p in parts if p))
 

@@ -18,8 +18,10 @@ from simxr_data.errors import InputError
 from .method import MethodTable
 
 
-def _budget(train_config: dict) -> int | None:
-    """The sample budget of a DAgger or PPO run's training config (None: not such a run)."""
+def sample_budget(train_config: dict) -> int | None:
+    """The sample budget of a DAgger or PPO run's training config (``DistillConfig.budget`` of
+    the saved dict: ``samples`` rounded up to whole epochs, else epochs x envs x horizon; None:
+    not such a run)."""
     t = train_config
     if not all(k in t for k in ("num_envs", "horizon")):
         return None
@@ -101,9 +103,9 @@ def evaluate_checkpoint(
         "checkpoint": str(where),
         "epoch": ckpt.epoch,
         "samples": ckpt.samples,
-        "budget": _budget(ckpt.train_config),
-        "complete": ckpt.samples >= (_budget(ckpt.train_config) or 0),
-        "train_seconds": float(sum(h.get("seconds") or 0.0 for h in ckpt.history)),
+        "budget": sample_budget(ckpt.train_config),
+        "complete": ckpt.samples >= (sample_budget(ckpt.train_config) or 0),
+        "train_seconds": ckpt.train_seconds,
         "split": split,
         "feasible_only": feasible_only,
         "dataset": stream.identity(),

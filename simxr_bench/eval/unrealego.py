@@ -142,7 +142,7 @@ def evaluate_checkpoint(
         "checkpoint": str(where),
         "epoch": ckpt.epoch,
         "samples": ckpt.samples,
-        "train_seconds": float(sum(h.get("seconds") or 0.0 for h in ckpt.history)),
+        "train_seconds": ckpt.train_seconds,
         "train_steps": int(ckpt.sampler.get("steps", 0)) if isinstance(ckpt.sampler, dict) else None,
         "split": split,
         "feasible_only": feasible_only,

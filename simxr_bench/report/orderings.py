@@ -34,7 +34,7 @@ from .intervals import Estimate, paired_difference, verdict
 from .table import Table
 
 if TYPE_CHECKING:
-    from .tables import Row
+    from .rows import Row
 
 LABEL = {"succ": "Succ", "g_mpjpe": "G-MPJPE", "mpjpe": "MPJPE", "pa_mpjpe": "PA-MPJPE"}
 
