@@ -3,7 +3,7 @@
     python benchmarks/bench_render.py                  # quest2, the settings below
     python benchmarks/bench_render.py --frames 120 --workers 1 2
     python benchmarks/bench_render.py --scenes room sphere --workers 1   # the room's cost
-    python benchmarks/bench_render.py --scenes room mesh --workers 1     # a 100 k-triangle --scene-mesh
+    python benchmarks/bench_render.py --scenes room mesh mesh-full --workers 1   # a 100 k-triangle --scene-mesh
 
 For each setting it renders a fresh dataset (built-in motions, per-frame
 randomisation, exact fisheye) with ``render_dataset`` and reports
@@ -30,8 +30,10 @@ randomisation, exact fisheye) with ``render_dataset`` and reports
   does it on llvmpipe).
 
 ``--scenes mesh`` renders with ``--scene-mesh``, a scene generated here (a furnished room
-with a doorway, ``--scene-triangles`` triangles, vertex colours, written as PLY); with
-``room`` in the same run the ratio of their frames/s is printed.
+with a doorway, ``--scene-triangles`` triangles, vertex colours, written as PLY), drawn at
+render's level of detail (``--scene-max-triangles``, render's default); ``mesh-full`` draws
+every triangle (``--scene-max-triangles 0``). With ``room`` in the same run the ratio of
+their frames/s is printed.
 
 The load average before each run is printed: other processes on the machine
 take cores from the workers and lower the figures.
@@ -101,6 +103,7 @@ def run(
     rig: str,
     scene: str,
     scene_mesh: Path | None = None,
+    scene_max_triangles: int = RenderConfig.scene_max_triangles,
 ) -> dict:
     per_seq = 30
     sequences = max(workers * 2, frames // per_seq)
@@ -117,8 +120,9 @@ def run(
                 render_size=render,
                 output_size=output,
                 sequences_per_shard=1,
-                scene="room" if scene == "mesh" else scene,
-                scene_mesh=scene_mesh if scene == "mesh" else None,
+                scene="room" if scene.startswith("mesh") else scene,
+                scene_mesh=scene_mesh if scene.startswith("mesh") else None,
+                scene_max_triangles=0 if scene == "mesh-full" else scene_max_triangles,
                 progress=False,
             )
         )
@@ -200,10 +204,16 @@ def main() -> None:
         "--scenes",
         nargs="+",
         default=["room"],
-        choices=["room", "sphere", "mesh"],
-        help="--scene of each run (mesh: --scene-mesh)",
+        choices=["room", "sphere", "mesh", "mesh-full"],
+        help="--scene of each run (mesh: --scene-mesh at the level of detail; mesh-full: every triangle)",
     )
     ap.add_argument("--scene-triangles", type=int, default=100_000, help="triangles of the mesh scene")
+    ap.add_argument(
+        "--scene-max-triangles",
+        type=int,
+        default=RenderConfig.scene_max_triangles,
+        help="the mesh runs' level of detail (render's --scene-max-triangles)",
+    )
     ap.add_argument("--resolve-cost", action="store_true", help="also time the OpenGL resolve (OSMesa)")
     args = ap.parse_args()
     if args.resolve_cost:
@@ -214,7 +224,7 @@ def main() -> None:
             f"[body on {100 * c['coverage']:.0f} % of the tile]"
         )
     scene_mesh = None
-    if "mesh" in args.scenes:
+    if any(s.startswith("mesh") for s in args.scenes):
         scene_mesh = Path(tempfile.mkdtemp(prefix="bench_scene_")) / "room.ply"
         n = mesh_scene(scene_mesh, args.scene_triangles)
         print(f"mesh scene: {n:,} triangles ({scene_mesh})")
@@ -222,7 +232,7 @@ def main() -> None:
     for name in args.settings:
         for w in args.workers:
             for scene in args.scenes:
-                r = run(name, *SETTINGS[name], w, args.frames, args.rig, scene, scene_mesh)
+                r = run(name, *SETTINGS[name], w, args.frames, args.rig, scene, scene_mesh, args.scene_max_triangles)
                 rows.append(r)
                 print(
                     f"{name:28s} {scene:6s} workers {w}: {r['fps']:6.2f} frames/s ({r['images_per_s']:6.1f} images/s), "
@@ -241,8 +251,8 @@ def main() -> None:
     fps = {(r["setting"], r["workers"], r["scene"]): r["fps"] for r in rows}
     for (setting, w, scene), f in fps.items():
         room = fps.get((setting, w, "room"))
-        if scene == "mesh" and room:
-            print(f"{setting}, {w} worker(s): mesh scene {f:.2f} frames/s = {f / room:.2f}x the room's {room:.2f}")
+        if scene.startswith("mesh") and room:
+            print(f"{setting}, {w} worker(s): {scene} scene {f:.2f} frames/s = {f / room:.2f}x the room's {room:.2f}")
     if scene_mesh is not None:
         shutil.rmtree(scene_mesh.parent, ignore_errors=True)
 

@@ -61,7 +61,7 @@ def warp_rate(worlds: int, device: str | None, seconds: float = 3.0) -> tuple[fl
 
 def training_rate(engine: str, envs: int, device: str | None, workers: int, iterations: int = 3) -> float:
     """Samples/s of PPO iterations 2.. (collection and update) on ``engine``."""
-    from simxr_bench.teachers.ppo.trainer import PPOConfig, ppo_trainer
+    from simxr_bench.teachers.ppo.engine import PPOConfig, ppo_trainer
     from simxr_data.builtin.generator import generate_clip
 
     clips = {f"{a}{k}": generate_clip(a, seed=k, duration=6.0) for a in ("walk", "jog") for k in range(2)}

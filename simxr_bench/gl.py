@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import os
 
+from simxr_data.render.platform import configure_platform
+
 #: PYOPENGL_PLATFORM values that name a MuJoCo backend of the same name
 _MUJOCO_BACKENDS = ("osmesa", "egl", "glx")
 
@@ -27,8 +29,6 @@ def configure_mujoco_gl() -> str | None:
     chosen = os.environ.get("MUJOCO_GL")
     if chosen:
         return chosen
-    from simxr_data.render.platform import configure_platform
-
     platform = configure_platform().lower()
     if platform not in _MUJOCO_BACKENDS:
         return None

@@ -23,7 +23,7 @@ in an LRU cache of ``cache_bytes``.
 
 **Protocols.** ``protocol="synthetic"`` (the default, what training uses) gives
 the above. ``protocol="real"`` applies SimXR's real-data protocol
-(:mod:`simxr_bench.realdata.protocol`), as evaluation on real recordings (ADT)
+(:mod:`simxr_bench.sim.real_protocol`), as evaluation on real recordings (ADT)
 does: the headset poses and the ground-truth joints (kept for scoring only) are
 shifted up by one constant per sequence so frame 0's implied head stands at the
 mean body's standing head height; the reference is the mean body's standing pose
@@ -49,18 +49,19 @@ from scipy.spatial.transform import Rotation
 
 from simxr_data.dataset import Dataset
 from simxr_data.errors import InputError
+from simxr_data.feasibility import check_feasibility
 from simxr_data.rig import upright_turns
 from simxr_data.skeleton import Skeleton
 
 from .policies.base import Observation
-from .realdata.protocol import (
+from .sim.humanoid import humanoid_for
+from .sim.real_protocol import (
     MEAN_SKELETON,
     PROTOCOLS,
     height_shift,
     reference_under_headset,
     shift_up,
 )
-from .sim.humanoid import humanoid_for
 from .sim.reference import ReferenceMotion
 from .sim.spec import CONTROL_HZ
 from .sim.state import SimState
@@ -114,8 +115,6 @@ def sequence_feasibility(stream, names: list[str]) -> dict[str, bool]:
     (:func:`simxr_data.feasibility.check_feasibility` of its ground-truth joints, the motion
     the humanoid follows; soles estimated from the feet's joints). ``stream`` needs
     ``sensors(name).joints`` and ``dataset.info(name)["fps"]``, as :class:`SensorStream`."""
-    from simxr_data.feasibility import check_feasibility
-
     return {n: not check_feasibility(stream.sensors(n).joints, float(stream.dataset.info(n)["fps"])) for n in names}
 
 

@@ -21,15 +21,21 @@ single-threaded with bit-exact flags.
 from __future__ import annotations
 
 import io
+import os
 import shutil
 import subprocess
 import tempfile
 import warnings
 from pathlib import Path
 
+import cv2
+import mujoco
 import numpy as np
+from PIL import Image
 
 from simxr_data.atomic import atomic_write_bytes
+
+from .sim.humanoid import humanoid_for
 
 AZIMUTH_DEG = 150.0  # MuJoCo free camera: the humanoid's front-left at rest (it faces +x)
 ELEVATION_DEG = -15.0
@@ -43,16 +49,12 @@ def _look_at(qpos: np.ndarray) -> np.ndarray:
 
 
 def _renderer(model, size: tuple[int, int]):
-    import mujoco
-
     width, height = int(size[0]), int(size[1])
     vis = model.vis.global_
     vis.offwidth, vis.offheight = max(vis.offwidth, width), max(vis.offheight, height)  # the offscreen buffer
     try:
         return mujoco.Renderer(model, height, width)
     except Exception as exc:  # a GL backend that cannot run here
-        import os
-
         raise RuntimeError(
             f"mujoco.Renderer cannot start (MUJOCO_GL={os.environ.get('MUJOCO_GL')!r}): {exc}; "
             "headless machines need MUJOCO_GL=osmesa (libosmesa6) or egl (a GPU), set before "
@@ -61,8 +63,6 @@ def _renderer(model, size: tuple[int, int]):
 
 
 def _label(frame: np.ndarray, text: str) -> None:
-    import cv2
-
     for colour, width in (((0, 0, 0), 3), ((255, 255, 255), 1)):
         cv2.putText(frame, text, (6, 18), cv2.FONT_HERSHEY_SIMPLEX, 0.5, colour, width, cv2.LINE_AA)
 
@@ -75,10 +75,6 @@ def render_humanoid_frames(
     ``beside`` [T', 76] (the reference), [T, H, 2 W, 3]: simulated left, ``beside``
     right (its last pose held if shorter), labelled. ``skeleton``: the
     :class:`~simxr_data.skeleton.Skeleton` whose humanoid to draw (default: the mean shape)."""
-    import mujoco
-
-    from .sim.humanoid import humanoid_for
-
     qpos = np.asarray(qpos, dtype=np.float64)
     if qpos.ndim != 2 or qpos.shape[1] != 76:
         raise ValueError(f"qpos must be [T, 76], got {list(qpos.shape)}")
@@ -185,8 +181,6 @@ def encode_mp4(frames: np.ndarray, fps: float, ffmpeg: str) -> bytes:
 def encode_gif(frames: np.ndarray, fps: float) -> bytes:
     """Looping GIF bytes of RGB ``frames`` [T, H, W, 3] (Pillow; each frame its own
     adaptive palette; frame durations rounded to GIF's 10 ms)."""
-    from PIL import Image
-
     images = [
         Image.fromarray(np.ascontiguousarray(f, np.uint8)).quantize(colors=128, dither=Image.Dither.NONE)
         for f in frames

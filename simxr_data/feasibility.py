@@ -43,6 +43,7 @@ import json
 from dataclasses import asdict, dataclass
 
 import numpy as np
+from scipy.spatial import ConvexHull, QhullError
 
 from .errors import InputError
 from .motion import MotionClip
@@ -252,8 +253,6 @@ def _outside_distance(point: np.ndarray, support: np.ndarray) -> float:
         return np.inf
     if len(support) < 3:
         return _segment_distance(point, support)
-    from scipy.spatial import ConvexHull, QhullError
-
     try:
         hull = ConvexHull(support)
     except QhullError:  # collinear points

@@ -1,4 +1,5 @@
-"""What a producer hands storage for one camera of one frame: :class:`CameraFrame`.
+"""What a producer hands storage for one camera of one frame (:class:`CameraFrame`), and a
+frame's drawn values as plain fields (:func:`plain_fields`).
 
 Plain data, imported by producers (``render/``, ``adt/``) and by storage
 (``shards/``) alike, so storage never imports a producer (docs/ARCHITECTURE.md).
@@ -6,8 +7,9 @@ Plain data, imported by producers (``render/``, ``adt/``) and by storage
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -27,3 +29,14 @@ class CameraFrame:
     range: np.ndarray | None
     T_world_camera: np.ndarray
     labels: CameraLabels
+
+
+def plain_fields(value: Any) -> Any:
+    """A dataclass instance's fields as nested dicts, tuples kept as tuples and other values as
+    they are: what ``dataclasses.asdict`` gives for dataclasses of scalars and tuples, several
+    times faster (no copies)."""
+    if dataclasses.is_dataclass(value):
+        return {f.name: plain_fields(getattr(value, f.name)) for f in dataclasses.fields(value)}
+    if isinstance(value, tuple):
+        return tuple(plain_fields(v) for v in value)
+    return value

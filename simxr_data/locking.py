@@ -6,13 +6,16 @@ other. ``render``, ``adt-shards``, ``import`` and ``fit-smpl`` therefore take
 :func:`folder_lock` on their output folder first; a second run into the same
 folder is refused at once with one line naming the holder's pid.
 
-How: ``flock`` on ``DIR/.simxr.lock``, a file holding the holder's pid and
-command. The kernel drops the lock when the holder's process ends, however it
-ends (``kill -9`` included), so a lock never outlives its run. On release the
-file is removed while still locked; a process that locked the file after it
-was unlinked sees the inode change and tries again. A folder the lock had to
+How: the ``filelock`` package's native lock (``flock`` on Unix) on
+``DIR/.simxr.lock``, taken without waiting (``blocking=False``) and without its
+soft-lock fallback, so that a lock is always one the kernel drops when the
+holder's process ends, however it ends (``kill -9`` included): a lock never
+outlives its run. The file holds the holder's pid and command (written as the
+lock is taken). filelock leaves its lock file in place on release; this module
+removes it while still locked, and a process that locked the file after it was
+unlinked is told so by filelock and tries again. A folder the lock had to
 create is removed again if the run left it empty (a failed start leaves
-nothing behind). Where ``fcntl`` does not exist (Windows) there is no lock.
+nothing behind).
 """
 
 from __future__ import annotations
@@ -23,12 +26,9 @@ import os
 from collections.abc import Iterator
 from pathlib import Path
 
-from .errors import InputError
+from filelock import FileLock, Timeout
 
-try:
-    import fcntl
-except ImportError:  # pragma: no cover - Windows
-    fcntl = None  # type: ignore[assignment]
+from .errors import InputError
 
 LOCK_NAME = ".simxr.lock"
 
@@ -61,37 +61,27 @@ def _holder(path: Path) -> str:
     return f"pid {text[0]}" + (f" ({' '.join(text[1:])})" if len(text) > 1 else "")
 
 
-def _acquire(folder: Path, command: str) -> int:
-    """Lock ``folder``'s lock file; returns its descriptor (raises InputError if held)."""
+def _acquire(folder: Path, command: str) -> FileLock:
+    """Lock ``folder``'s lock file at once; returns the held lock (raises InputError if held)."""
     path = folder / LOCK_NAME
-    for _ in range(100):  # the file may be unlinked by a releasing holder between open and lock
+
+    def stamp(fd: int) -> None:  # who holds it, for the message of a refused second writer
+        os.ftruncate(fd, 0)
+        os.write(fd, f"{os.getpid()} {command}\n".encode())
+
+    lock = FileLock(path, blocking=False, fallback_to_soft=False, thread_local=False, on_acquired=stamp)
+    for _ in range(100):  # a releasing holder may unlink the file between our open and our lock
         try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o644)
+            lock.acquire()
+            return lock
+        except Timeout:
+            if path.exists():
+                raise InputError(
+                    folder,
+                    f"{_holder(path)} is writing this folder; wait for it to finish or choose another output folder",
+                ) from None
         except OSError as exc:
             raise InputError(folder, f"cannot write to the output folder: {os_problem(exc)}") from None
-        try:
-            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            os.close(fd)
-            raise InputError(
-                folder, f"{_holder(path)} is writing this folder; wait for it to finish or choose another output folder"
-            ) from None
-        try:
-            same = os.fstat(fd).st_ino == os.stat(path).st_ino
-        except FileNotFoundError:
-            same = False
-        if not same:
-            os.close(fd)
-            continue
-        try:
-            os.ftruncate(fd, 0)
-            os.write(fd, f"{os.getpid()} {command}\n".encode())
-        except OSError as exc:
-            os.close(fd)
-            with contextlib.suppress(OSError):
-                path.unlink()
-            raise InputError(folder, f"cannot write to the output folder: {os_problem(exc)}") from None
-        return fd
     raise InputError(folder, "could not lock the output folder")  # pragma: no cover
 
 
@@ -116,20 +106,17 @@ def folder_lock(folder: str | Path, command: str) -> Iterator[Path]:
             except OSError as exc:
                 raise InputError(folder, f"cannot create the output folder: {os_problem(exc)}") from None
             created.append(p)
-    if fcntl is None:  # pragma: no cover
-        yield folder
-        return
     try:
-        fd = _acquire(folder, command)
+        lock = _acquire(folder, command)
     except BaseException:
         _remove_empty(created)
         raise
     try:
         yield folder
     finally:
-        with contextlib.suppress(OSError):
+        with contextlib.suppress(OSError):  # while still locked: a waiter that opened it sees the unlink
             (folder / LOCK_NAME).unlink()
-        os.close(fd)
+        lock.release()
         _remove_empty(created)
 
 

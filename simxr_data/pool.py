@@ -47,6 +47,8 @@ from collections.abc import Callable, Iterable, Iterator
 from multiprocessing.connection import Connection, wait
 from typing import Any
 
+from threadpoolctl import threadpool_limits
+
 THREAD_ENV = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS")
 PR_SET_PDEATHSIG = 1
 _STOP_GRACE_S = 3.0
@@ -93,10 +95,6 @@ def cap_threads(threads: int = 1) -> None:
         sys.modules["torch"].set_num_threads(threads)
     if "cv2" in sys.modules:
         sys.modules["cv2"].setNumThreads(threads)
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
-        return
     _LIMITS = threadpool_limits(threads)
 
 

@@ -87,18 +87,10 @@ MIRROR_PERMUTATION: tuple[int, ...] = tuple(
     for n in JOINT_NAMES
 )
 
+# The evaluation joints, in the tables' order: the head, then left and right of each limb joint.
 EVAL_JOINT_NAMES: tuple[str, ...] = (
     "Head",
-    "L_Shoulder",
-    "R_Shoulder",
-    "L_Elbow",
-    "R_Elbow",
-    "L_Wrist",
-    "R_Wrist",
-    "L_Knee",
-    "R_Knee",
-    "L_Ankle",
-    "R_Ankle",
+    *(f"{s}_{j}" for j in ("Shoulder", "Elbow", "Wrist", "Knee", "Ankle") for s in "LR"),
 )
 EVAL_JOINTS: tuple[int, ...] = tuple(JOINT_INDEX[n] for n in EVAL_JOINT_NAMES)
 

@@ -158,75 +158,22 @@ def plan(
     evals = []
     for run in method_runs(scale, seeds, seed):
         folder = str(out / "runs" / run.folder)
+        inputs = ("--dataset", data, "--out", folder, "--backbone", scale.backbone)
+        scored = ("--checkpoint", folder, "--dataset", data, "--split", "test")
+        done = ("--out", f"{folder}/test.json", "--quiet")
         if run.method == "unrealego":
-            train = (
-                "train",
-                "unrealego",
-                "--dataset",
-                data,
-                "--out",
-                folder,
-                "--backbone",
-                scale.backbone,
-                *scale.unrealego,
-                "--seed",
-                str(run.seed),
-                "--quiet",
-            )
+            train = ("train", "unrealego", *inputs, *scale.unrealego, "--seed", str(run.seed), "--quiet")
             speed = ("--threads", "{threads}", "--device", "{device}")
-            ev = (
-                "eval",
-                "unrealego",
-                "--checkpoint",
-                folder,
-                "--dataset",
-                data,
-                "--split",
-                "test",
-                "--out",
-                f"{folder}/test.json",
-                "--quiet",
-            )
+            ev = ("eval", "unrealego", *scored, *done)
             ev_speed = ("--threads", "{threads}", "--device", "{device}")
         else:
             norm = "batch" if "batch" in run.options else "group"
             vision = () if "--no-vision" in run.options or not encoders else ("--encoder", encoders[norm])
             needs = ("render", f"train_{Path(encoders[norm]).name}") if vision else ("render",)
-            train = (
-                "train",
-                run.method,
-                "--dataset",
-                data,
-                "--out",
-                folder,
-                "--backbone",
-                scale.backbone,
-                *vision,
-                *scale.student,
-                *_distill_options(scale, run),
-                *run.options,
-                "--samples",
-                str(scale.budget),
-                "--seed",
-                str(run.seed),
-                "--quiet",
-            )
+            train = ("train", run.method, *inputs, *vision, *scale.student, *_distill_options(scale, run), *run.options)
+            train += ("--samples", str(scale.budget), "--seed", str(run.seed), "--quiet")
             speed = ("--workers", "1", "--threads", "{threads}", "--device", "{device}")
-            ev = (
-                "eval",
-                run.method,
-                "--checkpoint",
-                folder,
-                "--dataset",
-                data,
-                "--split",
-                "test",
-                "--envs",
-                str(scale.eval_envs),
-                "--out",
-                f"{folder}/test.json",
-                "--quiet",
-            )
+            ev = ("eval", run.method, *scored, "--envs", str(scale.eval_envs), *done)
             ev_speed = ("--workers", "{threads}", "--device", "{device}")
         needs = ("render",) if run.method == "unrealego" else needs
         steps.append(Step(f"train_{run.folder}", "simxr-bench", train, needs, speed, "train"))

@@ -10,13 +10,17 @@ is refused.
 
 Up to ``jobs`` steps run at once, each in its own process with
 ``cores // jobs`` processes or threads (the steps' ``speed_args``), once every
-step it comes ``after`` has finished.
+step it comes ``after`` has finished. A step that the plan's order never lets
+run beside another (every other step comes before or after it, as the render
+and the report do) gets every core.
 """
 
 from __future__ import annotations
 
 import json
 import os
+import shlex
+import signal
 import subprocess
 import sys
 import time
@@ -95,12 +99,29 @@ class BenchmarkState:
         atomic_write_bytes(self.path, json.dumps(data, indent=1).encode())
 
 
-def write_commands(steps: list[Step], path: Path, threads: int, device: str) -> None:
-    """Every step's command as a shell script, in plan order."""
-    import shlex
+def alone_steps(steps: list[Step]) -> set[str]:
+    """Names of the steps that can never run beside another: every other step
+    comes before them or after them in the plan's order (``after``, followed through)."""
+    before: dict[str, set[str]] = {}
+    for s in steps:  # a plan lists each step after the steps it needs
+        before[s.name] = set(s.after).union(*(before.get(a, set()) for a in s.after))
+    names = set(before)
+    return {n for n in names if all(n in before[m] or m in before[n] for m in names - {n})}
 
+
+def step_threads(steps: list[Step], jobs: int, cores: int | None = None) -> dict[str, int]:
+    """Processes or threads per step: ``cores // jobs``, or every core for an
+    :func:`alone_steps` step."""
+    cores = cores or os.cpu_count() or 1
+    shared = max(1, cores // max(1, jobs))
+    alone = alone_steps(steps)
+    return {s.name: cores if s.name in alone else shared for s in steps}
+
+
+def write_commands(steps: list[Step], path: Path, threads: dict[str, int], device: str) -> None:
+    """Every step's command as a shell script, in plan order (``threads`` per step name)."""
     lines = ["#!/usr/bin/env bash", "# The steps of this benchmark (simxr-bench run), in order.", "set -euo pipefail"]
-    lines += [shlex.join(s.command(threads, device)) for s in steps]
+    lines += [shlex.join(s.command(threads[s.name], device)) for s in steps]
     atomic_write_bytes(path, ("\n".join(lines) + "\n").encode())
 
 
@@ -136,8 +157,7 @@ def run_steps(
     ``on_event(kind, step, seconds)`` is called with kind "skip", "start" or "done".
     Raises :class:`StepFailed` once the running steps have ended after a failure.
     """
-    cores = os.cpu_count() or 1
-    threads = max(1, cores // max(1, jobs))
+    threads = step_threads(steps, jobs)
     write_commands(steps, out / "commands.sh", threads, device)
     pending = []
     for s in steps:
@@ -155,7 +175,11 @@ def run_steps(
             ready = [s for s in pending if all(a in finished for a in s.after)] if failure is None else []
             for s in ready[: max(0, jobs - len(running))]:
                 pending.remove(s)
-                running[s.name] = (s, _child(s, threads, device, out / "logs" / f"{s.name}.log"), time.perf_counter())
+                running[s.name] = (
+                    s,
+                    _child(s, threads[s.name], device, out / "logs" / f"{s.name}.log"),
+                    time.perf_counter(),
+                )
                 if on_event:
                     on_event("start", s, 0.0)
             if not running:
@@ -192,8 +216,6 @@ def run_steps(
 
 def _stop(proc: subprocess.Popen) -> None:
     """Interrupt a step's process group (its own workers too), then kill what is left."""
-    import signal
-
     try:
         os.killpg(proc.pid, signal.SIGINT)
         proc.wait(timeout=20)

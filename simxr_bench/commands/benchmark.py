@@ -8,7 +8,10 @@ import time
 from pathlib import Path
 
 import click
+from tqdm import tqdm
 
+from ..benchmark import benchmark_steps, run_benchmark
+from ..benchmark.runner import StepFailed, step_threads
 from ..benchmark.scales import PAPER_COST, SCALES
 
 
@@ -64,9 +67,6 @@ def run_command(scale, rig, out, motions, seed, seeds, jobs, device, dry_run, qu
       simxr-bench run --scale small --out bench_small/ --jobs 2
       simxr-bench run --scale paper --out bench_paper/ --device cuda --dry-run
     """
-    from ..benchmark import benchmark_steps, run_benchmark
-    from ..benchmark.runner import StepFailed
-
     steps = benchmark_steps(scale, rig, out, seed, motions, seeds)
     if scale == "paper" or dry_run:
         if scale == "paper":
@@ -75,16 +75,15 @@ def run_command(scale, rig, out, motions, seed, seeds, jobs, device, dry_run, qu
                 click.echo(f"  {what}: {cost}")
         if dry_run:
             click.echo(f"{len(steps)} steps:")
+            threads = step_threads(steps, jobs)
             for s in steps:
-                click.echo("  " + shlex.join(s.command(1, device)))
+                click.echo("  " + shlex.join(s.command(threads[s.name], device)))
             return
         if not device.startswith("cuda"):
             raise click.UsageError(
                 "--scale paper needs a GPU (--device cuda); run --scale small on a CPU, or add "
                 "--dry-run to see the plan"
             )
-
-    from tqdm import tqdm
 
     bar = tqdm(total=len(steps), desc=f"benchmark ({scale})", unit="step", disable=quiet)
     running: set[str] = set()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import click
@@ -9,80 +10,47 @@ from tqdm import tqdm
 
 from ..policies.backbones import ResNet18, SmallCNN
 from ..policies.encoder.config import EncoderConfig
+from ..policies.options import option
 from ..sensors import SensorStream
 from ..train.encoder import EncoderTrainConfig, train_encoder
+from .options import click_options, from_options
 
 
-@click.command("encoder")
-@click.option(
-    "--dataset",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Rendered dataset (simxr-data render); its train split is used (a part of it for validation).",
-)
-@click.option(
-    "--out",
-    required=True,
-    type=click.Path(file_okay=False, path_type=Path),
-    help="Run folder: checkpoint.pt (the encoder, for --encoder of train simxr / kinpoly-v), config.json, log.jsonl.",
-)
-@click.option(
-    "--backbone",
-    type=click.Choice(["small", "resnet18"]),
-    default="small",
-    show_default=True,
-    help="The students' backbone: small (a narrow CNN for CPU work) or resnet18 (the paper's).",
-)
-@click.option(
-    "--norm",
-    type=click.Choice(["group", "batch"]),
-    default="group",
-    show_default=True,
-    help="Backbone normalisation, as the students' --norm.",
-)
-@click.option(
-    "--epochs",
-    default=30,
-    show_default=True,
-    type=click.IntRange(1),
-    help="At most this many epochs per learning rate (passes over the fitting frames).",
-)
-@click.option(
-    "--patience",
-    default=5,
-    show_default=True,
-    type=click.IntRange(1),
-    help="Stop a learning rate after this many epochs without a lower validation MPJPE.",
-)
-@click.option(
-    "--lr",
-    "lrs",
-    multiple=True,
-    type=click.FloatRange(0.0, min_open=True),
-    help="Adam learning rate; give it several times to choose among them on validation [1e-3].",
-)
-@click.option("--batch", default=32, show_default=True, type=click.IntRange(1), help="Frames per Adam step.")
-@click.option(
-    "--validation",
-    default=0.2,
-    show_default=True,
-    type=click.FloatRange(0.0, 1.0, min_open=True, max_open=True),
-    help="Share of the training sequences held out for validation (at least one).",
-)
-@click.option(
-    "--frame-stride",
-    default=1,
-    show_default=True,
-    type=click.IntRange(1),
-    help="Train on every k-th frame of each sequence (the frames are held in memory: N x views x h x w bytes).",
-)
-@click.option("--threads", default=1, show_default=True, type=click.IntRange(1), help="Torch threads.")
-@click.option("--device", default="cpu", show_default=True, help="Torch device (cuda on a GPU).")
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw.")
-@click.option("--quiet", is_flag=True, help="No progress bar.")
-def train_encoder_command(
-    dataset, out, backbone, norm, epochs, patience, lrs, batch, validation, frame_stride, threads, device, seed, quiet
-) -> None:
+@dataclass(frozen=True)
+class EncoderOptions:
+    """``train encoder``'s options."""
+
+    dataset: Path = option(kind="path", required=True)  # noqa: RUF009
+    """Rendered dataset (simxr-data render); its train split is used (a part of it for validation)."""
+    out: Path = option(kind="dir", required=True)  # noqa: RUF009
+    """Run folder: checkpoint.pt (the encoder, for --encoder of train simxr / kinpoly-v), config.json, log.jsonl."""
+    backbone: str = option("small", kind="choice", choices=("small", "resnet18"))
+    """The students' backbone: small (a narrow CNN for CPU work) or resnet18 (the paper's)."""
+    norm: str = option("group", kind="choice", choices=("group", "batch"))
+    """Backbone normalisation, as the students' --norm."""
+    epochs: int = option(30, kind="int", low=1)
+    """At most this many epochs per learning rate (passes over the fitting frames)."""
+    patience: int = option(5, kind="int", low=1)
+    """Stop a learning rate after this many epochs without a lower validation MPJPE."""
+    lrs: tuple[float, ...] = option(kind="float", low=0.0, low_open=True, names=("--lr",), multiple=True)
+    """Adam learning rate; give it several times to choose among them on validation [1e-3]."""
+    batch: int = option(32, kind="int", low=1)
+    """Frames per Adam step."""
+    validation: float = option(0.2, kind="float", low=0.0, high=1.0, low_open=True, high_open=True)
+    """Share of the training sequences held out for validation (at least one)."""
+    frame_stride: int = option(1, kind="int", low=1)
+    """Train on every k-th frame of each sequence (the frames are held in memory: N x views x h x w bytes)."""
+    threads: int = option(1, kind="int", low=1)
+    """Torch threads."""
+    device: str = option("cpu")
+    """Torch device (cuda on a GPU)."""
+    seed: int = option(0, kind="int", low=0)
+    """Seed of every random draw."""
+    quiet: bool = option(kind="flag")
+    """No progress bar."""
+
+
+def _train_encoder(**values) -> None:
     """Pretrain the students' image encoder: regress the 24 headset-frame joints (what
     UnrealEgo predicts) from the training split's images, with the students' backbone and a
     linear head.
@@ -96,33 +64,39 @@ def train_encoder_command(
       simxr-bench train encoder --dataset data/quest2 --out runs/encoder
       simxr-bench train encoder --dataset data/quest2 --out runs/encoder --lr 3e-3 --lr 1e-3 --lr 3e-4
     """
-    stream = SensorStream(dataset)
+    o = from_options(EncoderOptions, values)
+    stream = SensorStream(o.dataset)
     views, h, w = stream.image_shape
-    net = EncoderConfig(views=views, image_size=(h, w), backbone=backbone, norm=norm)
+    net = EncoderConfig(views=views, image_size=(h, w), backbone=o.backbone, norm=o.norm)
     cfg = EncoderTrainConfig(
-        epochs=epochs,
-        patience=patience,
-        batch=batch,
-        lrs=tuple(lrs) or EncoderTrainConfig.lrs,
-        validation=validation,
-        frame_stride=frame_stride,
-        threads=threads,
-        device=device,
-        seed=seed,
+        epochs=o.epochs,
+        patience=o.patience,
+        batch=o.batch,
+        lrs=tuple(o.lrs) or EncoderTrainConfig.lrs,
+        validation=o.validation,
+        frame_stride=o.frame_stride,
+        threads=o.threads,
+        device=o.device,
+        seed=o.seed,
     )
-    bar = tqdm(desc="encoder", unit="epoch", disable=quiet)
+    bar = tqdm(desc="encoder", unit="epoch", disable=o.quiet)
 
     def show(entry: dict) -> None:
         bar.set_postfix(lr=f"{entry['lr']:g}", val_mm=f"{entry['validation_mpjpe_mm']:.1f}")
         bar.update()
 
-    result = train_encoder(stream, net, cfg, out, show)
+    result = train_encoder(stream, net, cfg, o.out, show)
     bar.close()
     done = "trained" if result.trained else "already trained"
     click.echo(
-        f"{result.encoder.path}: {done}; {backbone} backbone, {views} views of {w}x{h}, latent "
-        f"{views * (SmallCNN if backbone == 'small' else ResNet18).features}; validation MPJPE {result.validation_mpjpe_mm:.1f} mm "
+        f"{result.encoder.path}: {done}; {o.backbone} backbone, {views} views of {w}x{h}, latent "
+        f"{views * (SmallCNN if o.backbone == 'small' else ResNet18).features}; validation MPJPE {result.validation_mpjpe_mm:.1f} mm "
         f"(the mean pose: {result.mean_pose_mpjpe_mm:.1f} mm) at epoch {result.epoch}, lr {result.lr:g}; "
         f"fitting MPJPE {result.train_mpjpe_mm:.1f} mm; {result.fit_sequences} fitting and "
         f"{result.validation_sequences} validation sequences of the training split; SHA-256 {result.encoder.sha256}"
     )
+
+
+train_encoder_command = click.Command(
+    "encoder", callback=_train_encoder, params=click_options(EncoderOptions), help=_train_encoder.__doc__
+)

@@ -1,20 +1,32 @@
-"""``simxr-bench humanoid``, ``train imitator`` and ``eval imitator``: thin shells over the library."""
+"""``simxr-bench train imitator`` and ``eval imitator``: thin shells over the library."""
 
 from __future__ import annotations
 
 import json
+import time
+from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import click
 from click.core import ParameterSource
+from tqdm import tqdm
 
-from simxr_data.cli.base import ray_option
 from simxr_data.errors import InputError
 from simxr_data.library import MotionLibrary
 
-if TYPE_CHECKING:
-    from ..teachers.residual.config import ResidualConfig, ResidualTraining
+from ..eval.imitation import dataset_feasibility, evaluate_imitator
+from ..eval.warp_imitation import warp_imitation_table
+from ..policies.options import option, ray_field
+from ..sensors import SensorStream
+from ..teachers.ppo.engine import PPOConfig, ppo_trainer
+from ..teachers.ppo.policy import Checkpoint
+from ..teachers.registry import ImitatorSpec, split_teacher_name, teachers
+from ..teachers.residual.checkpoint import ResidualCheckpoint
+from ..teachers.residual.config import RESIDUAL_PPO, ResidualConfig, ResidualTraining
+from ..teachers.residual.imitator import ResidualImitator
+from ..teachers.residual.trainer import ResidualTrainer
+from ..teachers.tracking import TrackingGains
+from .options import click_options, from_options
 
 SPLITS = ("all", "train", "test")
 
@@ -47,62 +59,6 @@ def _feasibility_note(feasible: dict[str, bool], feasible_only: bool) -> str:
     return f"{n_ok} of {len(feasible)} feasible on a flat floor"
 
 
-def engine_options(warp_note: str):
-    """``--engine`` (mujoco | warp) and ``--device`` (the warp engine's), ``warp_note`` saying
-    what the warp engine does in that command."""
-
-    def decorate(command):
-        command = click.option("--device", help="The warp engine's device: cuda:0, cpu [a GPU where there is one].")(
-            command
-        )
-        return click.option(
-            "--engine",
-            type=click.Choice(["mujoco", "warp"]),
-            default="mujoco",
-            show_default=True,
-            help=f"Physics: MuJoCo C in --workers processes, or MuJoCo Warp{warp_note}.",
-        )(command)
-
-    return decorate
-
-
-@click.command("humanoid")
-@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="MJCF file to write.")
-@click.option("--no-self-collision", is_flag=True, help="Bodies collide only with the floor.")
-def humanoid_command(out: Path, no_self_collision: bool) -> None:
-    """Write the MuJoCo humanoid as an MJCF file."""
-    from dataclasses import replace
-
-    from ..sim.humanoid import Humanoid
-    from ..sim.mjcf import write_humanoid
-    from ..sim.spec import DEFAULT_SPEC
-
-    spec = replace(DEFAULT_SPEC, self_collision=not no_self_collision)
-    write_humanoid(out, spec=spec)
-    hum = Humanoid.build(spec=spec)
-    m = hum.model
-    click.echo(
-        f"{out}: {m.nbody - 1} bodies, {m.nu} actuated hinges, {m.nv} dofs, {hum.mass:.1f} kg, "
-        f"physics {1 / spec.timestep:.0f} Hz (view: python -m mujoco.viewer --mjcf {out})"
-    )
-
-
-@click.group("train")
-def train_group() -> None:
-    """Train imitators and methods."""
-
-
-from .encoder import train_encoder_command
-from .kinpoly_v import eval_kinpoly_v_command, train_kinpoly_v_command
-from .simxr import train_simxr_command
-from .unrealego import eval_unrealego_command, train_unrealego_command
-
-train_group.add_command(train_simxr_command)
-train_group.add_command(train_kinpoly_v_command)
-train_group.add_command(train_unrealego_command)
-train_group.add_command(train_encoder_command)
-
-
 RESIDUAL_HELP = """Train an imitator on a motion library's sequences (PHC's observation and reward,
 early termination when a body is 0.25 m from its reference, seeded).
 
@@ -124,152 +80,132 @@ The checkpoint is a teacher wherever one is named: residual:residual.pt (docs/si
 """
 
 
-@train_group.command("imitator", help=RESIDUAL_HELP)
-@click.option(
-    "--motions",
-    "--library",
-    "library",
-    required=True,
-    type=click.Path(path_type=Path),
-    help="Motion library to imitate (simxr-data import; --library is the same option).",
-)
-@click.option("--split", type=click.Choice(SPLITS), default="train", show_default=True, help="Sequences to train on.")
-@click.option("--out", required=True, type=click.Path(dir_okay=False, path_type=Path), help="Checkpoint to write.")
-@click.option(
-    "--kind",
-    type=click.Choice(["ppo", "residual"]),
-    default="ppo",
-    show_default=True,
-    help="ppo: a policy alone; residual: corrections over the tracking controller.",
-)
-@click.option("--iterations", default=100, show_default=True, type=click.IntRange(1), help="PPO iterations.")
-@click.option(
-    "--minutes",
-    type=click.FloatRange(0.0, min_open=True),
-    help="Stop after this much wall time (and save), whatever --iterations says.",
-)
-@click.option("--envs", default=16, show_default=True, type=click.IntRange(1), help="Parallel environments.")
-@click.option("--workers", default=2, show_default=True, type=click.IntRange(0), help="Simulation processes.")
-@ray_option("the simulation workers", "The same results as local processes.")
-@engine_options(" (--kind ppo; pip install 'simxr[warp]')")
-@click.option(
-    "--minibatch",
-    default=512,
-    show_default=True,
-    type=click.IntRange(1),
-    help="Samples per PPO gradient step.",
-)
-@click.option(
-    "--steps", default=32, show_default=True, type=click.IntRange(1), help="Steps per environment per iteration."
-)
-@click.option(
-    "--residual",
-    default=0.1,
-    show_default=True,
-    type=click.FloatRange(0.0),
-    help="Residual: the tracking controller's residual force bound while training, x body weight.",
-)
-@click.option(
-    "--gains",
-    type=click.Choice(["track", "balance"]),
-    default="track",
-    show_default=True,
-    help="Residual: the tracking controller's tuning (see eval imitator --gains).",
-)
-@click.option(
-    "--action-scale",
-    default=0.1,
-    show_default=True,
-    type=click.FloatRange(0.0, min_open=True),
-    help="Residual: rad of PD-target correction per unit of network output.",
-)
-@click.option(
-    "--learn-residual-scale",
-    is_flag=True,
-    help="Residual: one more output, a factor in [0, 1] on the controller's residual force bound.",
-)
-@click.option(
-    "--residual-cost",
-    default=0.0,
-    show_default=True,
-    type=click.FloatRange(0.0),
-    help="Residual: reward minus this x applied residual force / body weight (use with --learn-residual-scale).",
-)
-@click.option(
-    "--init-log-std",
-    default=-1.0,
-    show_default=True,
-    type=float,
-    help="Residual: exploration at the start, the log standard deviation per unit of network output.",
-)
-@click.option(
-    "--critic-warmup",
-    default=5,
-    show_default=True,
-    type=click.IntRange(0),
-    help="Residual: first iterations that train only the critic.",
-)
-@click.option(
-    "--eval-every",
-    default=0,
-    show_default=True,
-    type=click.IntRange(0),
-    help="Residual: iterations between runs of every training clip from its first frame (SimXR's "
-    "0.5 m rule); the clips that fail become PHC's hard negatives (0: never, uniform starts).",
-)
-@click.option(
-    "--hard-share",
-    default=0.5,
-    show_default=True,
-    type=click.FloatRange(0.0, 1.0),
-    help="Residual, with --eval-every: share of episode starts drawn from the failed clips, in "
-    "proportion to their failures (PHC: 1); the rest stay uniform.",
-)
-@click.option("--lr", type=click.FloatRange(0.0, min_open=True), help="Adam step (default: ppo 3e-4, residual 1e-4).")
-@click.option(
-    "--desired-kl",
-    type=click.FloatRange(0.0, min_open=True),
-    help="Adapt the Adam step to keep each minibatch's KL from the collecting policy near this "
-    "(rsl_rl's schedule, e.g. 0.01; --lr is the first step). Default: a fixed step.",
-)
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="Seed of every random draw.")
-@click.option("--resume", is_flag=True, help="Continue from --out if it exists.")
-@click.option("--feasible-only", is_flag=True, help=FEASIBLE_HELP)
-@click.option("--quiet", is_flag=True, help="No progress bar.")
-def train_imitator_command(
-    library,
-    split,
-    out,
-    kind,
-    iterations,
-    minutes,
-    envs,
-    workers,
-    ray,
-    engine,
-    device,
-    minibatch,
-    steps,
-    residual,
-    gains,
-    action_scale,
-    learn_residual_scale,
-    residual_cost,
-    init_log_std,
-    critic_warmup,
-    eval_every,
-    hard_share,
-    lr,
-    desired_kl,
-    seed,
-    resume,
-    feasible_only,
-    quiet,
-) -> None:
-    from dataclasses import replace
+def _engine(warp_note: str):
+    return option(
+        "mujoco",
+        f"Physics: MuJoCo C in --workers processes, or MuJoCo Warp{warp_note}.",
+        kind="choice",
+        choices=("mujoco", "warp"),
+    )
 
-    from tqdm import tqdm
 
+def _warp_device():
+    return option(None, "The warp engine's device: cuda:0, cpu [a GPU where there is one].")
+
+
+_LIBRARY_HELP = "Motion library to imitate (simxr-data import; --library is the same option)."
+
+
+@dataclass(frozen=True)
+class TrainImitatorOptions:
+    """``train imitator``'s options."""
+
+    library: Path = option(  # noqa: RUF009 (a field: option() is dataclasses.field)
+        kind="path", required=True, names=("--motions", "--library"), help=_LIBRARY_HELP
+    )
+    split: str = option("train", kind="choice", choices=SPLITS)
+    """Sequences to train on."""
+    out: Path = option(kind="file", required=True)  # noqa: RUF009
+    """Checkpoint to write."""
+    kind: str = option("ppo", kind="choice", choices=("ppo", "residual"))
+    """ppo: a policy alone; residual: corrections over the tracking controller."""
+    iterations: int = option(100, kind="int", low=1)
+    """PPO iterations."""
+    minutes: float | None = option(None, kind="float", low=0.0, low_open=True)
+    """Stop after this much wall time (and save), whatever --iterations says."""
+    envs: int = option(16, kind="int", low=1)
+    """Parallel environments."""
+    workers: int = option(2, kind="int", low=0)
+    """Simulation processes."""
+    ray: str | None = ray_field()
+    engine: str = _engine(" (--kind ppo; pip install 'simxr[warp]')")
+    device: str | None = _warp_device()
+    minibatch: int = option(512, kind="int", low=1)
+    """Samples per PPO gradient step."""
+    steps: int = option(32, kind="int", low=1)
+    """Steps per environment per iteration."""
+    residual: float = option(0.1, kind="float", low=0.0)
+    """Residual: the tracking controller's residual force bound while training, x body weight."""
+    gains: str = option("track", kind="choice", choices=("track", "balance"))
+    """Residual: the tracking controller's tuning (see eval imitator --gains)."""
+    action_scale: float = option(0.1, kind="float", low=0.0, low_open=True)
+    """Residual: rad of PD-target correction per unit of network output."""
+    learn_residual_scale: bool = option(kind="flag")
+    """Residual: one more output, a factor in [0, 1] on the controller's residual force bound."""
+    residual_cost: float = option(0.0, kind="float", low=0.0)
+    """Residual: reward minus this x applied residual force / body weight (use with --learn-residual-scale)."""
+    init_log_std: float = option(-1.0, kind="float")
+    """Residual: exploration at the start, the log standard deviation per unit of network output."""
+    critic_warmup: int = option(5, kind="int", low=0)
+    """Residual: first iterations that train only the critic."""
+    eval_every: int = option(0, kind="int", low=0)
+    """Residual: iterations between runs of every training clip from its first frame (SimXR's 0.5 m rule); the
+    clips that fail become PHC's hard negatives (0: never, uniform starts).
+    """
+    hard_share: float = option(0.5, kind="float", low=0.0, high=1.0)
+    """Residual, with --eval-every: share of episode starts drawn from the failed clips, in proportion to their
+    failures (PHC: 1); the rest stay uniform.
+    """
+    lr: float | None = option(None, kind="float", low=0.0, low_open=True)
+    """Adam step (default: ppo 3e-4, residual 1e-4)."""
+    desired_kl: float | None = option(None, kind="float", low=0.0, low_open=True)
+    """Adapt the Adam step to keep each minibatch's KL from the collecting policy near this (rsl_rl's schedule,
+    e.g. 0.01; --lr is the first step). Default: a fixed step.
+    """
+    seed: int = option(0, kind="int", low=0)
+    """Seed of every random draw."""
+    resume: bool = option(kind="flag")
+    """Continue from --out if it exists."""
+    feasible_only: bool = option(kind="flag", help=FEASIBLE_HELP)
+    quiet: bool = option(kind="flag")
+    """No progress bar."""
+
+
+@dataclass(frozen=True)
+class EvalImitatorOptions:
+    """``eval imitator``'s options."""
+
+    library: Path | None = option(  # noqa: RUF009
+        None, _LIBRARY_HELP, kind="path", names=("--motions", "--library")
+    )
+    dataset: Path | None = option(None, kind="path")  # noqa: RUF009
+    """Or a rendered dataset: its sequences' ground truth, as the methods' evaluation follows it."""
+    split: str = option("all", kind="choice", choices=SPLITS)
+    """Sequences to evaluate."""
+    kind: str = option("tracking", names=("--imitator",), metavar="NAME[:CHECKPOINT]")
+    """tracking: the inverse-dynamics teacher; ppo or residual: a trained checkpoint (simxr-bench train imitator
+    --kind ...), given here as residual:PATH or with --checkpoint; residual:shipped is the one that comes with
+    the package (docs/simulation.md).
+    """
+    checkpoint: Path | None = option(None, kind="file")  # noqa: RUF009
+    """Checkpoint of --imitator ppo or residual."""
+    residual: float = option(0.1, kind="float", low=0.0)
+    """Residual force bound, fraction of body weight (tracking, and the controller under residual)."""
+    gains: str = option("track", kind="choice", choices=("track", "balance"))
+    """Tracking teacher's tuning: track holds the Pelvis to the reference's place; balance follows its velocity
+    more than its place and falls less, at a larger G-MPJPE (docs/simulation.md). A residual checkpoint keeps
+    the tuning it was trained with.
+    """
+    rig: str = option("quest2")
+    """Headset whose pose SimXR's success rule uses."""
+    workers: int = option(2, kind="int", low=1)
+    """Processes."""
+    ray: str | None = ray_field("the episodes", "The same table as local processes.")
+    engine: str = _engine(
+        ", every sequence a world stepped together (--imitator ppo:PATH only; the physics a train imitator "
+        "--engine warp checkpoint learnt on)"
+    )
+    device: str | None = _warp_device()
+    out: Path | None = option(None, kind="file")  # noqa: RUF009
+    """Write the table and episodes (JSON)."""
+    feasible_only: bool = option(kind="flag", help=FEASIBLE_HELP)
+    quiet: bool = option(kind="flag")
+    """No progress bar."""
+
+
+def _train_imitator(**values) -> None:
+    o = from_options(TrainImitatorOptions, values)
+    workers = o.workers
     residual_only = (
         "residual",
         "gains",
@@ -282,88 +218,68 @@ def train_imitator_command(
     )
     ctx = click.get_current_context()
     given = [n for n in (*residual_only, "critic_warmup") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
-    if kind == "ppo" and given:
+    if o.kind == "ppo" and given:
         flags = ", ".join("--" + n.replace("_", "-") for n in given)
         raise click.UsageError(f"{flags}: only for --kind residual")
     ppo_only = [n for n in ("engine", "device") if ctx.get_parameter_source(n) != ParameterSource.DEFAULT]
-    if kind == "residual" and ppo_only:
+    if o.kind == "residual" and ppo_only:
         raise click.UsageError(", ".join("--" + n for n in ppo_only) + ": only for --kind ppo")
-    if engine == "warp":
-        if ray is not None or ctx.get_parameter_source("workers") != ParameterSource.DEFAULT:
+    if o.engine == "warp":
+        if o.ray is not None or ctx.get_parameter_source("workers") != ParameterSource.DEFAULT:
             raise click.UsageError("--engine warp steps every environment in one process: no --workers, no --ray")
         workers = 0
-    elif device is not None:
+    elif o.device is not None:
         raise click.UsageError("--device: only with --engine warp")
-    clips = dict(_clips(library, split, feasible_only)[0])
-    if kind == "residual":
-        from ..teachers.residual.config import RESIDUAL_PPO, ResidualConfig, ResidualTraining
-
-        ppo = replace(
-            RESIDUAL_PPO,
-            iterations=iterations,
-            num_envs=envs,
-            workers=workers,
-            steps_per_env=steps,
-            seed=seed,
-            ray=ray,
-            lr=lr or RESIDUAL_PPO.lr,
-            desired_kl=desired_kl,
-            minibatch=minibatch,
-        )
+    clips = dict(_clips(o.library, o.split, o.feasible_only)[0])
+    loop = {"iterations": o.iterations, "num_envs": o.envs, "workers": workers, "steps_per_env": o.steps}
+    loop.update(minibatch=o.minibatch, seed=o.seed, ray=o.ray, desired_kl=o.desired_kl)  # both kinds' PPO
+    if o.kind == "residual":
+        ppo = replace(RESIDUAL_PPO, **loop, lr=o.lr or RESIDUAL_PPO.lr)
         policy = ResidualConfig(
-            action_scale=action_scale,
-            learn_residual_scale=learn_residual_scale,
-            residual_bound=residual,
-            gains=gains,
-            init_log_std=init_log_std,
+            action_scale=o.action_scale,
+            learn_residual_scale=o.learn_residual_scale,
+            residual_bound=o.residual,
+            gains=o.gains,
+            init_log_std=o.init_log_std,
         )
-        dataset = {"library": str(library), "split": split, "feasible_only": feasible_only}
+        dataset = {"library": str(o.library), "split": o.split, "feasible_only": o.feasible_only}
         _train_residual(
             clips,
             dataset,
-            out,
-            ResidualTraining(ppo, residual_cost, critic_warmup, eval_every, hard_share),
+            o.out,
+            ResidualTraining(ppo, o.residual_cost, o.critic_warmup, o.eval_every, o.hard_share),
             policy,
-            resume,
-            minutes,
-            quiet,
+            o.resume,
+            o.minutes,
+            o.quiet,
         )
         return
-    from ..teachers.ppo.policy import Checkpoint
-    from ..teachers.ppo.trainer import PPOConfig, ppo_trainer
-
-    ckpt = Checkpoint.load(out) if resume and out.exists() else None
-    cfg = PPOConfig(
-        iterations=iterations,
-        num_envs=envs,
-        workers=workers,
-        steps_per_env=steps,
-        minibatch=minibatch,
-        seed=seed,
-        ray=ray,
-        engine=engine,
-        device=device,
-        desired_kl=desired_kl,
-    )
-    if lr is not None:
-        cfg = replace(cfg, lr=lr)
-    bar = tqdm(total=iterations, desc=f"ppo ({engine})", unit="it", disable=quiet)
+    ckpt = Checkpoint.load(o.out) if o.resume and o.out.exists() else None
+    cfg = PPOConfig(**loop, engine=o.engine, device=o.device)
+    if o.lr is not None:
+        cfg = replace(cfg, lr=o.lr)
+    bar = tqdm(total=o.iterations, desc=f"ppo ({o.engine})", unit="it", disable=o.quiet)
 
     def show(log) -> None:
         bar.set_postfix(reward=f"{log.mean_reward:.3f}", ep_len=f"{log.mean_episode_length:.1f}")
         bar.update()
 
     ckpt = ppo_trainer(clips, cfg, checkpoint=ckpt).train(
-        out, progress=show, max_seconds=None if minutes is None else 60.0 * minutes
+        o.out, progress=show, max_seconds=None if o.minutes is None else 60.0 * o.minutes
     )
     bar.close()
     first, last = ckpt.history[0], ckpt.history[-1]
     samples, seconds = sum(h["env_steps"] for h in ckpt.history), sum(h["seconds"] for h in ckpt.history)
     click.echo(
-        f"{out}: {ckpt.iteration} iterations, {samples} samples at {samples / seconds:.0f}/s; reward/step {first['mean_reward']:.3f} -> "
+        f"{o.out}: {ckpt.iteration} iterations, {samples} samples at {samples / seconds:.0f}/s; reward/step {first['mean_reward']:.3f} -> "
         f"{last['mean_reward']:.3f}, episode length {first['mean_episode_length']:.1f} -> "
         f"{last['mean_episode_length']:.1f} frames"
     )
+
+
+train_imitator_command = click.Command(
+    "imitator", callback=_train_imitator, params=click_options(TrainImitatorOptions), help=RESIDUAL_HELP
+)
 
 
 def _train_residual(
@@ -377,13 +293,6 @@ def _train_residual(
     quiet: bool,
 ) -> None:
     """``train imitator --kind residual``: the residual trainer with a progress bar."""
-    import time
-
-    from tqdm import tqdm
-
-    from ..teachers.residual.checkpoint import ResidualCheckpoint
-    from ..teachers.residual.trainer import ResidualTrainer
-
     ckpt = ResidualCheckpoint.load(out) if resume and out.exists() else None
     if ckpt is not None and ckpt.config != policy:
         click.echo(f"resuming {out}: its imitator settings are kept ({ckpt.config})", err=True)
@@ -414,102 +323,17 @@ def _train_residual(
     )
 
 
-@click.group("eval")
-def eval_group() -> None:
-    """Evaluate imitators and methods."""
-
-
-from .simxr import eval_simxr_command
-
-eval_group.add_command(eval_simxr_command)
-eval_group.add_command(eval_kinpoly_v_command)
-eval_group.add_command(eval_unrealego_command)
-
-
-@eval_group.command("imitator")
-@click.option(
-    "--motions",
-    "--library",
-    "library",
-    type=click.Path(path_type=Path),
-    help="Motion library to imitate (simxr-data import; --library is the same option).",
-)
-@click.option(
-    "--dataset",
-    type=click.Path(path_type=Path),
-    help="Or a rendered dataset: its sequences' ground truth, as the methods' evaluation follows it.",
-)
-@click.option("--split", type=click.Choice(SPLITS), default="all", show_default=True, help="Sequences to evaluate.")
-@click.option(
-    "--imitator",
-    "kind",
-    default="tracking",
-    show_default=True,
-    metavar="NAME[:CHECKPOINT]",
-    help="tracking: the inverse-dynamics teacher; ppo or residual: a trained checkpoint "
-    "(simxr-bench train imitator --kind ...), given here as residual:PATH or with --checkpoint; "
-    "residual:shipped is the one that comes with the package (docs/simulation.md).",
-)
-@click.option(
-    "--checkpoint",
-    type=click.Path(dir_okay=False, path_type=Path),
-    help="Checkpoint of --imitator ppo or residual.",
-)
-@click.option(
-    "--residual",
-    default=0.1,
-    show_default=True,
-    type=click.FloatRange(0.0),
-    help="Residual force bound, fraction of body weight (tracking, and the controller under residual).",
-)
-@click.option(
-    "--gains",
-    type=click.Choice(["track", "balance"]),
-    default="track",
-    show_default=True,
-    help="Tracking teacher's tuning: track holds the Pelvis to the reference's place; balance follows "
-    "its velocity more than its place and falls less, at a larger G-MPJPE (docs/simulation.md). "
-    "A residual checkpoint keeps the tuning it was trained with.",
-)
-@click.option("--rig", default="quest2", show_default=True, help="Headset whose pose SimXR's success rule uses.")
-@click.option("--workers", default=2, show_default=True, type=click.IntRange(1), help="Processes.")
-@ray_option("the episodes", "The same table as local processes.")
-@engine_options(
-    ", every sequence a world stepped together (--imitator ppo:PATH only; the physics a "
-    "train imitator --engine warp checkpoint learnt on)"
-)
-@click.option("--out", type=click.Path(dir_okay=False, path_type=Path), help="Write the table and episodes (JSON).")
-@click.option("--feasible-only", is_flag=True, help=FEASIBLE_HELP)
-@click.option("--quiet", is_flag=True, help="No progress bar.")
-def eval_imitator_command(
-    library,
-    dataset,
-    split,
-    kind,
-    checkpoint,
-    residual,
-    gains,
-    rig,
-    workers,
-    ray,
-    engine,
-    device,
-    out,
-    feasible_only,
-    quiet,
-) -> None:
+def _eval_imitator(**values) -> None:
     """Imitation table: Succ, G-MPJPE, MPJPE, PA-MPJPE, acc, vel, residual force; over all
     sequences and, where some cannot be followed on a flat floor, over the feasible ones."""
-    from ..eval.imitation import ImitatorSpec, dataset_feasibility, evaluate_imitator
-
-    if (library is None) == (dataset is None):
+    o = from_options(EvalImitatorOptions, values)
+    kind, checkpoint = o.kind, o.checkpoint
+    if (o.library is None) == (o.dataset is None):
         raise click.UsageError("give one of --motions (a motion library) or --dataset")
-    from ..policies.registry import REGISTRY, split_teacher_name
-
     kind, named = split_teacher_name(kind)
-    teachers = sorted(n for n, e in REGISTRY.items() if e.kind == "teacher")
-    if kind not in teachers:
-        raise click.BadParameter(f"{kind!r} is not one of {teachers}", param_hint="--imitator")
+    names = sorted(teachers())
+    if kind not in names:
+        raise click.BadParameter(f"{kind!r} is not one of {names}", param_hint="--imitator")
     if named is not None and checkpoint is not None:
         raise click.UsageError(f"give the checkpoint once: --imitator {kind}:PATH or --checkpoint PATH")
     checkpoint = Path(named) if named is not None else checkpoint
@@ -518,52 +342,47 @@ def eval_imitator_command(
     if checkpoint is not None and not checkpoint.exists():
         raise InputError(checkpoint, "checkpoint not found")
     ctx = click.get_current_context()
-    if engine == "warp":
+    if o.engine == "warp":
         if kind != "ppo":
             raise click.UsageError("--engine warp evaluates a PPO imitator: --imitator ppo:PATH")
-        if ray is not None or ctx.get_parameter_source("workers") != ParameterSource.DEFAULT:
+        if o.ray is not None or ctx.get_parameter_source("workers") != ParameterSource.DEFAULT:
             raise click.UsageError("--engine warp steps every sequence in one process: no --workers, no --ray")
-    elif device is not None:
+    elif o.device is not None:
         raise click.UsageError("--device: only with --engine warp")
-    from ..teachers.tracking import TrackingGains
-
-    spec = ImitatorSpec(kind, residual, str(checkpoint) if checkpoint else None, TrackingGains.preset(gains))
+    spec = ImitatorSpec(kind, o.residual, str(checkpoint) if checkpoint else None, TrackingGains.preset(o.gains))
     description = None
     if kind == "residual":  # loaded here too: a bad file is one line before any worker starts
-        from ..teachers.residual.imitator import ResidualImitator
-
-        description = ResidualImitator.load(checkpoint, residual_bound=residual).describe()
+        description = ResidualImitator.load(checkpoint, residual_bound=o.residual).describe()
     elif kind == "ppo":  # likewise
-        from ..teachers.ppo.policy import Checkpoint
-
         Checkpoint.load(checkpoint)
-    if dataset is not None:
-        from ..sensors import SensorStream
-
-        stream = SensorStream(dataset)
-        names = stream.split(split)
+    if o.dataset is not None:
+        stream = SensorStream(o.dataset)
+        names = stream.split(o.split)
         if not names:
-            raise InputError(dataset, f"no sequences in split {split!r}")
+            raise InputError(o.dataset, f"no sequences in split {o.split!r}")
         feasible = dataset_feasibility(stream, names)
-        if feasible_only:
+        if o.feasible_only:
             names = [n for n in names if feasible[n]]
             if not names:
-                raise InputError(dataset, f"no feasible sequences in split {split!r}")
+                raise InputError(o.dataset, f"no feasible sequences in split {o.split!r}")
         items = [(n, stream.reference(n)) for n in names]
     else:
-        items, feasible = _clips(library, split, feasible_only)
-    source = f"{library or dataset} ({split}; {_feasibility_note(feasible, feasible_only)})"
-    if engine == "warp":
-        from ..eval.warp_imitation import warp_imitation_table
-
-        table = warp_imitation_table(items, checkpoint, rig, source, feasible, device, not quiet)
+        items, feasible = _clips(o.library, o.split, o.feasible_only)
+    source = f"{o.library or o.dataset} ({o.split}; {_feasibility_note(feasible, o.feasible_only)})"
+    if o.engine == "warp":
+        table = warp_imitation_table(items, checkpoint, o.rig, source, feasible, o.device, not o.quiet)
     else:
-        table = evaluate_imitator(items, spec, workers, rig, source, not quiet, feasible, ray)
+        table = evaluate_imitator(items, spec, o.workers, o.rig, source, not o.quiet, feasible, o.ray)
     if description is not None:
         table.imitator = description
-    if dataset is not None:
-        table.dataset = {"identity": stream.identity(), "split": split, "feasible_only": feasible_only}
+    if o.dataset is not None:
+        table.dataset = {"identity": stream.identity(), "split": o.split, "feasible_only": o.feasible_only}
     click.echo(table.to_markdown())
     click.echo(f"[{table.seconds:.0f} s]")
-    if out:
-        out.write_text(json.dumps(table.to_dict(), indent=1))
+    if o.out:
+        o.out.write_text(json.dumps(table.to_dict(), indent=1))
+
+
+eval_imitator_command = click.Command(
+    "imitator", callback=_eval_imitator, params=click_options(EvalImitatorOptions), help=_eval_imitator.__doc__
+)

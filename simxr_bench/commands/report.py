@@ -6,6 +6,10 @@ from pathlib import Path
 
 import click
 
+from ..report.media import MediaOptions
+from ..report.tables import load_results
+from ..report.write import write_report
+
 
 @click.command("report")
 @click.argument("sources", nargs=-1, required=True, type=click.Path(path_type=Path))
@@ -55,10 +59,6 @@ def report_command(sources, out, sequence, video_run, video, video_seconds, real
     Example:
       simxr-bench report runs/simxr runs/novis teacher.json --out report/
     """
-    from ..report.media import MediaOptions
-    from ..report.tables import load_results
-    from ..report.write import write_report
-
     options = MediaOptions(sequence=sequence, video_run=video_run, video=video, video_seconds=video_seconds)
     written = write_report(load_results(list(sources)), out, options, list(realism))
     for note in written.notes:

@@ -1,1 +1,1 @@
-"""Evaluation: rolling imitators through motions and tabulating the metrics."""
+"""Evaluation: imitators and methods tabulated with the metrics (their rollouts: :mod:`simxr_bench.rollout`)."""

@@ -24,7 +24,7 @@ from __future__ import annotations
 import json
 import time
 from collections.abc import Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -32,98 +32,56 @@ from tqdm import tqdm
 
 from simxr_data.motion import MotionClip
 from simxr_data.pool import run_jobs
+from simxr_data.ray_pool import run_jobs_on_ray
 
-from ..metrics import aggregate, error_sums
+from ..metrics import METRICS, SUCC, MetricSummary, aggregate, error_sums, table_metrics
+from ..rollout.imitator import EpisodeResult, rollout, rollout_reset_after_fall, with_phc_scoring
+from ..sensors import sequence_feasibility
 from ..sim.assistance import summarize
 from ..sim.env import HumanoidEnv
 from ..sim.humanoid import humanoid_for
 from ..sim.reference import ReferenceMotion
-from ..teachers.base import Imitator
-from ..teachers.tracking import GAIN_PRESETS, TrackingGains
-from .rollout import EpisodeResult, rollout, rollout_reset_after_fall, with_phc_scoring
-
-
-@dataclass(frozen=True)
-class ImitatorSpec:
-    """A picklable recipe for an imitator (workers build their own).
-
-    ``kind``: a teacher of the registry (:mod:`simxr_bench.policies.registry`):
-    "tracking" (the default teacher, ``residual_bound`` x body weight), or "ppo" or
-    "residual" with ``checkpoint`` (written by ``simxr-bench train imitator --kind ppo``
-    / ``--kind residual``; the residual imitator's controller runs at ``residual_bound``).
-    :meth:`named` reads a teacher's name with its checkpoint, ``residual:PATH``.
-    """
-
-    kind: str = "tracking"
-    residual_bound: float = 0.1
-    checkpoint: str | None = None
-    gains: TrackingGains = field(default_factory=TrackingGains)
-
-    def build(self, humanoid=None) -> Imitator:
-        from ..policies.registry import make_teacher
-
-        return make_teacher(
-            self.kind,
-            humanoid or humanoid_for(),
-            residual_bound=self.residual_bound,
-            gains=self.gains,
-            checkpoint=self.checkpoint,
-        )
-
-    @classmethod
-    def named(cls, name: str, residual_bound: float = 0.1) -> ImitatorSpec:
-        """The spec of a teacher's name, ``tracking``, ``ppo:PATH`` or ``residual:PATH``
-        (:func:`~simxr_bench.policies.registry.parse_teacher_name`; a bad name is a ValueError)."""
-        from ..policies.registry import parse_teacher_name
-
-        kind, checkpoint = parse_teacher_name(name)
-        return cls(kind, residual_bound, checkpoint)
-
-    def describe(self) -> str:
-        """One line for tables: the tracking teacher's bound and gains, or for a trained
-        imitator the kind its checkpoint holds (the checkpoint's ``method``, read from the
-        file), the file and the residual force it applies."""
-        if self.kind == "tracking":
-            preset = next((n for n, kw in GAIN_PRESETS.items() if TrackingGains(**kw) == self.gains), None)
-            return (
-                f"tracking (inverse dynamics), residual bound {self.residual_bound:g} x body weight, "
-                f"gains {preset or self.gains}"
-            )
-        from ..checkpoint import load_checkpoint
-        from ..policies.registry import split_teacher_name
-
-        kind, named = split_teacher_name(self.kind)
-        path = self.checkpoint or named
-        method = load_checkpoint(path).method if path else kind
-        if method == "residual":
-            return f"residual over tracking, residual bound {self.residual_bound:g} x body weight ({path})"
-        if method == "ppo":
-            return f"ppo ({path}), no residual force"
-        return f"{method} ({path})"
-
+from ..teachers.registry import ImitatorSpec
 
 IMITATION_FORMAT = "simxr-imitation"
 
 
 @dataclass(frozen=True)
 class TableRow:
-    """One line of the table (errors in mm, mm/frame, mm/frame^2; residual / weight)."""
+    """One line of the table: success under both rules (fractions), then per metric key
+    (:data:`~simxr_bench.metrics.METRICS`, Succ aside) the figure (mm, mm/frame,
+    mm/frame^2), the residual wrench / weight, and the ``plan`` metrics against the
+    reference as the plan smooths it (nan where not computed: PHC rows).
+    ``row.g_mpjpe`` reads ``row.values["g_mpjpe"]``, ``row.acc_plan`` ``row.plan["acc"]``."""
 
     label: str
     sequences: int
     frames: int
-    succ_simxr: float  # fraction
+    succ_simxr: float
     succ_phc: float
-    g_mpjpe: float
-    mpjpe: float
-    pa_mpjpe: float
-    acc: float
-    vel: float
+    values: dict[str, float]
     residual_force: float
     residual_torque: float
-    # acc and vel against the reference as the plan smooths it (nan where not computed: PHC rows)
-    acc_plan: float = float("nan")
-    vel_plan: float = float("nan")
+    plan: dict[str, float]
+
+    def __getattr__(self, name: str) -> float:
+        d = self.__dict__
+        if name in d.get("values", {}):
+            return d["values"][name]
+        if name.endswith("_plan") and name[: -len("_plan")] in d.get("plan", {}):
+            return d["plan"][name[: -len("_plan")]]
+        raise AttributeError(name)
+
+    def to_dict(self) -> dict:
+        """The row as the imitation file holds it."""
+        head = {k: getattr(self, k) for k in ("label", "sequences", "frames", "succ_simxr", "succ_phc")}
+        residual = {"residual_force": self.residual_force, "residual_torque": self.residual_torque}
+        return {**head, **self.values, **residual, **{f"{k}_plan": v for k, v in self.plan.items()}}
+
+
+def figure(row: dict, key: str) -> float | None:
+    """Metric ``key`` of a saved row (:meth:`TableRow.to_dict`); Succ is SimXR's rule."""
+    return row.get("succ_simxr" if key == SUCC else key)
 
 
 @dataclass
@@ -151,7 +109,7 @@ class ImitationTable:
             "source": self.source,
             "rig": self.rig,
             "seconds": self.seconds,
-            "rows": [asdict(r) for r in self.rows],
+            "rows": [r.to_dict() for r in self.rows],
             "episodes": self.episodes,
             "assistance": self.assistance,
             "dataset": self.dataset,
@@ -161,29 +119,33 @@ class ImitationTable:
         return json.dumps(self.to_dict(), indent=1)
 
     def to_markdown(self) -> str:
-        head = (
-            "| set | seq | frames | Succ SimXR | Succ PHC | G-MPJPE | MPJPE | PA-MPJPE | acc | vel "
-            "| acc (plan) | vel (plan) | residual F / mg | residual T / mg m |"
-        )
-        lines = [f"{self.imitator} on {self.source}", "", head, "|" + "---|" * 14]
+        metrics = [m for m in table_metrics() if m.key != SUCC]
+        plan = [m for m in metrics if m.plan]
+        head = ["set", "seq", "frames", "Succ SimXR", "Succ PHC", *(m.label for m in metrics)]
+        head += [f"{m.label} (plan)" for m in plan] + ["residual F / mg", "residual T / mg m"]
+        lines = [f"{self.imitator} on {self.source}", "", "| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
+        succ = METRICS[SUCC]
         for r in self.rows:
-            plan = "| - | - " if np.isnan(r.acc_plan) else f"| {r.acc_plan:.2f} | {r.vel_plan:.2f} "
-            lines.append(
-                f"| {r.label} | {r.sequences} | {r.frames} | {100 * r.succ_simxr:.1f} % | {100 * r.succ_phc:.1f} % "
-                f"| {r.g_mpjpe:.1f} | {r.mpjpe:.1f} | {r.pa_mpjpe:.1f} | {r.acc:.2f} | {r.vel:.2f} "
-                f"{plan}| {r.residual_force:.3f} | {r.residual_torque:.3f} |"
-            )
-        lines += ["", "acc, vel: against the reference; (plan): against the reference as the plan smooths it"]
+            cells = [r.label, str(r.sequences), str(r.frames), succ.text(r.succ_simxr), succ.text(r.succ_phc)]
+            cells += [m.text(r.values[m.key]) for m in metrics]
+            cells += ["-" if np.isnan(r.plan[m.key]) else m.text(r.plan[m.key]) for m in plan]
+            cells += [f"{r.residual_force:.3f}", f"{r.residual_torque:.3f}"]
+            lines.append("| " + " | ".join(cells) + " |")
+        smoothness = ", ".join(m.label for m in plan)
+        lines += ["", f"{smoothness}: against the reference; (plan): against the reference as the plan smooths it"]
         if self.failures:
             lines += ["", "failed (SimXR rule): " + ", ".join(self.failures)]
         return "\n".join(lines)
 
 
 def _row(label: str, results: list[EpisodeResult], all_joints: bool = False, phc: bool = False) -> TableRow:
+    metrics = [m for m in table_metrics() if m.key != SUCC]
+    nan = float("nan")
     if not results:
-        nan = float("nan")
-        return TableRow(label, 0, 0, nan, nan, nan, nan, nan, nan, nan, nan, nan)
-    plan = None
+        return TableRow(
+            label, 0, 0, nan, nan, {m.key: nan for m in metrics}, nan, nan, {m.key: nan for m in metrics if m.plan}
+        )
+    plan: MetricSummary | None = None
     if phc:
         summary = aggregate([r.errors_phc_all if all_joints else r.errors_phc for r in results])
     else:
@@ -201,15 +163,10 @@ def _row(label: str, results: list[EpisodeResult], all_joints: bool = False, phc
         summary.frames,
         float(np.mean([r.simxr_success for r in results])),
         float(np.mean([r.phc_success for r in results])),
-        summary["g_mpjpe"],
-        summary["mpjpe"],
-        summary["pa_mpjpe"],
-        summary["acc"],
-        summary["vel"],
+        {m.key: summary[m.key] for m in metrics},
         stat("residual_force"),
         stat("residual_torque"),
-        plan["acc"] if plan else float("nan"),
-        plan["vel"] if plan else float("nan"),
+        {m.key: plan[m.key] if plan else nan for m in metrics if m.plan},
     )
 
 
@@ -259,8 +216,6 @@ def dataset_feasibility(stream, names: list[str]) -> dict[str, bool]:
     """Whether each of a dataset's sequences (a :class:`~simxr_bench.sensors.SensorStream`'s)
     can be followed on a flat floor (:func:`simxr_data.feasibility.check_feasibility` of its
     ground-truth joints, the motion the humanoid follows; soles estimated from the feet's joints)."""
-    from ..sensors import sequence_feasibility
-
     return sequence_feasibility(stream, names)
 
 
@@ -297,7 +252,7 @@ def _run_one(item: tuple[str, MotionClip]) -> EpisodeResult:
 
 def evaluate_imitator(
     clips: Iterable[tuple[str, MotionClip]],
-    spec: ImitatorSpec = ImitatorSpec(),
+    spec: ImitatorSpec = ImitatorSpec(),  # noqa: B008 (frozen, so a shared default is safe)
     workers: int = 1,
     rig: str | None = "quest2",
     source: str = "",
@@ -318,8 +273,6 @@ def evaluate_imitator(
     if ray is None:
         jobs = run_jobs(_run_one, items, workers, **how)
     else:
-        from simxr_data.ray_pool import run_jobs_on_ray
-
         jobs = run_jobs_on_ray(_run_one, items, workers, ray, **how)
     for _, res in jobs:
         results.append(res)

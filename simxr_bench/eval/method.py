@@ -1,12 +1,12 @@
 """The evaluation table of a method on a rendered dataset (the paper's Tables 2, 4, A.1).
 
 ``evaluate_method(stream, policy, sequences)`` runs every sequence from its
-first frame (:func:`~.policy_rollout.run_policy`, SimXR's success rule: the
+first frame (:func:`~simxr_bench.rollout.policy.run_policy`, SimXR's success rule: the
 simulated headset within 0.5 m of the recorded one throughout) and scores the
 simulated joints against the shard's ground truth:
 
-* **rows**: Succ, G-MPJPE, device-relative MPJPE, PA-MPJPE, acc, vel
-  (:mod:`simxr_bench.metrics`), on SimXR's 11 joints and on all 24, over all
+* **rows**: every metric of :data:`simxr_bench.metrics.METRICS` (Succ, G-MPJPE,
+  device-relative MPJPE, PA-MPJPE, acc, vel), on SimXR's 11 joints and on all 24, over all
   sequences and over the successful ones. A failed sequence is scored two
   ways, both labelled: ``until fall`` (its frames up to the fall, as the
   imitation table does) and ``PHC`` (every frame, the humanoid reset to the
@@ -32,7 +32,7 @@ Per-joint and in-frame figures use the ``until fall`` frames.
 from __future__ import annotations
 
 import json
-from dataclasses import asdict, dataclass, field
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -41,34 +41,84 @@ from tqdm import tqdm
 from simxr_data.atomic import atomic_write_bytes
 from simxr_data.skeleton import EVAL_JOINTS, JOINT_NAMES
 
-from ..metrics import ALL_JOINTS, aggregate, error_sums, per_joint_pa_mpjpe, sequence_errors
+from ..metrics import (
+    ALL_JOINTS,
+    METRICS,
+    SUCC,
+    aggregate,
+    error_sums,
+    per_joint_pa_mpjpe,
+    sequence_errors,
+    table_metrics,
+)
 from ..policies.base import Policy
+from ..rollout.policy import PolicyEpisode, run_policy
 from ..sensors import SensorStream
 from ..sim.assistance import summarize
 from ..sim.batched import BatchedEnv
 from .imitation import dataset_feasibility
-from .policy_rollout import PolicyEpisode, run_policy
 from .sidecar import write_episodes
 
 EVAL_FORMAT = "simxr-eval"
 EVAL_VERSION = 1
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, init=False)
 class MethodRow:
-    """One line of the table (mm, mm/frame, mm/frame^2; succ a fraction)."""
+    """One line of the table: its set, scoring and joints, and per metric key
+    (:data:`~simxr_bench.metrics.METRICS`, in its order) the figure (mm, mm/frame,
+    mm/frame^2; succ a fraction; None where the method has none). ``MethodRow(label,
+    scoring, joints, sequences, frames, succ=..., g_mpjpe=...)``; ``row.g_mpjpe`` reads
+    ``row.values["g_mpjpe"]``."""
 
     label: str
     scoring: str  # "until fall" | "PHC"
     joints: int  # 11 | 24
     sequences: int
     frames: int
-    succ: float
-    g_mpjpe: float
-    mpjpe: float
-    pa_mpjpe: float
-    acc: float
-    vel: float
+    values: dict[str, float | None]
+
+    def __init__(
+        self,
+        label: str,
+        scoring: str,
+        joints: int,
+        sequences: int,
+        frames: int,
+        values: dict[str, float | None] | None = None,
+        **figures: float | None,
+    ) -> None:
+        for name, value in (
+            ("label", label),
+            ("scoring", scoring),
+            ("joints", joints),
+            ("sequences", sequences),
+            ("frames", frames),
+            ("values", {**(values or {}), **figures}),
+        ):
+            object.__setattr__(self, name, value)
+
+    def __getattr__(self, name: str) -> float | None:
+        try:
+            return self.__dict__["values"][name]
+        except KeyError:
+            raise AttributeError(name) from None
+
+    def to_dict(self) -> dict:
+        """The row as the evaluation file holds it (the metrics by key after ``frames``)."""
+        head = {k: getattr(self, k) for k in ("label", "scoring", "joints", "sequences", "frames")}
+        return {**head, **self.values}
+
+    def without_physics(self) -> MethodRow:
+        """The row with None for the metrics that need a simulated body (a pose estimator's)."""
+        return MethodRow(
+            self.label,
+            self.scoring,
+            self.joints,
+            self.sequences,
+            self.frames,
+            {k: None if k in METRICS and METRICS[k].needs_physics else v for k, v in self.values.items()},
+        )
 
 
 @dataclass
@@ -97,7 +147,7 @@ class MethodTable:
             "method": self.method,
             "source": self.source,
             "model": self.model,
-            "rows": [asdict(r) for r in self.rows],
+            "rows": [r.to_dict() for r in self.rows],
             "per_joint_pa_mpjpe": self.per_joint,
             "in_frame": self.in_frame,
             "speed": self.speed,
@@ -117,22 +167,25 @@ class MethodTable:
             self.episodes_file = write_episodes(path, self.trajectories).to_dict()
         atomic_write_bytes(path, json.dumps(self.to_dict(), indent=1).encode())
 
-    def to_markdown(self) -> str:
-        src = self.source
+    def to_markdown(self, row_columns: tuple[str, ...] = ("set", "scoring", "joints")) -> str:
+        """The table for the console: the rows (their ``row_columns`` of set, scoring and
+        joints, then the counts and every metric), per-joint PA-MPJPE, the in-frame analysis
+        and the speed (control steps, or a pose estimator's frames, per second)."""
+        src, metrics = self.source, table_metrics()
+        cells = {"set": "label", "scoring": "scoring", "joints": "joints"}
+        columns = [*row_columns, "seq", "frames", *(m.label for m in metrics)]
         lines = [
             f"{self.method} on {src.get('dataset', {}).get('root', '?')} ({src.get('split')})",
             "",
-            "| set | scoring | joints | seq | frames | Succ | G-MPJPE | MPJPE | PA-MPJPE | acc | vel |",
-            "|" + "---|" * 11,
+            "| " + " | ".join(columns) + " |",
+            "|" + "---|" * len(columns),
         ]
         for r in self.rows:
-            lines.append(
-                f"| {r.label} | {r.scoring} | {r.joints} | {r.sequences} | {r.frames} | {100 * r.succ:.1f} % "
-                f"| {r.g_mpjpe:.1f} | {r.mpjpe:.1f} | {r.pa_mpjpe:.1f} | {r.acc:.2f} | {r.vel:.2f} |"
-            )
+            parts = [*(str(getattr(r, cells[c])) for c in row_columns), str(r.sequences), str(r.frames)]
+            lines.append("| " + " | ".join(parts + [m.text(r.values.get(m.key)) for m in metrics]) + " |")
         lines += [
             "",
-            "PA-MPJPE per joint (mm): " + ", ".join(f"{k} {v:.1f}" for k, v in self.per_joint.items()),
+            "PA-MPJPE per joint (mm): " + ", ".join(f"{k} {_f(v)}" for k, v in self.per_joint.items()),
             "",
             "| joint | in frame | PA in / out | visible | PA visible / occluded |",
             "|---|---|---|---|---|",
@@ -144,17 +197,17 @@ class MethodTable:
                 f"{_f(r['pa_occluded'])} |"
             )
         sp = self.speed
-        lines += [
-            "",
-            (
+        if "steps_per_second" in sp:
+            speed = (
                 f"speed: {sp['steps_per_second']:.1f} control steps/s over {sp['envs']} environments "
                 f"(network {100 * sp['policy_share']:.0f} % of the time)"
-            ),
-        ]
-        return "\n".join(lines)
+            )
+        else:
+            speed = f"speed: {sp['frames_per_second']:.1f} frames/s (network only, batches of {sp['batch']})"
+        return "\n".join([*lines, "", speed])
 
 
-def _f(v: float) -> str:
+def _f(v: float | None) -> str:
     return "-" if v is None or not np.isfinite(v) else f"{v:.1f}"
 
 
@@ -162,26 +215,15 @@ def _row(
     label: str, scoring: str, joints: tuple[int, ...], eps: list[PolicyEpisode], gt: dict[str, np.ndarray]
 ) -> MethodRow:
     if not eps:
-        nan = float("nan")
-        return MethodRow(label, scoring, len(joints), 0, 0, nan, nan, nan, nan, nan, nan)
+        return MethodRow(label, scoring, len(joints), 0, 0, {m.key: float("nan") for m in table_metrics()})
     errors = []
     for e in eps:
         pos = e.until_fall() if scoring == "until fall" else e.positions
         errors.append(sequence_errors(pos, gt[e.name][: pos.shape[0]], joints))
     s = aggregate(errors)
-    return MethodRow(
-        label,
-        scoring,
-        len(joints),
-        len(eps),
-        s.frames,
-        float(np.mean([e.success for e in eps])),
-        s["g_mpjpe"],
-        s["mpjpe"],
-        s["pa_mpjpe"],
-        s["acc"],
-        s["vel"],
-    )
+    succ = float(np.mean([e.success for e in eps]))
+    values = {m.key: succ if m.key == SUCC else s[m.key] for m in table_metrics()}
+    return MethodRow(label, scoring, len(joints), len(eps), s.frames, values)
 
 
 def score_episodes(episodes: list[PolicyEpisode], stream: SensorStream) -> tuple[list[MethodRow], dict, list[dict]]:

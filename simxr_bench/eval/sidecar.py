@@ -32,7 +32,7 @@ import numpy as np
 from simxr_data.atomic import atomic_write_bytes
 from simxr_data.errors import InputError
 
-from .policy_rollout import PolicyEpisode
+from ..rollout.policy import PolicyEpisode
 
 EPISODES_FORMAT = "simxr-episodes"
 EPISODES_VERSION = 1

@@ -1,8 +1,10 @@
-"""A trained method's checkpoint evaluated on a dataset (``eval simxr``, ``eval kinpoly-v``).
+"""A trained method's checkpoint evaluated on a dataset or a headset trajectory, closed loop
+in simulation (``eval simxr``, ``eval kinpoly-v``: the simulated methods' evaluation entry,
+:func:`evaluate_closed_loop`).
 
 The protocol follows the dataset's source unless given: renders are evaluated as
 synthetic data (the simulator starts from and is reset to the rendered body),
-ADT shards with SimXR's real-data protocol (:mod:`simxr_bench.realdata.protocol`:
+ADT shards with SimXR's real-data protocol (:mod:`simxr_bench.sim.real_protocol`:
 the mean body standing under the headset, headset lifted to its standing head
 height; the fitted body only scores). The table's ``source`` records it:
 ``protocol`` ("synthetic" | "real") and, for "real", ``real_protocol`` (body,
@@ -11,11 +13,22 @@ standing head height, the height shift of each sequence).
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
+
+import torch
 
 from simxr_data.errors import InputError
 
-from .method import MethodTable
+from ..checkpoint import checkpoint_file
+from ..policies.options import option, ray_field
+from ..policies.registry import MethodSpec, load_policy
+from ..policies.simxr.model import parameter_count
+from ..realdata.headset_eval import evaluate_headset_trajectory
+from ..sensors import SensorStream
+from ..sim.real_protocol import standing_head_height
+from .method import MethodTable, evaluate_method
+from .run import EvalOptions, Evaluation, require_same_rig
 
 
 def sample_budget(train_config: dict) -> int | None:
@@ -62,26 +75,12 @@ def evaluate_checkpoint(
     Raises :class:`~simxr_data.errors.InputError` (one line) for a checkpoint of another
     method or rig, other images, or an empty split.
     """
-    import torch
-
-    from ..checkpoint import checkpoint_file
-    from ..policies.registry import load_policy
-    from ..policies.simxr.model import parameter_count
-    from ..realdata.protocol import standing_head_height
-    from ..sensors import SensorStream
-    from .method import evaluate_method
-
     torch.set_num_threads(threads)
     policy, ckpt = load_policy(checkpoint, method)
     policy.model.to(device)
     stream = SensorStream(dataset, protocol=protocol)
     where = checkpoint_file(checkpoint)
-    if ckpt.rig != stream.rig_name:
-        raise InputError(
-            where,
-            f"was trained on the {ckpt.rig!r} rig; {dataset} is {stream.rig_name!r}: "
-            "evaluate on a dataset of the same rig",
-        )
+    require_same_rig(ckpt, stream.rig_name, dataset, where)
     views, h, w = stream.image_shape
     cfg = policy.config
     if cfg.vision and (cfg.views, *cfg.image_size) != (views, h, w):
@@ -128,3 +127,84 @@ def evaluate_checkpoint(
         "train_config": ckpt.train_config,
     }
     return table
+
+
+@dataclass(frozen=True)
+class ClosedLoopOptions(EvalOptions):
+    """The options of a simulated method's ``eval`` command beside the shared ones."""
+
+    protocol: str = option("auto", kind="choice", choices=("auto", "real", "synthetic"))
+    """real: SimXR's real-data protocol (the mean body standing under the headset, headset lifted to its standing
+    head height; the ground truth only scores); synthetic: start from the dataset's body; auto: real for ADT
+    shards, synthetic for renders.
+    """
+    envs: int = option(8, kind="int", low=1)
+    """Environments run at once."""
+    workers: int = option(2, kind="int", low=0)
+    """Simulation processes."""
+    ray: str | None = ray_field()
+    video: Path | None = option(None, kind="file")  # noqa: RUF009
+    """With --headset-trajectory: path stem of the avatar's video [beside --out: OUT_STEM_avatar; none without
+    --out].
+    """
+
+
+def evaluate_closed_loop(spec: MethodSpec, o: ClosedLoopOptions, own, given: frozenset[str]) -> Evaluation:
+    """``eval <method>``: the checkpoint on a dataset or a headset trajectory (exactly one)."""
+    if (o.dataset is None) == (o.headset_trajectory is None):
+        raise InputError(None, "give exactly one of --dataset and --headset-trajectory")
+    if o.headset_trajectory is not None:
+        if o.feasible_only:
+            raise InputError(
+                o.headset_trajectory,
+                "--feasible-only picks dataset sequences; a headset trajectory is one recording: drop it",
+            )
+        if o.protocol == "synthetic":
+            raise InputError(
+                o.headset_trajectory,
+                "a headset trajectory has no body to start from: it is evaluated "
+                "with the real-data protocol (drop --protocol synthetic)",
+            )
+        stem = o.video if o.video is not None else (o.out.with_name(o.out.stem + "_avatar") if o.out else None)
+        result = evaluate_headset_trajectory(
+            spec.name, o.checkpoint, o.headset_trajectory, o.threads, o.device, stem, not o.quiet
+        )
+        return Evaluation(result.to_markdown(), result)
+    if o.video is not None:
+        raise InputError(o.video, "--video needs --headset-trajectory (dataset evaluations write no video)")
+    table = evaluate_checkpoint(
+        spec.name,
+        o.checkpoint,
+        o.dataset,
+        o.split,
+        o.envs,
+        o.workers,
+        o.threads,
+        not o.quiet,
+        o.device,
+        o.protocol,
+        o.feasible_only,
+        o.ray,
+    )
+    text = table.to_markdown()
+    if table.source.get("protocol") == "real":
+        real = table.source["real_protocol"]
+        shifts = [1000 * v for v in real["height_shift_m"].values()]
+        lifted = (
+            f"{shifts[0]:.0f} mm" if max(shifts) - min(shifts) < 0.5 else f"{min(shifts):.0f} to {max(shifts):.0f} mm"
+        )
+        text += (
+            f"\nprotocol: real data (the mean body standing under the headset; headset lifted {lifted} to its "
+            f"standing head height, {real['standing_head_height_m']:.3f} m; the fitted bodies only score)"
+        )
+    return Evaluation(text, table)
+
+
+evaluate_closed_loop.options = ClosedLoopOptions
+evaluate_closed_loop.help = """Prints Succ, G-MPJPE, MPJPE, PA-MPJPE, acc and vel (failed sequences scored until
+the fall and PHC's way), per-joint PA-MPJPE, the in-frame / visible analysis and
+the speed.
+
+On ADT shards the real-data protocol applies (the mean body standing under the
+headset); --headset-trajectory drives the method from a real headset alone
+(Succ, head acc and vel, an avatar video; docs/real_data.md)."""  # the commands' help says it where a spec's has {entry}

@@ -21,7 +21,7 @@ estimated world joints per frame and no qpos.
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -31,14 +31,16 @@ from tqdm import tqdm
 from simxr_data.errors import InputError
 
 from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint
+from ..policies.options import option
+from ..policies.registry import MethodSpec
 from ..policies.simxr.model import parameter_count
-from ..policies.unrealego.config import UnrealEgoConfig
-from ..policies.unrealego.data import global_joints
+from ..policies.unrealego.config import METHOD, UnrealEgoConfig
+from ..policies.unrealego.data import check_fits, global_joints
 from ..policies.unrealego.model import UnrealEgoNet
+from ..rollout.policy import PolicyEpisode
 from ..sensors import SensorStream
-from ..train.unrealego import METHOD, check_fits
 from .method import MethodTable, episode_scores, score_episodes
-from .policy_rollout import PolicyEpisode
+from .run import EvalOptions, Evaluation, require_same_rig
 
 
 @dataclass(frozen=True)
@@ -100,7 +102,7 @@ def evaluate_unrealego(
         frames += est.joints_headset.shape[0]
         episodes.append(PolicyEpisode(name, est.joints_headset.shape[0], est.global_joints(), None, 0))
     rows, per_joint, analysis = score_episodes(episodes, stream)
-    rows = [replace(r, succ=None, g_mpjpe=None) for r in rows if r.label == "all" and r.scoring == "until fall"]
+    rows = [r.without_physics() for r in rows if r.label == "all" and r.scoring == "until fall"]
     speed = {
         "frames_per_second": frames / seconds if seconds > 0 else float("nan"),
         "frames": frames,
@@ -128,12 +130,7 @@ def evaluate_checkpoint(
     model, ckpt = load_estimator(checkpoint)
     where = checkpoint_file(checkpoint)
     stream = SensorStream(dataset)
-    if ckpt.rig != stream.rig_name:
-        raise InputError(
-            where,
-            f"was trained on the {ckpt.rig!r} rig; {dataset} is {stream.rig_name!r}: "
-            "evaluate on a dataset of the same rig",
-        )
+    require_same_rig(ckpt, stream.rig_name, dataset, where)
     check_fits(model.config, stream, where)
     sequences = stream.require_split(split, feasible_only)
     table = evaluate_unrealego(model.to(device), stream, sequences, batch, progress)
@@ -159,37 +156,42 @@ def evaluate_checkpoint(
     return table
 
 
-def _f(v: float | None, digits: int = 1) -> str:
-    return "-" if v is None or not np.isfinite(v) else f"{v:.{digits}f}"
-
-
 def table_markdown(table: MethodTable) -> str:
-    """The table as markdown (Succ and G-MPJPE shown as "-")."""
-    src = table.source
-    lines = [
-        f"{table.method} on {src.get('dataset', {}).get('root', '?')} ({src.get('split')})",
-        "",
-        "| joints | seq | frames | Succ | G-MPJPE | MPJPE | PA-MPJPE | acc | vel |",
-        "|" + "---|" * 9,
-    ]
-    for r in table.rows:
-        lines.append(
-            f"| {r.joints} | {r.sequences} | {r.frames} | {_f(r.succ)} | {_f(r.g_mpjpe)} | {_f(r.mpjpe)} "
-            f"| {_f(r.pa_mpjpe)} | {_f(r.acc, 2)} | {_f(r.vel, 2)} |"
+    """The table as markdown (the metrics that need physics, Succ and G-MPJPE, shown as "-")."""
+    return table.to_markdown(row_columns=("joints",))
+
+
+# ------------------------------------------------------------------ the command's entry
+@dataclass(frozen=True)
+class FrameEvalOptions(EvalOptions):
+    """The options of a per-frame estimator's ``eval`` command (no simulation)."""
+
+    dataset: Path | None = option(None, kind="path")  # noqa: RUF009
+    """Dataset to evaluate on: a render (simxr-data render) or ADT shards (simxr-data adt-shards)."""
+    headset_trajectory: Path | None = option(None, kind="path")  # noqa: RUF009
+    """Refused: UnrealEgo estimates the pose from the images alone, and a headset trajectory has none."""
+    device: str = option("cpu")
+    """Torch device (cuda on a GPU)."""
+    out: Path | None = option(None, kind="file")  # noqa: RUF009
+    """Write the table as JSON (simxr-eval format, what simxr-bench report reads)."""
+    batch: int = option(64, kind="int", low=1)
+    """Frames per forward pass."""
+
+
+def evaluate_per_frame(spec: MethodSpec, o: FrameEvalOptions, own, given: frozenset[str]) -> Evaluation:
+    """``eval unrealego``: the checkpoint on every frame of a dataset's split."""
+    if o.headset_trajectory is not None:
+        raise InputError(
+            o.headset_trajectory,
+            "UnrealEgo estimates the pose from the images alone and a headset "
+            "trajectory has none: evaluate it on a dataset (--dataset)",
         )
-    lines += [
-        "",
-        "PA-MPJPE per joint (mm): " + ", ".join(f"{k} {_f(v)}" for k, v in table.per_joint.items()),
-        "",
-        "| joint | in frame | PA in / out | visible | PA visible / occluded |",
-        "|---|---|---|---|---|",
-    ]
-    for a in table.in_frame:
-        lines.append(
-            f"| {a['joint']} | {100 * a['in_frame']:.1f} % | {_f(a['pa_in_frame'])} / "
-            f"{_f(a['pa_out_of_frame'])} | {100 * a['visible']:.1f} % | {_f(a['pa_visible'])} / "
-            f"{_f(a['pa_occluded'])} |"
-        )
-    sp = table.speed
-    lines += ["", f"speed: {sp['frames_per_second']:.1f} frames/s (network only, batches of {sp['batch']})"]
-    return "\n".join(lines)
+    if o.dataset is None:
+        raise InputError(None, "give --dataset (the dataset to evaluate on)")
+    table = evaluate_checkpoint(
+        o.checkpoint, o.dataset, o.split, o.batch, o.threads, not o.quiet, o.device, o.feasible_only
+    )
+    return Evaluation(table_markdown(table), table)
+
+
+evaluate_per_frame.options = FrameEvalOptions

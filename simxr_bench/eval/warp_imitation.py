@@ -1,8 +1,8 @@
 """The imitation table of a PPO imitator on MuJoCo Warp: every sequence a world, stepped together.
 
-:func:`evaluate_ppo_on_warp` gives the :class:`~.rollout.EpisodeResult` of each
-sequence that :func:`~.rollout.rollout` and
-:func:`~.rollout.rollout_reset_after_fall` give on MuJoCo C, with the same
+:func:`evaluate_ppo_on_warp` gives the :class:`~simxr_bench.rollout.imitator.EpisodeResult` of each
+sequence that :func:`~simxr_bench.rollout.imitator.rollout` and
+:func:`~simxr_bench.rollout.imitator.rollout_reset_after_fall` give on MuJoCo C, with the same
 rules (:mod:`simxr_bench.sim.success`):
 
 * first pass: every sequence from its first frame, the policy's mean action at
@@ -31,14 +31,15 @@ import torch
 from tqdm import tqdm
 
 from simxr_data.motion import MotionClip
+from simxr_data.rig import load_rig
 
+from ..rollout.imitator import EpisodeResult, score_episode, with_phc_scoring
 from ..sim.reference import ReferenceMotion
 from ..sim.success import PHC_BODY_THRESHOLD, PHC_SUCCESS_BODIES, SIMXR_HEAD_THRESHOLD
 from ..sim.warp_env import WarpImitationEnv, WarpStep
 from ..teachers.ppo.policy import Checkpoint, pd_targets
 from ..teachers.ppo.warp_trainer import warp_observation
 from .imitation import ImitationTable, build_table
-from .rollout import EpisodeResult, score_episode, with_phc_scoring
 
 
 class _Episodes:
@@ -159,8 +160,6 @@ def warp_imitation_table(
 ) -> ImitationTable:
     """:func:`~.imitation.evaluate_imitator`'s table for a PPO checkpoint on MuJoCo Warp: the
     (name, clip) pairs as references with ``rig``'s headset mount (None: the Head joint)."""
-    from simxr_data.rig import load_rig
-
     mount = None if rig is None else load_rig(rig).T_head_headset
     start = time.perf_counter()
     refs = WarpImitationEnv.references_for(dict(clips), T_head_headset=mount)

@@ -1,2 +1,3 @@
-"""The methods (one folder each: configuration + model) and the registry of all
-controllers by name: :mod:`.registry`."""
+"""The methods, one folder each (configuration, model, policy, and the ``spec`` module that
+registers it), and their registry: :mod:`.registry`. The teachers have theirs:
+:mod:`simxr_bench.teachers.registry`."""

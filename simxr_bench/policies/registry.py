@@ -1,194 +1,134 @@
-"""Every controller by name: the privileged teachers and the methods.
+"""Every method by name (they read only the headset: :class:`~simxr_bench.policies.base.Policy`).
 
-Teachers (:class:`~simxr_bench.teachers.base.Imitator`, they read the
-reference): ``tracking`` (inverse dynamics with a bounded residual force, no
-training), ``ppo`` and ``residual`` (checkpoints of ``simxr-bench train imitator
---kind ppo`` / ``--kind residual``: a PPO policy alone, or learned corrections over
-the tracking controller). A trained teacher is named with its checkpoint,
-``residual:PATH`` (:func:`make_teacher`, :func:`split_teacher_name`), wherever a
-teacher is named (:func:`parse_teacher_name` checks a name, :func:`resolve_teacher`
-what a command is given).
-Methods (:class:`~simxr_bench.policies.base.Policy`, they read only the
-headset): ``simxr`` and ``kinpoly_v`` (its predicted pose tracked by the tracking
-teacher; UnrealEgo, evaluated without simulation, is not registered). A method's folder
-under ``simxr_bench/policies/<name>/`` holds its configuration dataclass, its
-model and its policy; :func:`load_policy` rebuilds a trained one from its
-checkpoint.
+A method is one folder, ``simxr_bench/policies/<name>/``, holding its
+configuration dataclass, its model and its policy, and a ``spec`` module that
+registers its :class:`MethodSpec` (:func:`register`) where the method is defined.
+:func:`methods` finds every folder's ``spec`` module and imports it on first use,
+so adding a method edits no list; a method defined elsewhere (a test, a plug-in)
+calls :func:`register` itself. :func:`load_policy` rebuilds a trained method from
+its checkpoint. The teachers (privileged, they read the reference) have their own
+registry, :mod:`simxr_bench.teachers.registry`.
+
+A spec names its trainer and its evaluator as ``"module:attribute"`` strings (or
+the objects themselves): methods import no trainer or evaluator, which sit floors
+above them; the commands resolve the names (:func:`resolve`).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 from simxr_data.errors import InputError
 
 from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint
+from ..discovery import import_specs
+from .base import Policy
+
+# the entries of a student driven in simulation (DAgger from a teacher), the specs' defaults
+STUDENT_TRAINER = "simxr_bench.train.student:train_student"
+CLOSED_LOOP_EVALUATOR = "simxr_bench.eval.trained:evaluate_closed_loop"
 
 
 @dataclass(frozen=True)
-class Entry:
+class MethodSpec:
+    """What the generic ``train METHOD`` / ``eval METHOD`` commands and the trainers need
+    to know of a method.
+
+    ``name`` is its checkpoints' and run folders' method name (``kinpoly_v``) and
+    ``command`` its command-line name (``kinpoly-v``; default: ``name`` with dashes).
+    ``config`` is the model's configuration dataclass (``from_dict``/``to_dict``),
+    ``build_model(config)`` makes the model and ``build_policy(model)`` the policy that
+    acts on observations (None: the method is no controller, as UnrealEgo, which
+    estimates a pose without simulation). ``trainer`` and ``evaluator`` are
+    ``"module:attribute"`` names (or the objects) of the training and evaluation entries
+    the commands call (:mod:`simxr_bench.commands.methods`; default: a simulated
+    student's, :data:`STUDENT_TRAINER` and :data:`CLOSED_LOOP_EVALUATOR`); ``train_options`` and
+    ``eval_options`` the dataclasses of the method's own command-line options beside
+    the entry's shared ones (their fields' metadata: :func:`~.options.option`);
+    ``train_help`` and ``eval_help`` the commands' help, examples included (``{entry}``
+    in it: the entry's own paragraph, its ``help`` attribute). ``hooks``
+    holds what the method adds to its trainer (for the DAgger trainer:
+    ``network_config``, ``describe``; see the trainer's entry)."""
+
     name: str
-    kind: str  # "teacher" | "method"
     summary: str
-    build: Callable  # teacher: (humanoid, **options) -> Imitator; method: (checkpoint) -> Policy
-    trained: bool = False  # a teacher built from a checkpoint, named with it: NAME:PATH
+    config: type
+    build_model: Callable[[Any], Any]
+    build_policy: Callable[[Any], Policy] | None
+    trainer: str | Callable = STUDENT_TRAINER
+    evaluator: str | Callable = CLOSED_LOOP_EVALUATOR
+    train_options: type | None = None
+    eval_options: type | None = None
+    train_help: str = ""
+    eval_help: str = ""
+    command: str = ""
+    hooks: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def cli_name(self) -> str:
+        return self.command or self.name.replace("_", "-")
+
+    def model_from_checkpoint(self, ckpt: TrainingCheckpoint):
+        """The trained model of ``ckpt`` (its config and weights)."""
+        model = self.build_model(self.config.from_dict(ckpt.config))
+        model.load_state_dict(ckpt.model)
+        return model
 
 
-def _tracking(humanoid=None, residual_bound: float = 0.1, gains=None, checkpoint=None):
-    from ..teachers.tracking import TrackingController, TrackingGains
-
-    return TrackingController(humanoid, residual_bound, gains or TrackingGains())
+_METHODS: dict[str, MethodSpec] = {}
+_discovered = False
 
 
-def _ppo(humanoid=None, checkpoint: str | None = None, **_):
-    from ..teachers.ppo.imitator import PPOImitator
-
-    if not checkpoint:
-        raise ValueError("the ppo teacher needs a checkpoint (simxr-bench train imitator)")
-    return PPOImitator.load(checkpoint, humanoid)
+def register(spec: MethodSpec) -> MethodSpec:
+    """Add ``spec`` (a method of the same name is replaced); returns it."""
+    _METHODS[spec.name] = spec
+    return spec
 
 
-def _residual(humanoid=None, checkpoint: str | None = None, residual_bound: float | None = None, **_):
-    from ..teachers.residual.imitator import ResidualImitator
-
-    if not checkpoint:
-        raise ValueError(
-            "the residual teacher needs a checkpoint: residual:PATH (simxr-bench train imitator --kind residual)"
-        )
-    return ResidualImitator.load(checkpoint, humanoid, residual_bound)
+def unregister(name: str) -> None:
+    """Remove the method ``name`` (a test's own method, once the test is done)."""
+    _METHODS.pop(name, None)
 
 
-def _simxr(ckpt: TrainingCheckpoint):
-    from .simxr.config import SimXRConfig
-    from .simxr.model import SimXRNet
-    from .simxr.policy import SimXRPolicy
-
-    model = SimXRNet(SimXRConfig.from_dict(ckpt.config))
-    model.load_state_dict(ckpt.model)
-    return SimXRPolicy(model)
-
-
-def _kinpoly_v(ckpt: TrainingCheckpoint):
-    from .kinpoly_v.config import KinPolyVConfig
-    from .kinpoly_v.model import KinPolyNet
-    from .kinpoly_v.policy import KinPolyVPolicy
-
-    model = KinPolyNet(KinPolyVConfig.from_dict(ckpt.config))
-    model.load_state_dict(ckpt.model)
-    return KinPolyVPolicy(model)
+def methods() -> dict[str, MethodSpec]:
+    """Every registered method by name, after importing once the ``spec`` module of every
+    method folder under :mod:`simxr_bench.policies`."""
+    global _discovered
+    if not _discovered:
+        _discovered = True
+        import_specs(__package__)
+    return dict(_METHODS)
 
 
-REGISTRY: dict[str, Entry] = {
-    e.name: e
-    for e in (
-        Entry(
-            "tracking", "teacher", "inverse-dynamics tracking with a bounded residual force (no training)", _tracking
-        ),
-        Entry("ppo", "teacher", "PPO imitator on PHC's observation (simxr-bench train imitator)", _ppo, True),
-        Entry(
-            "residual",
-            "teacher",
-            "learned corrections over the tracking controller (simxr-bench train imitator --kind residual)",
-            _residual,
-            True,
-        ),
-        Entry("simxr", "method", "SimXR: images + headset -> PD targets, distilled from a teacher by DAgger", _simxr),
-        Entry(
-            "kinpoly_v",
-            "method",
-            "KinPoly-v: images + headset -> next kinematic pose and velocity, tracked by the teacher",
-            _kinpoly_v,
-        ),
-    )
-}
+def method(name: str) -> MethodSpec:
+    """The registered method ``name`` (checkpoint name or command name); a ValueError
+    naming the methods otherwise."""
+    found = methods()
+    for spec in found.values():
+        if name in (spec.name, spec.cli_name):
+            return spec
+    raise ValueError(f"unknown method {name!r}; choose one of {sorted(found)}")
 
 
-def entry(name: str, kind: str | None = None) -> Entry:
-    if name not in REGISTRY or (kind and REGISTRY[name].kind != kind):
-        names = sorted(n for n, e in REGISTRY.items() if kind is None or e.kind == kind)
-        raise ValueError(f"unknown {kind or 'controller'} {name!r}; choose one of {names}")
-    return REGISTRY[name]
+def method_of(config: Any) -> MethodSpec:
+    """The registered method whose model ``config`` (an instance) configures."""
+    for spec in methods().values():
+        if type(config) is spec.config:
+            return spec
+    raise ValueError(f"no registered method is configured by a {type(config).__name__}")
 
 
-SHIPPED = "shipped"  # residual:shipped, the checkpoint that comes with the package
-
-
-def shipped_checkpoint(kind: str) -> str:
-    """The path of the checkpoint of ``kind`` that ships with the package (the residual
-    imitator's, trained as docs/simulation.md says); a ValueError for any other kind."""
-    if kind != "residual":
-        raise ValueError(f"no checkpoint of {kind!r} ships with the package (only residual:{SHIPPED})")
-    from importlib.resources import files
-
-    return str(files("simxr_bench.teachers.residual") / "data" / "cmu_builtin.pt")
-
-
-def split_teacher_name(name: str) -> tuple[str, str | None]:
-    """(kind, checkpoint path or None) of a teacher's name: ``tracking``, ``residual:PATH``,
-    ``residual:shipped`` (:func:`shipped_checkpoint`)."""
-    kind, sep, path = name.partition(":")
-    path = (path or None) if sep else None
-    return kind, shipped_checkpoint(kind) if path == SHIPPED else path
-
-
-def teacher_forms() -> str:
-    """The teacher names the registry accepts, for messages: ``tracking, ppo:PATH or residual:PATH``."""
-    forms = [f"{n}:PATH" if e.trained else n for n, e in REGISTRY.items() if e.kind == "teacher"]
-    return ", ".join(forms[:-1]) + " or " + forms[-1]
-
-
-def parse_teacher_name(name: str) -> tuple[str, str | None]:
-    """(kind, checkpoint path or None) of a teacher's name, checked against the registry
-    without reading any file: ``tracking``, or a trained teacher with its checkpoint,
-    ``ppo:PATH`` or ``residual:PATH``. Anything else is a one-line ValueError that names
-    the forms accepted."""
-    kind, path = split_teacher_name(name)
-    found = REGISTRY.get(kind)
-    if found is None or found.kind != "teacher":
-        problem = "is not a teacher"
-    elif found.trained and path is None:
-        problem = f"needs its checkpoint, {kind}:PATH"
-    elif not found.trained and path is not None:
-        problem = "takes no checkpoint"
-    else:
-        return kind, path
-    raise ValueError(f"{name!r} {problem}; give {teacher_forms()}")
-
-
-def resolve_teacher(name: str, what: str = "teacher") -> str:
-    """A teacher's name as a run saves it: checked (:func:`parse_teacher_name`), its
-    checkpoint path made absolute (so that the run resumes and evaluates from any folder),
-    and the teacher built once, so that a missing or unfitting checkpoint is a one-line
-    :class:`~simxr_data.errors.InputError` here, before any worker starts. A bad name is
-    an InputError too, ``what: <problem>`` (``what``: the option that gave it)."""
-    try:
-        kind, path = parse_teacher_name(name)
-    except ValueError as exc:
-        raise InputError(None, f"{what}: {exc}") from None
-    if path is None:
-        return kind
-    resolved = f"{kind}:{Path(path).expanduser().resolve()}"
-    make_teacher(resolved)
-    return resolved
-
-
-def make_teacher(name: str, humanoid=None, **options):
-    """A teacher imitator by name (``options``: residual_bound, gains, checkpoint); a trained
-    teacher's name may carry its checkpoint, ``residual:PATH`` or ``ppo:PATH``. A checkpoint
-    that is missing or unreadable is a one-line :class:`~simxr_data.errors.InputError`."""
-    kind, path = split_teacher_name(name)
-    if path is not None:
-        options = {**options, "checkpoint": path}
-    return entry(kind, "teacher").build(humanoid, **options)
-
-
-def load_policy(path: str | Path, method: str | None = None):
+def load_policy(path: str | Path, method_name: str | None = None):
     """(policy, checkpoint) of a trained method's checkpoint file or run folder."""
-    ckpt = load_checkpoint(path, method)
+    ckpt = load_checkpoint(path, method_name)
     try:
-        return entry(ckpt.method, "method").build(ckpt), ckpt
+        spec = method(ckpt.method)
+        if spec.build_policy is None:
+            raise ValueError(f"a {ckpt.method} model is no controller")
+        return spec.build_policy(spec.model_from_checkpoint(ckpt)), ckpt
     except (RuntimeError, TypeError, ValueError) as exc:  # weights or config of another network
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise InputError(

@@ -7,7 +7,7 @@ As the SimXR paper's real-world test of a headset without body ground truth:
 2. the real-data protocol (:mod:`.protocol`, :class:`.headset_stream.HeadsetStream`)
    lifts it so frame 0's implied head stands at the mean body's standing head
    height; the mean body starts standing under the first headset pose;
-3. the method runs closed loop (:func:`~simxr_bench.eval.policy_rollout.run_policy`),
+3. the method runs closed loop (:func:`~simxr_bench.rollout.policy.run_policy`),
    seeing the headset and its simulated body only. A method that reads images gets
    none: its image input is zeroed as in the no-vision ablation (the image latent
    is zeros, the backbone is not run; :func:`zero_vision`), and the result says so.
@@ -40,12 +40,19 @@ from simxr_data.atomic import atomic_write_bytes
 from simxr_data.errors import InputError
 from simxr_data.rig import load_rig
 
+from ..checkpoint import checkpoint_file
+from ..metrics import acc_error, g_mpjpe, vel_error
 from ..policies.base import Policy
+from ..policies.registry import load_policy
+from ..policies.simxr.model import parameter_count
+from ..rollout.policy import run_policy
+from ..sim.batched import BatchedEnv
 from ..sim.humanoid import humanoid_for
+from ..sim.real_protocol import MEAN_SKELETON, standing_head_height
 from ..sim.state import HEAD
+from ..video import render_humanoid_frames, write_video
 from .headset_stream import HeadsetStream
 from .mps import HeadsetTrajectory, headset_trajectory
-from .protocol import MEAN_SKELETON, standing_head_height
 
 FORMAT = "simxr-headset-eval"
 VERSION = 1
@@ -181,12 +188,12 @@ def simulated_headset(qpos: np.ndarray, T_head_headset: np.ndarray, skeleton=MEA
 
 
 def head_row(label: str, sim: np.ndarray, real: np.ndarray) -> HeadRow:
-    """Errors of simulated headset positions [T, 3] against real ones [T, 3] (m in, mm out;
-    vel and acc as :func:`simxr_bench.metrics.sequence_errors`, of the one point)."""
-    dist = np.linalg.norm(sim - real, axis=-1) * 1000.0
-    vel = np.linalg.norm(np.diff(sim, axis=0) - np.diff(real, axis=0), axis=-1) * 1000.0
-    acc_s, acc_r = sim[:-2] - 2 * sim[1:-1] + sim[2:], real[:-2] - 2 * real[1:-1] + real[2:]
-    acc = np.linalg.norm(acc_s - acc_r, axis=-1) * 1000.0
+    """Errors of simulated headset positions [T, 3] against real ones [T, 3] (m in, mm out): the
+    distance, vel and acc of :mod:`simxr_bench.metrics` (G-MPJPE's, vel's and acc's functions) of
+    the one point, every frame kept."""
+    one = ([0], 0)  # the headset as a skeleton of one joint, its own anchor
+    sim, real = sim[:, None], real[:, None]
+    dist, vel, acc = (f(sim, real, *one) for f in (g_mpjpe, vel_error, acc_error))
 
     def mean(v: np.ndarray) -> float:
         return float(v.mean()) if v.size else float("nan")
@@ -211,12 +218,6 @@ def evaluate_headset_trajectory(
     (:func:`.mps.headset_trajectory`, in the checkpoint's rig's headset frame).
     ``video``: path stem of the avatar's video (None: none)."""
     import torch
-
-    from ..checkpoint import checkpoint_file
-    from ..eval.policy_rollout import run_policy
-    from ..policies.registry import load_policy
-    from ..policies.simxr.model import parameter_count
-    from ..sim.batched import BatchedEnv
 
     torch.set_num_threads(threads)
     policy, ckpt = load_policy(checkpoint, method)
@@ -297,12 +298,7 @@ def evaluate_headset_trajectory(
 
 
 def write_avatar_video(qpos: np.ndarray, stem: Path, fps: float) -> tuple[list[str], str]:
-    """The avatar's video (:mod:`simxr_bench.video`) at ``stem``; returns (paths, note):
-    no paths and a note where the video module is not available."""
-    try:
-        from ..video import render_humanoid_frames, write_video
-    except ImportError as err:
-        return [], f"not written: simxr_bench.video is not available ({err})"
+    """The avatar's video (:mod:`simxr_bench.video`) at ``stem``; returns (paths, note: empty)."""
     frames = render_humanoid_frames(qpos, beside=None, size=VIDEO_SIZE, skeleton=MEAN_SKELETON)
     stem.parent.mkdir(parents=True, exist_ok=True)
     return [str(p) for p in write_video(frames, stem, fps)], ""

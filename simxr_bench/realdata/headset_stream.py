@@ -19,9 +19,9 @@ import numpy as np
 from ..policies.base import Observation
 from ..sensors import headset_velocity
 from ..sim.humanoid import humanoid_for
+from ..sim.real_protocol import MEAN_SKELETON, height_shift, reference_under_headset, shift_up
 from ..sim.reference import ReferenceMotion
 from ..sim.state import SimState
-from .protocol import MEAN_SKELETON, height_shift, reference_under_headset, shift_up
 
 
 class HeadsetStream:

@@ -47,22 +47,13 @@ from pathlib import Path
 import numpy as np
 from scipy.spatial.transform import Rotation, Slerp
 
+from simxr_data.adt.reader import GRAVITY_COLUMNS, POSE_COLUMNS
 from simxr_data.errors import InputError
 from simxr_data.rig import Rig, load_rig
 
 FILE_NAME = "closed_loop_trajectory.csv"
 SUBFOLDERS = ("", "trajectory", "slam")
 DEVICE_CAMERA = "camera-slam-left"  # the camera whose frame is Aria's device frame
-POSE_COLUMNS = (
-    "tx_world_device",
-    "ty_world_device",
-    "tz_world_device",
-    "qx_world_device",
-    "qy_world_device",
-    "qz_world_device",
-    "qw_world_device",
-)
-GRAVITY_COLUMNS = ("gravity_x_world", "gravity_y_world", "gravity_z_world")
 COLUMNS = ("graph_uid", "tracking_timestamp_us", *POSE_COLUMNS, *GRAVITY_COLUMNS)
 READERS = ("auto", "projectaria_tools", "csv")
 

@@ -17,8 +17,8 @@ import numpy as np
 
 from simxr_data.errors import InputError
 
-from ..eval.policy_rollout import PolicyEpisode
 from ..eval.sidecar import read_episodes
+from ..rollout.policy import PolicyEpisode
 from .tables import Result
 
 #: one colour per method (RGB 0-255; matplotlib's tab10 without its green), ground truth green

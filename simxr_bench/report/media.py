@@ -25,7 +25,10 @@ from pathlib import Path
 
 from simxr_data.errors import InputError
 
+from ..video import render_humanoid_frames, write_video
+from .contact_sheet import contact_sheet_png
 from .episodes import MethodTrack, choose_sequence, load_trajectories, tracks
+from .error_plot import error_over_time_png
 from .sequence import SequenceTruth, load_truth
 from .tables import Result
 
@@ -131,14 +134,10 @@ def _truth_and_tracks(
 
 
 def _error_png(truth: SequenceTruth, chosen: list[MethodTrack]) -> bytes:
-    from .error_plot import error_over_time_png
-
     return error_over_time_png(truth, chosen)
 
 
 def _sheet_png(truth: SequenceTruth, chosen: list[MethodTrack], frames: int) -> bytes:
-    from .contact_sheet import contact_sheet_png
-
     return contact_sheet_png(truth, chosen, frames)
 
 
@@ -161,8 +160,6 @@ def _video(
         if track is None:
             media.notes.append(f"no physics method has {truth.name}: no video")
             return
-    from ..video import render_humanoid_frames, write_video
-
     n = max(1, min(len(track.episode.qpos), round(options.video_seconds * truth.fps)))
     frames = render_humanoid_frames(
         track.episode.qpos[:n], beside=truth.reference_qpos[:n], size=options.video_size, skeleton=truth.skeleton

@@ -9,7 +9,11 @@ report (:class:`~.tables.Row`: one run's settings, its seeds together):
    Succ and G-MPJPE;
 3. distillation far ahead of RL from scratch (PPO): at least 20 points of Succ
    and a lower G-MPJPE (the paper: 94.3 % against 35.8 %);
-4. GroupNorm at least as good as BatchNorm on Succ and G-MPJPE.
+4. GroupNorm at least as good as BatchNorm on Succ and G-MPJPE;
+5. vision visibly used: the full student's wrists (the joints the cameras see
+   most, Table A.1: in frame 92-97 % of the time) closer than the no-vision
+   ablation's on PA-MPJPE. Not a claim of the paper's tables, but what its
+   per-joint figures imply: a figure ``pa_mpjpe@JOINT`` is that joint's PA-MPJPE.
 
 Per figure, the first row's advantage (Succ: first minus second; errors:
 second minus first) is estimated with a paired bootstrap over the test
@@ -30,13 +34,12 @@ from __future__ import annotations
 
 from typing import TYPE_CHECKING
 
+from ..metrics import METRICS, SUCC
 from .intervals import Estimate, paired_difference, verdict
 from .table import Table
 
 if TYPE_CHECKING:
     from .rows import Row
-
-LABEL = {"succ": "Succ", "g_mpjpe": "G-MPJPE", "mpjpe": "MPJPE", "pa_mpjpe": "PA-MPJPE"}
 
 # (claim, first (method, variant), second, figures compared, Succ margin in points, the paper's figures)
 CLAIMS = (
@@ -72,24 +75,38 @@ CLAIMS = (
         0.0,
         "GN: Succ 94.3 %, G-MPJPE 66.4; BN: 93.8 %, 74.9",
     ),
+    (
+        "the wrists closer with vision than without (vision used)",
+        ("simxr", "full"),
+        ("simxr", "no vision"),
+        ("pa_mpjpe@L_Wrist", "pa_mpjpe@R_Wrist"),
+        0.0,
+        "SimXR's wrists: PA-MPJPE 46.1 (left), 43.1 mm (right) (Table 4), in frame 92-97 % (Table A.1)",
+    ),
 )
 
 
 def advantage(first: Row, second: Row, key: str, joint: str | None = None) -> Estimate:
     """The first row's advantage on figure ``key`` (Succ in points; errors in mm, positive
-    where the first is lower) with its paired interval; raises ValueError without
-    per-sequence scores or shared sequences."""
+    where the first is lower; ``pa_mpjpe@JOINT`` or ``joint``: that joint's PA-MPJPE) with
+    its paired interval; raises ValueError without per-sequence scores or shared sequences."""
+    key, _, named = key.partition("@")
+    joint = joint or named or None
     a = [r.scores(key, joint) for r in first.results]
     b = [r.scores(key, joint) for r in second.results]
     if any(x is None for x in a + b):
         raise ValueError("an evaluation file holds no per-sequence scores (re-run its eval)")
-    diff = paired_difference(a, b)
-    return diff.scaled(100.0) if key == "succ" and joint is None else diff.negated()
+    metric = METRICS[key]
+    diff = paired_difference(a, b) if joint is not None else paired_difference(a, b).scaled(metric.scale)
+    return diff.negated() if metric.lower_is_better else diff
 
 
 def _describe(e: Estimate, key: str) -> str:
-    unit = " points" if key == "succ" else " mm"
-    return f"{LABEL[key]} {e.value:+.1f}{unit} [{e.low:+.1f}, {e.high:+.1f}]"
+    key, _, joint = key.partition("@")
+    metric = METRICS[key]
+    unit = "points" if metric.unit == "%" else metric.unit
+    label = f"{metric.label} {joint}" if joint else metric.label
+    return f"{label} {e.value:+.1f} {unit} [{e.low:+.1f}, {e.high:+.1f}]"
 
 
 def why_not_comparable(first: Row, second: Row, reference: Row | None) -> str | None:
@@ -138,7 +155,7 @@ def orderings_table(rows: list[Row], reference: Row | None = None) -> Table:
         if reason is not None:
             table.rows.append([claim, runs, f"not compared: {reason}", "not compared"])
             continue
-        verdicts = [verdict(e, margin if k == "succ" else 0.0) for k, e in leads.items()]
+        verdicts = [verdict(e, margin if k == SUCC else 0.0) for k, e in leads.items()]
         overall = (
             "found" if all(v == "found" for v in verdicts) else "reversed" if "reversed" in verdicts else "not resolved"
         )

@@ -14,6 +14,8 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
+from ..eval.imitation import figure
+from ..metrics import METRICS
 from .intervals import Estimate, interval
 
 if TYPE_CHECKING:
@@ -69,19 +71,18 @@ class Row:
         return all(r.complete for r in self.results)
 
     def estimate(self, key: str, label: str = "all", joint: str | None = None) -> Estimate | None:
-        """Figure ``key`` (:data:`METRICS`; Succ in %) of the row: mean over seeds, with its
-        interval where every file holds per-sequence scores (``all`` sequences, scored until
-        the fall, 11 joints); ``joint``: that joint's PA-MPJPE."""
+        """Figure ``key`` (:data:`~simxr_bench.metrics.METRICS`, as shown: Succ in %) of the
+        row: mean over seeds, with its interval where every file holds per-sequence scores
+        (``all`` sequences, scored until the fall, 11 joints); ``joint``: that joint's PA-MPJPE."""
         if joint is not None:
             values = [r.data.get("per_joint_pa_mpjpe", {}).get(joint) for r in self.results]
         elif self.first.kind == "imitation":
-            field_name = "succ_simxr" if key == "succ" else key
-            values = [r.data["rows"][0].get(field_name) for r in self.results]
+            values = [figure(r.data["rows"][0], key) for r in self.results]
         else:
             values = [r.row(label).get(key) for r in self.results]
         if any(v is None for v in values):
             return None
-        scale = 100.0 if key == "succ" and joint is None else 1.0
+        scale = METRICS[key].scale if joint is None else 1.0
         pieces = [r.scores(key, joint) for r in self.results]
         if label == "all" and all(p is not None for p in pieces):
             try:

@@ -21,6 +21,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from simxr_data.cameras import CameraModel, make_camera
@@ -28,6 +29,8 @@ from simxr_data.cameras.rotate import turn_pixels
 from simxr_data.errors import InputError
 from simxr_data.skeleton import JOINT_INDEX, Skeleton
 
+from ..sensors import SensorStream
+from ..sim.humanoid import humanoid_for
 from .tables import Result
 
 HEAD_BODY = JOINT_INDEX["Head"] + 1  # MuJoCo body k is joint k - 1
@@ -76,10 +79,6 @@ class SequenceTruth:
     def simulated_headset(self, qpos: np.ndarray) -> np.ndarray:
         """[n, 3] world positions (m) of the simulated headset: the simulated Head joint's
         pose (MuJoCo forward kinematics of ``qpos`` [n, 76]) composed with the mount."""
-        import mujoco
-
-        from ..sim.humanoid import humanoid_for
-
         model = humanoid_for(self.skeleton).model
         data = mujoco.MjData(model)
         out = np.zeros((len(qpos), 3))
@@ -104,8 +103,6 @@ def load_truth(result: Result, name: str) -> tuple[SequenceTruth | None, str | N
     root = Path(str(ident.get("root", "")))
     if not ident.get("root") or not (root / "dataset.json").is_file():
         return None, f"dataset {root} (of {result.path}) is not on this machine"
-    from ..sensors import SensorStream
-
     protocol = ident.get("protocol")  # how the evaluation read the data (real-data protocol: shifted heights)
     try:
         stream = SensorStream(root, **({"protocol": protocol} if protocol else {}))

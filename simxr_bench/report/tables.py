@@ -41,6 +41,7 @@ from simxr_data.skeleton import EVAL_JOINTS, JOINT_NAMES
 from ..eval.imitation import IMITATION_FORMAT
 from ..eval.method import EVAL_FORMAT, EVAL_VERSION
 from ..eval.trained import sample_budget
+from ..metrics import METRICS, PER_JOINT, SUCC, Metric, table_metrics
 from . import paper
 from .intervals import SequenceScores
 from .orderings import orderings_table
@@ -58,8 +59,6 @@ from .rows import (
 from .table import Table
 
 JOINTS = [JOINT_NAMES[j] for j in EVAL_JOINTS]
-METRICS = ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe", "acc", "vel")
-M6 = ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
 RESIDUAL_NOTE = (
     "Residual: the simulated body may be pushed at the Pelvis by a bounded external wrench (SimXR's residual "
     "force, as in PHC's residual force control option), at most the row's bound x body weight (torque x 1 m); "
@@ -176,12 +175,12 @@ class Result:
         return {"budget": self.budget, **{k: t.get(k) for k in keys if k in t}}
 
     def scores(self, key: str, joint: str | None = None) -> SequenceScores | None:
-        """Per-sequence pieces of figure ``key`` (a metric of :data:`METRICS`, or with ``joint``
-        that joint's PA-MPJPE) from the file's episodes; None where the file has none."""
+        """Per-sequence pieces of figure ``key`` (a metric of :data:`~simxr_bench.metrics.METRICS`,
+        or with ``joint`` that joint's PA-MPJPE) from the file's episodes; None where the file has none."""
         eps = self.data.get("episodes") or []
         names, sums, counts = [], [], []
         for e in eps:
-            if key == "succ":
+            if key == SUCC:
                 ok = e.get("success", e.get("simxr_success"))
                 if ok is None:
                     return None
@@ -273,8 +272,20 @@ def _pct(v: float | None) -> float | None:
     return None if v is None else 100.0 * v
 
 
-def _figures(row: Row, label: str = "all") -> list:
-    return [row.estimate(k, label) for k in METRICS]
+def _figures(row: Row, metrics: list[Metric] | None = None) -> list:
+    """The row's figure of each metric (default: every one, in the tables' order)."""
+    return [row.estimate(m.key) for m in (table_metrics() if metrics is None else metrics)]
+
+
+def _columns(metrics: list[Metric] | None = None) -> list[str]:
+    return [m.column for m in (table_metrics() if metrics is None else metrics)]
+
+
+def _published(figures: tuple, layout: tuple[str, ...] = paper.METRICS, metrics: list[Metric] | None = None) -> list:
+    """The paper's ``figures`` (in the order ``layout`` names them) under the tables' metric
+    columns; None for a metric the paper does not report."""
+    by_key = dict(zip(layout, figures))
+    return [by_key.get(m.key) for m in (table_metrics() if metrics is None else metrics)]
 
 
 def build_tables(results: list[Result]) -> list[Table]:
@@ -301,10 +312,10 @@ def build_tables(results: list[Result]) -> list[Table]:
             "split",
             "sequences",
             "frames",
-            *M6,
+            *_columns(),
             "conditions",
         ],
-        paper_columns=["method", "size (MB)", "physics", *M6],
+        paper_columns=["method", "size (MB)", "physics", *_columns()],
         note="Succ: headset within 0.5 m throughout; errors on 11 joints, failed sequences scored until the "
         "fall; MPJPE device-relative; [low, high]: 95 % bootstrap interval over test sequences (and seeds). "
         + RESIDUAL_NOTE
@@ -334,14 +345,14 @@ def build_tables(results: list[Result]) -> list[Table]:
                 conditions(row, reference),
             ]
         )
-    t2.paper_rows = [[k, v[0], "yes" if v[1] else "no", *v[2:]] for k, v in paper.TABLE2.items()]
+    t2.paper_rows = [[k, v[0], "yes" if v[1] else "no", *_published(v[2:])] for k, v in paper.TABLE2.items()]
     tables.append(t2)
 
     t3 = Table(
         "table3",
         "Table 3: methods on real data (ADT)",
-        ["method", "run", "variant", "residual bound", "residual used", "seeds", "sequences", "frames", *M6],
-        paper_columns=["method", *M6],
+        ["method", "run", "variant", "residual bound", "residual used", "seeds", "sequences", "frames", *_columns()],
+        paper_columns=["method", *_columns()],
         note="Evaluations on datasets made from real recordings (Aria Digital Twin, simxr-data adt-shards); "
         "Succ, errors, intervals and scoring as Table 2. " + RESIDUAL_NOTE + " " + paper.PAPER_SCALE_ADT,
     )
@@ -352,7 +363,7 @@ def build_tables(results: list[Result]) -> list[Table]:
             [row.method, row.run, row.variant, bound, used, row.seeds, first["sequences"], first["frames"]]
             + _figures(row)
         )
-    t3.paper_rows = [[k, *v] for k, v in paper.TABLE3.items()]
+    t3.paper_rows = [[k, *_published(v)] for k, v in paper.TABLE3.items()]
     tables.append(t3)
 
     t4 = Table(
@@ -363,11 +374,12 @@ def build_tables(results: list[Result]) -> list[Table]:
         note="[low, high]: 95 % bootstrap interval over test sequences (and seeds).",
     )
     t4.rows = [
-        [row.method, row.run, row.variant, *(row.estimate("pa_mpjpe", joint=j) for j in JOINTS)] for row in methods
+        [row.method, row.run, row.variant, *(row.estimate(PER_JOINT, joint=j) for j in JOINTS)] for row in methods
     ]
     t4.paper_rows = [[k, *(v[j] for j in JOINTS)] for k, v in paper.TABLE4.items()]
     tables.append(t4)
 
+    ablation = [m for m in table_metrics() if m.ablation]
     t5 = Table(
         "table5",
         "Table 5: ablations",
@@ -379,13 +391,10 @@ def build_tables(results: list[Result]) -> list[Table]:
             "residual used",
             *TRAINING,
             "split",
-            "Succ (%)",
-            "G-MPJPE",
-            "acc",
-            "vel",
+            *_columns(ablation),
             "conditions",
         ],
-        paper_columns=["variant", "Succ (%)", "G-MPJPE", "acc", "vel"],
+        paper_columns=["variant", *_columns(ablation)],
         note="Intervals as Table 2. " + RESIDUAL_NOTE,
     )
     for row in simxr:
@@ -399,11 +408,12 @@ def build_tables(results: list[Result]) -> list[Table]:
                 used,
                 *training_columns(row),
                 row.first.data["source"].get("split"),
-                *(row.estimate(k) for k in ("succ", "g_mpjpe", "acc", "vel")),
+                *_figures(row, ablation),
                 conditions(row, reference),
             ]
         )
-    t5.paper_rows = [[k, *v] for k, v in paper.TABLE5.items()]
+    layout = tuple(k for k in paper.METRICS if METRICS[k].ablation)  # the paper's Table 5 columns
+    t5.paper_rows = [[k, *_published(v, layout, ablation)] for k, v in paper.TABLE5.items()]
     tables.append(t5)
 
     ta1 = Table(
@@ -443,8 +453,8 @@ def build_tables(results: list[Result]) -> list[Table]:
     ta3 = Table(
         "table_a3",
         "Table A.3: teachers (imitation of the reference)",
-        ["teacher", "source", "residual bound", "residual used", "sequences", *M6],
-        paper_columns=["teacher", *M6],
+        ["teacher", "source", "residual bound", "residual used", "sequences", *_columns()],
+        paper_columns=["teacher", *_columns()],
         note="Intervals as Table 2. " + RESIDUAL_NOTE,
     )
     for row in teachers:
@@ -453,16 +463,19 @@ def build_tables(results: list[Result]) -> list[Table]:
         ta3.rows.append(
             [r.data["imitator"], r.data["source"], bound, used, r.data["rows"][0]["sequences"], *_figures(row)]
         )
-    ta3.paper_rows = [[k, *v] for k, v in paper.TABLE_A3.items()]
+    ta3.paper_rows = [[k, *_published(v)] for k, v in paper.TABLE_A3.items()]
     tables.append(ta3)
 
     ta4 = Table(
-        "table_a4", "Table A.4: GRU against per-frame", ["variant", "seeds", *M6], paper_columns=["variant", *M6]
+        "table_a4",
+        "Table A.4: GRU against per-frame",
+        ["variant", "seeds", *_columns()],
+        paper_columns=["variant", *_columns()],
     )
     for row in simxr:
         if row.variant in ("full", "GRU"):
             ta4.rows.append([row.variant, row.seeds, *_figures(row)])
-    ta4.paper_rows = [[k, *v] for k, v in paper.TABLE_A4.items()]
+    ta4.paper_rows = [[k, *_published(v)] for k, v in paper.TABLE_A4.items()]
     tables.append(ta4)
     tables.append(orderings_table(methods, reference))
     return tables

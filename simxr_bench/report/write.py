@@ -18,14 +18,17 @@ import math
 from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
+
 from simxr_data.atomic import atomic_write_bytes
 
+from ..metrics import table_metrics
+from . import paper
 from .intervals import Estimate
 from .media import Media, MediaOptions, build_media
 from .realism import realism_section
 from .tables import JOINTS, Result, Table, build_tables
 
-TWO_DECIMALS = ("acc", "vel")
 STYLE = (
     "<style>body{font-family:sans-serif;margin:2em;max-width:80em}table{border-collapse:collapse;"
     "margin:.5em 0}td,th{border:1px solid #bbb;padding:2px 6px;text-align:right}th{background:#eee}"
@@ -42,8 +45,13 @@ def cell(value, column: str) -> str:
     if value is None or (isinstance(value, float) and math.isnan(value)):
         return "-"
     if isinstance(value, float):
-        return f"{value:.2f}" if column in TWO_DECIMALS else f"{value:.1f}"
+        return f"{value:.{_digits(column)}f}"
     return str(value)
+
+
+def _digits(column: str) -> int:
+    """Decimals of a column's numbers: a metric's own (acc and vel two), else one."""
+    return next((m.digits for m in table_metrics() if m.column == column), 1)
 
 
 def _md_table(columns: list[str], rows: list[list]) -> list[str]:
@@ -226,9 +234,6 @@ def plots(sources: list[Result]) -> dict[str, bytes]:
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
-    import numpy as np
-
-    from . import paper
 
     out: dict[str, bytes] = {}
     methods = [r for r in sources if r.kind == "method"]

@@ -25,6 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from simxr_data.pool import Actors
+from simxr_data.ray_pool import RayActors
 
 from .env import HumanoidEnv
 from .humanoid import humanoid_for
@@ -195,8 +196,6 @@ class BatchedEnv:
         self._local, self._actors = None, None
         args = [(int(c), rig, termination, teacher) for c in counts]
         if ray is not None:
-            from simxr_data.ray_pool import RayActors
-
             self.workers = max(self.workers, 1)
             self._actors = RayActors(_Worker, args, ray, name="env-worker")
         elif self.workers == 0:

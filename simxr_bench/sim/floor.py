@@ -21,10 +21,14 @@ from __future__ import annotations
 
 from dataclasses import dataclass, replace
 
+import mujoco
 import numpy as np
+from scipy.ndimage import gaussian_filter1d, maximum_filter1d
 from scipy.spatial.transform import Rotation
 
 from simxr_data.motion import MotionClip
+
+from .feet import sole_positions
 
 STANCE_SPEED = 0.3  # m/s: a lowest sole point slower than this stands on the floor
 OUTLIER = 0.02  # m
@@ -48,8 +52,6 @@ class FloorFit:
 
 def fit_floor(clip: MotionClip) -> FloorFit:
     """The plane the clip's stance feet stand on (module doc)."""
-    from .feet import sole_positions
-
     pos, rot = clip.global_transforms()
     soles = sole_positions(clip.skeleton, pos, rot)  # [T, 4, 3]
     lowest = soles[np.arange(soles.shape[0]), np.argmin(soles[..., 2], axis=1)]  # [T, 3]
@@ -102,8 +104,6 @@ def level_floor(clip: MotionClip) -> tuple[MotionClip, FloorFit]:
 def lowest_geom_heights(model, qpos: np.ndarray) -> np.ndarray:
     """Height (m) of the lowest point of the humanoid's collision geoms per frame,
     for qpos [T, nq]: spheres and capsules by their radius, boxes by their corners."""
-    import mujoco
-
     data = mujoco.MjData(model)
     body = np.flatnonzero(model.geom_bodyid > 0)
     kinds = model.geom_type[body]
@@ -131,8 +131,6 @@ def floor_clearance_lift(lowest: np.ndarray, window: int = 2, sigma: float = 1.5
     """Per-frame upward shift (m) that takes geoms out of the floor: the penetration
     max(0, -lowest), spread by a moving maximum over +-``window`` frames and
     smoothed (Gaussian, ``sigma`` frames) so the shifted reference stays smooth."""
-    from scipy.ndimage import gaussian_filter1d, maximum_filter1d
-
     depth = np.maximum(0.0, -lowest)
     if not depth.any():
         return depth

@@ -3,7 +3,7 @@
 One epoch:
 
 1. every environment starts an episode at a random frame of a training
-   sequence (:class:`~.sampler.SequenceSampler`: uniform, or hard negatives);
+   sequence (:class:`~simxr_bench.rollout.sampler.SequenceSampler`: uniform, or hard negatives);
 2. for ``horizon`` control steps the **student's** action drives the
    simulation while the **teacher** labels every state the student visits
    (DAgger's mixture: at each step each environment is driven by the teacher
@@ -14,7 +14,7 @@ One epoch:
    when the simulated headset is ``termination_distance`` (0.25 m) off the
    recorded one or after ``episode_length`` steps, and the environment starts
    another;
-3. the samples join the aggregated data (:class:`~.replay.ReplayBuffer`,
+3. the samples join the aggregated data (:class:`~simxr_bench.rollout.replay.ReplayBuffer`,
    ``replay`` samples; 0: this epoch's alone, as SimXR's code); the student's
    running normalisers take in the epoch's inputs, then ``mini_epochs`` x
    (epoch samples / ``minibatch``) Adam steps on minibatches drawn from the
@@ -50,8 +50,6 @@ weights on the same machine.
 
 from __future__ import annotations
 
-import json
-import math
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, fields
@@ -60,29 +58,27 @@ from pathlib import Path
 import numpy as np
 import torch
 
-from simxr_data.atomic import atomic_write_bytes
 from simxr_data.errors import InputError
 from simxr_data.randomness import rng_for
 
-from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
-from ..eval.imitation import ImitatorSpec
-from ..eval.policy_rollout import run_policy
+from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint
 from ..metrics import aggregate, sequence_errors
 from ..policies.action_space import decode, encode
 from ..policies.encoder.file import PretrainedEncoder
-from ..policies.registry import parse_teacher_name
-from ..policies.simxr.config import SimXRConfig
-from ..policies.simxr.model import SimXRNet
-from ..policies.simxr.policy import SimXRPolicy, student_inputs
+from ..policies.inputs import student_inputs
+from ..policies.registry import MethodSpec, method_of
+from ..rollout.policy import run_policy
+from ..rollout.replay import FIELDS as REPLAY_FIELDS
+from ..rollout.replay import ReplayBuffer
+from ..rollout.sampler import SequenceSampler
 from ..sensors import SensorStream
 from ..sim.batched import BatchedEnv
 from ..sim.success import Termination
+from ..teachers.registry import ImitatorSpec, parse_teacher_name
+from .curves import plot_training_curve
 from .latents import CachedLatents, EndToEndLatents, latent_provider
-from .replay import FIELDS as REPLAY_FIELDS
-from .replay import ReplayBuffer
-from .sampler import SequenceSampler
+from .run import save_run, write_run_config
 
-METHOD = "simxr"
 FREE_ON_RESUME = (
     "epochs",
     "samples",
@@ -158,27 +154,32 @@ class EpochLog:
     seconds: float
 
 
-def _finite(entry: dict) -> dict:
-    """A log entry with NaN as null (JSON has no NaN)."""
-    return {k: (None if isinstance(v, float) and math.isnan(v) else v) for k, v in entry.items()}
+def action_loss(pred: torch.Tensor, label: torch.Tensor) -> torch.Tensor:
+    """The mean L2 norm of (predicted - label) action vectors over every leading dimension."""
+    return torch.linalg.vector_norm(pred - label, dim=-1).mean()
 
 
 class DistillTrainer:
-    """Trains a SimXR student on a dataset into a run folder (module doc). ``encoder``: the
+    """Trains a student on a dataset into a run folder (module doc). The method is the
+    registered one that ``student`` configures (:func:`~simxr_bench.policies.registry.method_of`):
+    its spec builds the model and the policy and names the checkpoint. ``encoder``: the
     pretrained encoder's file that a student with ``frozen_encoder`` freezes (None: end to
     end)."""
 
-    method = METHOD  # the checkpoint's and the run folder's method name
-    curve = ("simxr", "action loss (mean L2)", "distillation loss")  # curve.png: title, loss axis, loss panel
+    config_type = DistillConfig  # the loop's configuration (train/student.py fills it from the options)
+
+    curve = ("action loss (mean L2)", "distillation loss")  # curve.png: loss axis, loss panel
 
     def __init__(
         self,
         stream: SensorStream,
-        student: SimXRConfig,
+        student,
         config: DistillConfig,
         run_dir: str | Path,
         encoder: PretrainedEncoder | None = None,
     ):
+        self.spec: MethodSpec = method_of(student)
+        self.method = self.spec.name  # the checkpoint's and the run folder's method name
         self.stream, self.student_config, self.config = stream, student, config
         self.run_dir = Path(run_dir)
         self.check_configs()
@@ -198,6 +199,7 @@ class DistillTrainer:
         self.sampler = SequenceSampler(self.train_seqs, config.hard_negatives)
         self.replay = ReplayBuffer(config.replay)
         self.epoch, self.samples, self.history = 0, 0, []
+        self.last_terms: dict[str, float] = {}
         self.prepare()
         if checkpoint_file(self.run_dir).exists():
             self._resume(load_checkpoint(self.run_dir, self.method))
@@ -214,17 +216,17 @@ class DistillTrainer:
             )
 
     def make_model(self) -> torch.nn.Module:
-        return SimXRNet(self.student_config)
+        return self.spec.build_model(self.student_config)
 
     def make_policy(self):
-        return SimXRPolicy(self.model)
+        return self.spec.build_policy(self.model)
 
     def prepare(self) -> None:
         """Anything else built before a checkpoint is resumed (none here)."""
 
     def epoch_terms(self) -> dict:
-        """Extra entries of an epoch's log (none here)."""
-        return {}
+        """Extra entries of an epoch's log: the mean of each of the loss's terms (:meth:`batch_loss`)."""
+        return {f"loss_{k}": v for k, v in self.last_terms.items()}
 
     def extra_modules(self) -> torch.nn.ModuleDict:
         """Trained modules beside the student (none for distillation; a critic for RL)."""
@@ -287,12 +289,9 @@ class DistillTrainer:
         )
 
     def save(self) -> None:
-        save_checkpoint(self.run_dir, self.checkpoint())
-        lines = "".join(json.dumps(_finite(h)) + "\n" for h in self.history)
-        atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
-        from .curves import plot_training_curve
-
-        title, loss_label, loss_title = self.curve
+        save_run(self.run_dir, self.checkpoint(), self.history)
+        loss_label, loss_title = self.curve
+        title = self.spec.hooks.get("title", self.method)
         plot_training_curve(self.history, self.run_dir / "curve.png", title, loss_label, loss_title)
 
     # ------------------------------------------------------------ loop
@@ -338,13 +337,19 @@ class DistillTrainer:
         length[restart] = 0
         return env.reset(restart.tolist(), [d[0] for d in new], [d[1] for d in new])
 
+    def start_episodes(self, env: BatchedEnv) -> tuple[list[str], object]:
+        """Every environment's first episode of the epoch (a drawn sequence and frame) and the
+        policy's memory cleared: (sequence names, the gathered step)."""
+        draws = [self._draw((self.epoch, "start", i)) for i in range(self.config.num_envs)]
+        names = [d[0] for d in draws]
+        step = env.reset(range(self.config.num_envs), names, [d[1] for d in draws])
+        self.policy.reset()
+        return names, step
+
     def collect(self, env: BatchedEnv) -> tuple[dict[str, np.ndarray], list[int]]:
         """One epoch's rollout: student inputs and teacher labels, [horizon x envs]."""
         cfg, n = self.config, self.config.num_envs
-        draws = [self._draw((self.epoch, "start", i)) for i in range(n)]
-        names = [d[0] for d in draws]
-        step = env.reset(range(n), names, [d[1] for d in draws])
-        self.policy.reset()
+        names, step = self.start_episodes(env)
         length = np.zeros(n, dtype=np.int64)
         ended: list[int] = []
         buf: dict[str, list] = {
@@ -380,14 +385,16 @@ class DistillTrainer:
         return data, ended
 
     def update(self, data: dict[str, np.ndarray]) -> float:
-        """Aggregate, normalisers, then Adam steps on the mean action-difference norm (module doc)."""
+        """Aggregate, normalisers, then Adam steps on :meth:`batch_loss` (module doc); returns the
+        mean loss and keeps the mean of each of its terms in ``self.last_terms``."""
         cfg = self.config
         proprio = torch.from_numpy(data["proprio"]).to(self.device)
         headset = torch.from_numpy(data["headset"]).to(self.device)
         self.model.update_normalizers(proprio, headset if self.student_config.headset else None)
         self.model.train()
         gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + self.epoch)
-        if self.student_config.gru:
+        terms: list[dict[str, float]] = []
+        if getattr(self.student_config, "gru", False):
             losses = self._update_recurrent(data, gen)
         else:
             # explicit sizes: -1 is ambiguous for an empty feature (--no-headset)
@@ -400,11 +407,22 @@ class DistillTrainer:
                 for idx in self.minibatches(new, gen):
                     batch = self.replay.get(idx.numpy())
                     b = {k: torch.from_numpy(v).to(self.device) for k, v in batch.items() if not k.startswith("image_")}
-                    latent = self._latent(batch)
-                    pred, _ = self.model(b["proprio"], b["headset"], None, latent=latent)
-                    losses.append(self._step(pred, b["label"]))
+                    loss, parts = self.batch_loss(batch, b)
+                    losses.append(self._step(loss))
+                    terms.append(parts)
         self.model.eval()
+        self.last_terms = {k: float(np.mean([p[k] for p in terms])) for k in terms[0]} if terms else {}
         return float(np.mean(losses))
+
+    def batch_loss(
+        self, batch: dict[str, np.ndarray], b: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """The loss of one minibatch of the aggregate (``batch`` as stored, ``b`` its tensors)
+        and its terms' batch means: here the mean L2 norm of (student - teacher) action vectors
+        (:mod:`simxr_bench.policies.action_space`), no terms."""
+        latent = self._latent(batch)
+        pred, _ = self.model(b["proprio"], b["headset"], None, latent=latent)
+        return action_loss(pred, b["label"]), {}
 
     def minibatches(self, new: int, gen: torch.Generator) -> list[torch.Tensor]:
         """One pass's sample indices into the aggregate: with no replay SimXR's shuffled pass
@@ -445,11 +463,11 @@ class DistillTrainer:
                     latent = self._latent(keys)
                     pred, hidden = self.model(t["proprio"][s, envs], t["headset"][s, envs], None, hidden, latent)
                     preds.append(pred)
-                losses.append(self._step(torch.stack(preds), t["label"][:, envs]))
+                losses.append(self._step(action_loss(torch.stack(preds), t["label"][:, envs])))
         return losses
 
-    def _step(self, pred: torch.Tensor, label: torch.Tensor) -> float:
-        loss = torch.linalg.vector_norm(pred - label, dim=-1).mean()
+    def _step(self, loss: torch.Tensor) -> float:
+        """One Adam step on ``loss``, the gradient norm clipped; the loss's value."""
         self.opt.zero_grad()
         loss.backward()
         torch.nn.utils.clip_grad_norm_(self.model.parameters(), self.config.grad_clip)
@@ -484,7 +502,7 @@ class DistillTrainer:
             "train": cfg.to_dict(),
             "dataset": self.stream.identity(),
         }
-        atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
+        write_run_config(self.run_dir, run_config)
         env = self._open_env()
         try:
             while self.epoch < cfg.total_epochs:

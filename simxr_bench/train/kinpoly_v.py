@@ -45,8 +45,7 @@ import torch
 
 from simxr_data.randomness import rng_for
 
-from ..policies.kinpoly_v.model import KinPolyNet
-from ..policies.kinpoly_v.policy import KinPolyVPolicy
+from ..policies.inputs import student_inputs
 from ..policies.kinpoly_v.pose import (
     POSE_DIM,
     ROOT_POS,
@@ -56,14 +55,12 @@ from ..policies.kinpoly_v.pose import (
     next_pose,
     rotations,
 )
-from ..policies.simxr.policy import student_inputs
+from ..rollout.replay import FIELDS as REPLAY_FIELDS
 from ..sim.batched import BatchedEnv, RefBatch
 from ..sim.reference import TargetFrame
 from ..sim.success import Termination
 from .distill import DistillConfig, DistillTrainer
-from .replay import FIELDS as REPLAY_FIELDS
 
-METHOD = "kinpoly_v"
 LABEL_DIM = 2 * POSE_DIM  # a sample's label: [target pose | the visited state's own pose], both (.pose)
 TERMS = ("root_position", "root_rotation", "joint_rotation", "velocity", "body_position")
 
@@ -137,8 +134,9 @@ class KinPolyVTrainer(DistillTrainer):
     restarts, image lookup, resume checks and the training-sequence evaluation are
     the distillation trainer's."""
 
-    method = METHOD
-    curve = ("KinPoly-v", "KinPoly loss (weighted)", "supervised loss")
+    config_type = KinPolyTrainConfig  # the loop's configuration (train/student.py fills it from the options)
+
+    curve = ("KinPoly loss (weighted)", "supervised loss")
 
     def check_configs(self) -> None:
         network, config = self.student_config, self.config
@@ -148,19 +146,9 @@ class KinPolyVTrainer(DistillTrainer):
                 f"the training's ({config.teacher}, bound {config.teacher_residual})"
             )
 
-    def make_model(self) -> KinPolyNet:
-        return KinPolyNet(self.student_config)
-
-    def make_policy(self) -> KinPolyVPolicy:
-        return KinPolyVPolicy(self.model)
-
     def prepare(self) -> None:
         offsets = [np.asarray(self.stream.dataset.info(s)["skeleton_offsets"], np.float32) for s in self.train_seqs]
         self.offsets = torch.from_numpy(np.stack(offsets)).to(self.device)  # [S, 24, 3] per training sequence
-        self.last_terms: dict[str, float] = {}
-
-    def epoch_terms(self) -> dict:
-        return {f"loss_{k}": v for k, v in self.last_terms.items()}
 
     @property
     def training_objective(self) -> str:
@@ -182,10 +170,7 @@ class KinPolyVTrainer(DistillTrainer):
     def collect(self, env: BatchedEnv) -> tuple[dict[str, np.ndarray], list[int]]:
         """One epoch's rollout: inputs and labels at the visited states, [horizon x envs]."""
         cfg, n = self.config, self.config.num_envs
-        draws = [self._draw((self.epoch, "start", i)) for i in range(n)]
-        names = [d[0] for d in draws]
-        step = env.reset(range(n), names, [d[1] for d in draws])
-        self.policy.reset()
+        names, step = self.start_episodes(env)
         length = np.zeros(n, dtype=np.int64)
         ended: list[int] = []
         buf: dict[str, list] = {k: [] for k in REPLAY_FIELDS}
@@ -216,34 +201,10 @@ class KinPolyVTrainer(DistillTrainer):
             step = nxt
         return {k: np.stack(v) for k, v in buf.items()}, ended
 
-    def update(self, data: dict[str, np.ndarray]) -> float:
-        """Aggregate, normalisers, then Adam steps on :func:`kinpoly_loss`; returns the mean
-        loss and keeps each term's mean in ``self.last_terms``."""
-        cfg = self.config
-        proprio = torch.from_numpy(data["proprio"]).to(self.device)
-        headset = torch.from_numpy(data["headset"]).to(self.device)
-        self.model.update_normalizers(proprio, headset if self.student_config.headset else None)
-        self.model.train()
-        gen = torch.Generator().manual_seed(cfg.seed * 1_000_003 + self.epoch)
-        self.replay.add(
-            {k: data[k].reshape(data[k].shape[0] * data[k].shape[1], *data[k].shape[2:]) for k in REPLAY_FIELDS}
-        )
-        new = data["label"].shape[0] * data["label"].shape[1]
-        weights = cfg.weights()
-        losses, terms = [], []
-        for _ in range(cfg.mini_epochs):
-            for idx in self.minibatches(new, gen):
-                batch = self.replay.get(idx.numpy())
-                b = {k: torch.from_numpy(batch[k]).to(self.device) for k in ("proprio", "headset", "label")}
-                change = self.model.predict(b["proprio"], b["headset"], None, self._latent(batch))
-                offsets = self.offsets[torch.from_numpy(batch["image_sequence"]).to(self.device)]
-                loss, parts = kinpoly_loss(change, b["label"], offsets, weights)
-                self.opt.zero_grad()
-                loss.backward()
-                torch.nn.utils.clip_grad_norm_(self.model.parameters(), cfg.grad_clip)
-                self.opt.step()
-                losses.append(float(loss.detach()))
-                terms.append(parts)
-        self.model.eval()
-        self.last_terms = {k: float(np.mean([p[k] for p in terms])) for k in TERMS}
-        return float(np.mean(losses))
+    def batch_loss(
+        self, batch: dict[str, np.ndarray], b: dict[str, torch.Tensor]
+    ) -> tuple[torch.Tensor, dict[str, float]]:
+        """:func:`kinpoly_loss` of the predicted change, with the samples' skeletons."""
+        change = self.model.predict(b["proprio"], b["headset"], None, self._latent(batch))
+        offsets = self.offsets[torch.from_numpy(batch["image_sequence"]).to(self.device)]
+        return kinpoly_loss(change, b["label"], offsets, self.config.weights())

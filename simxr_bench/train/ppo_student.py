@@ -26,7 +26,7 @@ from torch import nn
 
 from ..layers import mlp
 from ..policies.action_space import action_dim, decode
-from ..policies.simxr.policy import as_tensors, student_inputs
+from ..policies.inputs import as_tensors, student_inputs
 from ..sim.batched import BatchedEnv
 from ..sim.features import PROPRIO_DIM
 from ..sim.success import Termination
@@ -59,6 +59,8 @@ class Critic(nn.Module):
 
 class StudentPPOTrainer(DistillTrainer):
     """PPO on the student (module doc)."""
+
+    config_type = RLConfig  # the loop's configuration (train/student.py fills it from the options)
 
     def check_configs(self) -> None:
         student, config = self.student_config, self.config

@@ -35,7 +35,6 @@ weights as one never stopped (same machine, same thread count).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from collections.abc import Callable
@@ -46,19 +45,21 @@ import numpy as np
 import torch
 import torch.nn.functional as F
 
-from simxr_data.atomic import atomic_path, atomic_write_bytes
+from simxr_data.atomic import atomic_path
 from simxr_data.errors import InputError
 from simxr_data.randomness import rng_for
 from simxr_data.skeleton import JOINT_NAMES, PARENTS
 
-from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint, save_checkpoint
-from ..policies.unrealego.config import HEAD_NECK, UnrealEgoConfig
-from ..policies.unrealego.data import FrameSet, load_frames
+from ..checkpoint import TrainingCheckpoint, checkpoint_file, load_checkpoint
+from ..policies.registry import MethodSpec
+from ..policies.simxr.model import parameter_count
+from ..policies.unrealego.config import HEAD_NECK, METHOD, UnrealEgoConfig
+from ..policies.unrealego.data import FrameSet, check_fits, load_frames
 from ..policies.unrealego.heatmaps import gaussian_targets, seen_joints
 from ..policies.unrealego.model import UnrealEgoNet
 from ..sensors import SensorStream
+from .run import RunOptions, TrainJob, save_run, write_run_config
 
-METHOD = "unrealego"
 STAGES = ("heatmap", "pose")
 JOINT_RULES = ("seen", "no-head-neck")
 FREE_ON_RESUME = ("heatmap_epochs", "pose_epochs", "checkpoint_every", "threads", "device")
@@ -168,21 +169,6 @@ def choose_heatmap_joints(rule: str, frames: FrameSet) -> tuple[int, ...]:
     if rule == "no-head-neck":
         return tuple(j for j in range(len(JOINT_NAMES)) if j not in HEAD_NECK)
     raise ValueError(f"unknown heatmap joint rule {rule!r}; choose one of {JOINT_RULES}")
-
-
-def check_fits(config: UnrealEgoConfig, stream: SensorStream, where: str | Path) -> None:
-    """InputError unless ``stream``'s images are the (V, h, w) ``config`` was built for."""
-    views, h, w = stream.image_shape
-    if (config.views, *config.image_size) != (views, h, w):
-        raise InputError(
-            where,
-            f"expects {config.views} images of {config.image_size[1]}x{config.image_size[0]}; "
-            f"{stream.root} has {views} of {w}x{h} (another rig or image size)",
-        )
-
-
-def _finite(entry: dict) -> dict:
-    return {k: (None if isinstance(v, float) and not math.isfinite(v) else v) for k, v in entry.items()}
 
 
 class UnrealEgoTrainer:
@@ -300,9 +286,7 @@ class UnrealEgoTrainer:
         )
 
     def save(self) -> None:
-        save_checkpoint(self.run_dir, self.checkpoint())
-        lines = "".join(json.dumps(_finite(h)) + "\n" for h in self.history)
-        atomic_write_bytes(self.run_dir / "log.jsonl", lines.encode())
+        save_run(self.run_dir, self.checkpoint(), self.history)
         plot_curves(self.history, self.run_dir / "curve.png")
 
     def set_stage(self) -> None:
@@ -436,7 +420,7 @@ class UnrealEgoTrainer:
             "training_frames": len(self.frames),
             "dataset": self.stream.identity(),
         }
-        atomic_write_bytes(self.run_dir / "config.json", json.dumps(run_config, indent=1).encode())
+        write_run_config(self.run_dir, run_config)
         dirty = False
         while True:
             if self.stage == 0 and (self.stage_epoch >= cfg.heatmap_epochs or self.stalled()):
@@ -503,3 +487,79 @@ def plot_curves(history: list[dict], out: str | Path) -> None:
     with atomic_path(Path(out)) as tmp:
         fig.savefig(tmp, format="png", dpi=90)
     plt.close(fig)
+
+
+# ------------------------------------------------------------------ the command's entry
+def train_unrealego(spec: MethodSpec, shared: RunOptions, own, given: frozenset[str]) -> TrainJob:
+    """``train unrealego``'s run: the training frames (without a validation part), the
+    network sized for them, the trainer, and what the progress bar shows. ``own``: the
+    spec's options (:class:`~simxr_bench.policies.unrealego.spec.UnrealEgoTrainOptions`)."""
+    stream = SensorStream(shared.dataset)
+    train_seqs = stream.require_split("train", shared.feasible_only)
+    cfg = UnrealEgoTrainConfig(
+        heatmap_epochs=own.heatmap_epochs,
+        pose_epochs=own.pose_epochs,
+        batch=own.batch,
+        lr=own.lr,
+        lr_decay=not own.no_lr_decay,
+        frame_stride=own.frame_stride,
+        checkpoint_every=own.checkpoint_every,
+        threads=shared.threads,
+        device=shared.device,
+        seed=shared.seed,
+        feasible_only=shared.feasible_only,
+        patience=own.patience,
+        validation=own.validation,
+    )
+    held_out = set(validation_sequences(train_seqs, cfg)) if own.patience else set()
+    frames = load_frames(stream, [s for s in train_seqs if s not in held_out], own.frame_stride)
+    views, h, w = frames.images.shape[1:]
+    network = UnrealEgoConfig(
+        views=views,
+        image_size=(h, w),
+        backbone=own.backbone,
+        backbone_norm=own.norm,
+        heatmap_joints=choose_heatmap_joints(own.heatmap_joints, frames),
+        sigma=own.sigma,
+    )
+    trainer = UnrealEgoTrainer(stream, network, cfg, shared.out, frames)
+    count, mb = parameter_count(trainer.model)
+    dropped = [JOINT_NAMES[j] for j in range(len(JOINT_NAMES)) if j not in network.heatmap_joints]
+    banner = (
+        f"UnrealEgo: {count:,} parameters, {mb:.1f} MB (paper: 554.5 MB); backbone {own.backbone}, {views} views "
+        f"of {w}x{h} padded to {network.padded_size[1]}x{network.padded_size[0]}, heatmaps "
+        f"{network.heatmap_size[1]}x{network.heatmap_size[0]} for {network.num_heatmaps} joints (none for: "
+        f"{', '.join(dropped) or '-'}); {len(frames)} training frames; starting at step {trainer.steps}"
+    )
+    return TrainJob(
+        banner=banner,
+        trainer=trainer,
+        desc="unrealego",
+        unit="step",
+        total=trainer.total_steps,
+        initial=min(trainer.steps, trainer.total_steps),
+        postfix=_postfix,
+        summary=lambda ckpt: _summary(trainer, ckpt, shared.out),
+    )
+
+
+train_unrealego.options = RunOptions
+
+
+def _postfix(info: dict) -> dict[str, str]:
+    extra = {"mpjpe_mm": f"{info['mpjpe_mm']:.0f}"} if "mpjpe_mm" in info else {}
+    return {"stage": info["stage"], "loss": f"{info['loss']:.4f}", **extra}
+
+
+def _summary(trainer: UnrealEgoTrainer, ckpt: TrainingCheckpoint, out: Path) -> str:
+    last = {h["stage"]: h for h in ckpt.history}
+    parts = [
+        f"heatmap MSE {last['heatmap']['loss']:.5f}" if "heatmap" in last else "",
+        f"training MPJPE {last['pose']['mpjpe_mm']:.1f} mm" if "pose" in last else "",
+    ]
+    if trainer.val_frames is not None:
+        vals = [h["val_loss"] for h in ckpt.history if "val_loss" in h]
+        parts.append(f"last validation loss {vals[-1]:.5f} ({len(trainer.val_frames)} held-out frames)" if vals else "")
+    parts.append(f"cost {trainer.steps:,} steps, {trainer.samples:,} frames, {ckpt.train_seconds / 60:.1f} min")
+    state = "done" if trainer.done() else "stopped (re-run to go on)"
+    return f"{out}: {state} at step {trainer.steps}; " + "; ".join(p for p in parts if p)

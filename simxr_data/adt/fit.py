@@ -26,6 +26,7 @@ import torch
 from ..rotations import rotmat_to_quat, swing_rotation
 from ..skeleton import JOINT_INDEX as J
 from ..skeleton import NUM_JOINTS, PARENTS, Skeleton
+from .betas import fit_betas, load_shape_space, measured_distances
 from .correspondence import CORE, OFFSET, SMPL_JOINT, WEIGHT
 from .reader import ADT_JOINT_NAMES
 
@@ -220,8 +221,6 @@ def fit_sequence(targets: np.ndarray, cfg: FitConfig | None = None, base: Skelet
     cfg = cfg or FitConfig()
     betas = None
     if cfg.smpl_model:
-        from .betas import fit_betas, load_shape_space, measured_distances
-
         space = load_shape_space(cfg.smpl_model)
         betas = fit_betas(measured_distances(targets), space)
         skeleton = space.skeleton(betas)

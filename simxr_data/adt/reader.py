@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from scipy.spatial.transform import Rotation
+from scipy.spatial.transform import Rotation, Slerp
 
 from ..errors import InputError
 
@@ -31,16 +31,11 @@ ADT_JOINT_NAMES: tuple[str, ...] = tuple(
     "RRing1 RRing2 RRing3 RPinky1 RPinky2 RPinky3 LThigh LShin LFoot LToe RThigh RShin RFoot RToe".split()
 )
 ADT_TO_WORLD = np.array([[0.0, 0.0, 1.0], [1.0, 0.0, 0.0], [0.0, 1.0, 0.0]])
-_TRAJECTORY_COLUMNS = (
-    "tracking_timestamp_us",
-    "tx_world_device",
-    "ty_world_device",
-    "tz_world_device",
-    "qx_world_device",
-    "qy_world_device",
-    "qz_world_device",
-    "qw_world_device",
-)
+#: an Aria MPS trajectory CSV's (ADT's aria_trajectory.csv, MPS's closed_loop_trajectory.csv) device
+#: pose in the world (m; quaternion x, y, z, w) and gravity in the world (m/s^2)
+POSE_COLUMNS = tuple(f"{c}_world_device" for c in ("tx", "ty", "tz", "qx", "qy", "qz", "qw"))
+GRAVITY_COLUMNS = ("gravity_x_world", "gravity_y_world", "gravity_z_world")
+_TRAJECTORY_COLUMNS = ("tracking_timestamp_us", *POSE_COLUMNS)
 
 
 @dataclass(frozen=True)
@@ -157,8 +152,6 @@ def device_poses_at(seq: AdtSequence, t_ns: np.ndarray, hold_ns: int = 0) -> tup
     Translation interpolated linearly, rotation by slerp; up to ``hold_ns``
     outside the trajectory the end pose is held; further out unknown (identity).
     """
-    from scipy.spatial.transform import Slerp
-
     ts, T = seq.device_t_ns, seq.T_world_device
     t = np.asarray(t_ns, dtype=np.int64)
     known = (t >= ts[0] - hold_ns) & (t <= ts[-1] + hold_ns)

@@ -48,6 +48,7 @@ import cv2
 import numpy as np
 from scipy.spatial.transform import Rotation
 
+from ..body import load_body
 from ..cameras.rotate import turn_image
 from ..errors import InputError
 from ..frame_records import CameraFrame
@@ -204,8 +205,6 @@ class _Source:
     @functools.cached_property
     def joint_depth(self) -> np.ndarray:
         """Depth of each joint under the skin [24] (m): the default body's (Anny)."""
-        from ..body import load_body
-
         return load_body("anny", None, None).joint_depth
 
     def has_depth(self, t_ns: np.ndarray) -> bool:

@@ -18,7 +18,7 @@ from scipy.spatial.transform import Rotation
 from ..motion import MotionClip
 from ..skeleton import JOINT_INDEX
 from .correspondence import adt_points
-from .reader import ADT_TO_WORLD
+from .reader import ADT_TO_WORLD, GRAVITY_COLUMNS, POSE_COLUMNS
 
 SKELETON_RATE_HZ = 120.0
 
@@ -66,22 +66,7 @@ def write_adt_folder(
     with open(folder / "aria_trajectory.csv", "w", newline="") as f:
         w = csv.writer(f)
         w.writerow(
-            [
-                "graph_uid",
-                "tracking_timestamp_us",
-                "utc_timestamp_ns",
-                "tx_world_device",
-                "ty_world_device",
-                "tz_world_device",
-                "qx_world_device",
-                "qy_world_device",
-                "qz_world_device",
-                "qw_world_device",
-                "gravity_x_world",
-                "gravity_y_world",
-                "gravity_z_world",
-                "quality_score",
-            ]
+            ["graph_uid", "tracking_timestamp_us", "utc_timestamp_ns", *POSE_COLUMNS, *GRAVITY_COLUMNS, "quality_score"]
         )
         for t, p, q in zip(t_us, trans, quat):
             w.writerow(["synthetic", int(t), -1, *p, *q, 0, -9.81, 0, 1.0])

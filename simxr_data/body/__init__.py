@@ -13,6 +13,7 @@ from .anny_body import DEFAULT_PHENOTYPES, PHENOTYPE_RANGES, anny_body, sample_p
 from .model import RiggedBody, SurfaceCoords
 from .posing import PosedBody, pose_body, retarget_clip
 from .skinning import Skinner
+from .smpl_body import smpl_body
 
 BODY_MODELS: tuple[str, ...] = ("anny", "smpl", "smplx")
 
@@ -27,8 +28,6 @@ def load_body(
     if kind == "anny":
         return anny_body(shape)
     if kind in ("smpl", "smplx"):
-        from .smpl_body import smpl_body
-
         return smpl_body(kind, model_path, shape)
     raise ValueError(f"unknown body model {kind!r}; choose from {', '.join(BODY_MODELS)}")
 

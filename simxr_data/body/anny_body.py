@@ -36,6 +36,8 @@ from importlib import resources
 from pathlib import Path
 
 import numpy as np
+import PIL.Image
+import yaml
 
 from ..rotations import swing_rotation
 from ..skeleton import JOINT_INDEX, JOINT_NAMES, NUM_JOINTS, PHC_MEAN_OFFSETS, Skeleton
@@ -46,6 +48,7 @@ from .model import (
     offsets_from_rest,
     rest_from_bind,
 )
+from .skinning import rest_vertices
 from .surface import joint_depths, surface_coords
 
 R_OURS_ANNY = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
@@ -184,9 +187,6 @@ def canonical_rotations(bind_joints: np.ndarray) -> np.ndarray:
 
 def _vertex_segmentation(model, num_vertices: int) -> np.ndarray:
     """Per-vertex surface class from Anny's UV body-part segmentation image."""
-    import PIL.Image
-    import yaml
-
     seg_dir = Path(str(resources.files("anny"))) / "data" / "segmentation"
     image = np.asarray(PIL.Image.open(seg_dir / "body_parts_segmentation.png").convert("RGB"))
     colours = yaml.safe_load((seg_dir / "body_parts_segmentation.yaml").read_text())["colors"]
@@ -259,7 +259,7 @@ def _build(phenotype_items: tuple[tuple[str, float], ...]) -> RiggedBody:
             "phenotype_kwargs": phenotypes,
         },
     )
-    rest_verts = body.rest_vertices()
+    rest_verts = rest_vertices(body)
     feet = np.isin(np.argmax(dense, 1), [JOINT_INDEX[n] for n in ("L_Ankle", "L_Toe", "R_Ankle", "R_Toe")])
     ankle_z = rest[[JOINT_INDEX["L_Ankle"], JOINT_INDEX["R_Ankle"]], 2].mean()
     sole_height = float(ankle_z - rest_verts[feet, 2].min())

@@ -114,14 +114,6 @@ class RiggedBody:
         np.add.at(w, (np.arange(self.num_vertices)[:, None], self.skin_joints), self.skin_weights)
         return w
 
-    def rest_vertices(self) -> np.ndarray:
-        """The mesh in the skeleton's rest (T-) pose, pelvis joint at the origin, [V, 3]."""
-        rest = self.skeleton.rest_positions()
-        eye = np.broadcast_to(np.eye(3), (1, NUM_JOINTS, 3, 3))
-        from .skinning import Skinner  # local import: skinning imports this module
-
-        return Skinner(self).skin(eye, rest[None])[0]
-
 
 def rest_from_bind(bind_joints: np.ndarray, canonical_rotations: np.ndarray) -> np.ndarray:
     """Rest-pose joint positions [24, 3] (pelvis at its bind position) from bind joints.

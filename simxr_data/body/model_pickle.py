@@ -29,6 +29,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+import scipy.sparse
 
 from ..errors import InputError
 
@@ -82,8 +83,6 @@ class _ModelUnpickler(pickle.Unpickler):
         if (module, name) in _NUMPY or (module == "numpy.dtypes" and name.endswith("DType")):
             return super().find_class(module, name)
         if module.split(".")[:2] == ["scipy", "sparse"] and name in _SPARSE:
-            import scipy.sparse
-
             return getattr(scipy.sparse, name)
         if (module, name) == ("chumpy.ch", "Ch"):
             return _Chumpy

@@ -86,3 +86,10 @@ class Skinner:
         n = (self._incidence @ fn.reshape(len(f), T * 3)).reshape(V, T, 3)
         n /= np.maximum(np.sqrt(np.einsum("vti,vti->vt", n, n)), np.float32(1e-12))[..., None]
         return np.ascontiguousarray(n.transpose(1, 0, 2))
+
+
+def rest_vertices(body: RiggedBody) -> np.ndarray:
+    """``body``'s mesh in its skeleton's rest (T-) pose, pelvis joint at the origin, [V, 3] (m)."""
+    rest = body.skeleton.rest_positions()
+    eye = np.broadcast_to(np.eye(3), (1, NUM_JOINTS, 3, 3))
+    return Skinner(body).skin(eye, rest[None])[0]

@@ -7,36 +7,35 @@ import sys
 from pathlib import Path
 
 import click
+from tqdm import tqdm
 
 from ..adt.fit import FitConfig
 from ..adt.fit_library import ADT_MIN_FRAMES, fit_adt
+from ..adt.shards import AdtShardConfig, write_adt_shards
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
-from .base import size_option
+from .base import option, size_option
 
 
 def fit_options(command):
     """The options both ADT commands share: workers, shortest run, optimiser iterations, SMPL file."""
     options = [
-        click.option(
+        option(
             "--workers",
-            default=min(2, os.cpu_count() or 1),
-            show_default=True,
-            type=click.IntRange(1),
-            help="ADT sequences processed in parallel (one process each).",
+            min(2, os.cpu_count() or 1),
+            click.IntRange(1),
+            "ADT sequences processed in parallel (one process each).",
         ),
-        click.option(
+        option(
             "--min-frames",
-            default=ADT_MIN_FRAMES,
-            show_default=True,
-            type=click.IntRange(1),
-            help="Shortest run of tracked frames kept (runs are cut where tracking was lost).",
+            ADT_MIN_FRAMES,
+            click.IntRange(1),
+            "Shortest run of tracked frames kept (runs are cut where tracking was lost).",
         ),
-        click.option(
+        option(
             "--iterations",
-            default=FitConfig.adam_iters,
-            show_default=True,
-            type=click.IntRange(1),
-            help="Adam iterations per fitting window (L-BFGS follows).",
+            FitConfig.adam_iters,
+            click.IntRange(1),
+            "Adam iterations per fitting window (L-BFGS follows).",
         ),
         click.option(
             "--body-model",
@@ -47,8 +46,8 @@ def fit_options(command):
             "bone lengths.",
         ),
     ]
-    for option in reversed(options):
-        command = option(command)
+    for decorate in reversed(options):
+        command = decorate(command)
     return command
 
 
@@ -93,11 +92,11 @@ def fit_smpl_command(path, out, workers, fps, min_frames, iterations, body_model
 
 @click.command("adt-shards", short_help="Write ADT sequences (real SLAM images, fitted bodies) as dataset shards.")
 @click.argument("path", type=click.Path(path_type=Path))
-@click.option(
+@option(
     "--rig",
-    default="aria",
-    show_default=True,
-    help="The Aria rig whose mount (head -> headset) and output size apply; the camera calibration "
+    "aria",
+    None,
+    "The Aria rig whose mount (head -> headset) and output size apply; the camera calibration "
     "always comes from each sequence's video.vrs.",
 )
 @click.option(
@@ -109,14 +108,13 @@ def fit_smpl_command(path, out, workers, fps, min_frames, iterations, body_model
     default=None,
     help="Stored WxH of the upright images [the rig's output size turned: 120x160].",
 )
-@click.option("--seed", default=0, show_default=True, type=int, help="Seed of the train/test split by sequence.")
-@click.option("--test-fraction", default=0.2, show_default=True, type=click.FloatRange(0.0, 1.0))
-@click.option(
+@option("--seed", 0, int, "Seed of the train/test split by sequence.")
+@option("--test-fraction", 0.2, click.FloatRange(0.0, 1.0))
+@option(
     "--max-frames",
-    default=MAX_SEQUENCE_FRAMES,
-    show_default=True,
-    type=click.IntRange(2),
-    help="Longer runs are split into sequences of at most this many frames.",
+    MAX_SEQUENCE_FRAMES,
+    click.IntRange(2),
+    "Longer runs are split into sequences of at most this many frames.",
 )
 @fit_options
 def adt_shards_command(
@@ -130,10 +128,6 @@ def adt_shards_command(
     skeleton as ground truth, in-frame flags of its joints. Open the result with
     simxr_data.Dataset, check it with `simxr-data verify`.
     """
-    from tqdm import tqdm
-
-    from ..adt.shards import AdtShardConfig, write_adt_shards
-
     cfg = AdtShardConfig(
         path=path,
         out=out,

@@ -5,7 +5,10 @@ process one line and exit code 1, Ctrl-C one line and exit code 130, SIGTERM (a 
 
 from __future__ import annotations
 
+import importlib
 import sys
+from collections.abc import Mapping
+from typing import Any
 
 import click
 
@@ -36,6 +39,48 @@ class SimxrGroup(click.Group):
                 sys.exit(TERMINATED_EXIT)
             click.echo("error: interrupted; re-run the same command to resume", err=True)
             sys.exit(130)
+
+
+class LazyGroup(SimxrGroup):
+    """A :class:`SimxrGroup` that imports a subcommand's module only when that command runs or
+    shows its help, so that the group's ``--help`` (and each command) starts without importing
+    every other command's libraries (torch, pyrender, ...).
+
+    ``lazy_commands`` maps a command's name to ``("package.module:attribute", one line of help)``;
+    the line is what the group's ``--help`` lists (``tests/simxr_data/cli/test_lazy_group.py`` checks
+    that it is the command's own ``short_help``)."""
+
+    def __init__(self, *args, lazy_commands: Mapping[str, tuple[str, str]] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self.lazy_commands = dict(lazy_commands or {})
+
+    def list_commands(self, ctx: click.Context) -> list[str]:
+        return sorted({*super().list_commands(ctx), *self.lazy_commands})
+
+    def get_command(self, ctx: click.Context, cmd_name: str) -> click.Command | None:
+        if cmd_name not in self.commands and cmd_name in self.lazy_commands:
+            module, _, attribute = self.lazy_commands[cmd_name][0].partition(":")
+            self.add_command(getattr(importlib.import_module(module), attribute), cmd_name)
+        return super().get_command(ctx, cmd_name)
+
+    def format_commands(self, ctx: click.Context, formatter: click.HelpFormatter) -> None:
+        """click's list of commands; a command not imported yet shows its line from ``lazy_commands``."""
+        names = [n for n in self.list_commands(ctx) if n not in self.commands or not self.commands[n].hidden]
+        if not names:
+            return
+        limit = formatter.width - 6 - max(len(n) for n in names)
+        rows = [
+            (n, self.commands[n].get_short_help_str(limit) if n in self.commands else self.lazy_commands[n][1])
+            for n in names
+        ]
+        with formatter.section("Commands"):
+            formatter.write_dl(rows)
+
+
+def option(name: str, default: Any = None, kind: Any = None, help: str | None = None, **more: Any):
+    """``click.option(name, default=default, type=kind, help=help, **more)`` with the default shown in
+    ``--help`` (click shows none for None or a flag that is off): the toolkit's one spelling of an option."""
+    return click.option(name, default=default, type=kind, help=help, show_default=True, **more)
 
 
 def size_option(ctx, param, value):

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import click
 
+from ..scene_mesh.body_export import export_body
+
 
 @click.command("export-body", short_help="One frame's body, headset and camera frusta as a .glb mesh file.")
 @click.argument("dataset", type=click.Path(path_type=Path))
@@ -20,8 +22,6 @@ def export_body_command(dataset, sequence, frame, out):
     Example:
       simxr-data export-body data/quest2 --sequence builtin_walk_0000 --frame 30 --out body.glb
     """
-    from ..scene_mesh.body_export import export_body
-
     r = export_body(dataset, sequence, frame, out)
     click.echo(
         f"wrote {r.path}: body {r.vertices:,} vertices / {r.faces:,} faces, headset, {len(r.cameras)} camera "

@@ -9,10 +9,13 @@ from pathlib import Path
 import click
 
 from ..builtin.generator import ACTIVITY_NAMES, DEFAULT_DURATION
+from ..feasibility import clip_feasibility, flags_to_json
 from ..importers.import_motions import SOURCES, BuiltinSpec, import_motions
 from ..library import MotionLibrary
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES, MIN_SEQUENCE_FRAMES
+from ..quality import check_clip
 from ..shards.index import DATASET_NAME, read_dataset_json
+from .base import option
 
 
 def _activities(value: str) -> tuple[str, ...]:
@@ -25,69 +28,35 @@ def _activities(value: str) -> tuple[str, ...]:
 
 @click.command("import", short_help="Import BVH, AMASS or built-in motion into a motion library.")
 @click.argument("inputs", nargs=-1, type=click.Path(path_type=Path))
-@click.option(
+@option(
     "--source",
-    type=click.Choice(SOURCES),
-    default="builtin",
-    show_default=True,
-    help="builtin: the procedural generator (no inputs); bvh: CMU BVH files or folders; "
+    "builtin",
+    click.Choice(SOURCES),
+    "builtin: the procedural generator (no inputs); bvh: CMU BVH files or folders; "
     "amass: AMASS-style npz files or folders.",
 )
-@click.option(
+@option(
     "--out",
+    None,
+    click.Path(path_type=Path),
+    "Motion library folder (created; an existing library is extended).",
     required=True,
-    type=click.Path(path_type=Path),
-    help="Motion library folder (created; an existing library is extended).",
 )
-@click.option(
-    "--activities",
-    default="all",
-    show_default=True,
-    help=f"builtin: comma-separated activities ({', '.join(ACTIVITY_NAMES)}) or 'all'.",
+@option("--activities", "all", None, f"builtin: comma-separated activities ({', '.join(ACTIVITY_NAMES)}) or 'all'.")
+@option(
+    "--clips-per-activity", 2, click.IntRange(1), "builtin: clips generated per activity (seeds SEED, SEED+1, ...)."
 )
-@click.option(
-    "--clips-per-activity",
-    default=2,
-    show_default=True,
-    type=click.IntRange(1),
-    help="builtin: clips generated per activity (seeds SEED, SEED+1, ...).",
-)
-@click.option(
-    "--duration",
-    default=DEFAULT_DURATION,
-    show_default=True,
-    type=click.FloatRange(2.0),
-    help="builtin: seconds per generated clip.",
-)
-@click.option("--seed", default=0, show_default=True, type=click.IntRange(0), help="builtin: first generator seed.")
-@click.option(
-    "--fps",
-    default=CANONICAL_FPS,
-    show_default=True,
-    type=click.FloatRange(1.0),
-    help="Frame rate of the library (clips are resampled with slerp).",
-)
-@click.option(
+@option("--duration", DEFAULT_DURATION, click.FloatRange(2.0), "builtin: seconds per generated clip.")
+@option("--seed", 0, click.IntRange(0), "builtin: first generator seed.")
+@option("--fps", CANONICAL_FPS, click.FloatRange(1.0), "Frame rate of the library (clips are resampled with slerp).")
+@option(
     "--max-frames",
-    default=MAX_SEQUENCE_FRAMES,
-    show_default=True,
-    type=click.IntRange(2),
-    help="Clips are split into sequences of at most this many frames.",
+    MAX_SEQUENCE_FRAMES,
+    click.IntRange(2),
+    "Clips are split into sequences of at most this many frames.",
 )
-@click.option(
-    "--min-frames",
-    default=MIN_SEQUENCE_FRAMES,
-    show_default=True,
-    type=click.IntRange(1),
-    help="Clips shorter than this are dropped.",
-)
-@click.option(
-    "--split-seed",
-    default=0,
-    show_default=True,
-    type=click.IntRange(0),
-    help="Seed of the 8:2 train/test split by sequence (new libraries).",
-)
+@option("--min-frames", MIN_SEQUENCE_FRAMES, click.IntRange(1), "Clips shorter than this are dropped.")
+@option("--split-seed", 0, click.IntRange(0), "Seed of the 8:2 train/test split by sequence (new libraries).")
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def import_command(
     inputs, source, out, activities, clips_per_activity, duration, seed, fps, max_frames, min_frames, split_seed, quiet
@@ -206,8 +175,6 @@ def info_command(library, check):
         else:
             click.echo("  feasible on a flat floor: unknown (an index of version 1; --check computes it)")
         return
-    from ..feasibility import clip_feasibility, flags_to_json
-    from ..quality import check_clip
 
     bad, infeasible, stale = 0, 0, []
     stored = {r["id"]: r.get("feasibility") for r in rows}

@@ -8,6 +8,7 @@ from pathlib import Path
 import click
 
 from ..realism.run import realism
+from .base import option
 
 
 @click.command("realism", short_help="Image statistics of a rendered dataset against real frames.")
@@ -24,12 +25,11 @@ from ..realism.run import realism
 @click.option(
     "--out", required=True, type=click.Path(file_okay=False, path_type=Path), help="Folder for realism.json/.png."
 )
-@click.option(
+@option(
     "--max-frames",
-    default=240,
-    show_default=True,
-    type=click.IntRange(1),
-    help="Frames read per side (every camera of each), spread evenly over the sequences.",
+    240,
+    click.IntRange(1),
+    "Frames read per side (every camera of each), spread evenly over the sequences.",
 )
 def realism_command(dataset, real, out, max_frames) -> None:
     """Measure a rendered DATASET's image statistics against real headset frames.

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
 from pathlib import Path
 
 import click
 
-from .base import SimxrGroup
+from ..rig import load_rig, rigs_folder, save_rig, shipped_rig_names, upright_rig
+from ..rig.aria import DEFAULT_CAMERAS, rig_from_aria_calibration
+from ..rig.diagram import draw_rig, rig_summary
+from .base import SimxrGroup, option
 
 
 @click.group("rig", cls=SimxrGroup, short_help="Show, check and import camera rigs.")
@@ -18,8 +22,6 @@ def rig_group() -> None:
 def list_command() -> None:
     """Print the folder of the shipped rigs and, per rig, its name and cameras. Any NAME.yaml
     in that folder is a rig that `--rig NAME` finds (camera_rigs/README.md)."""
-    from ..rig import load_rig, rigs_folder, shipped_rig_names
-
     click.echo(f"rigs folder: {rigs_folder()}")
     for name in shipped_rig_names():
         rig = load_rig(name)
@@ -40,9 +42,6 @@ def show_command(rig: str, png: Path | None) -> None:
 
     RIG is a rig file (YAML) or the name of a shipped rig (`simxr-data rig list`).
     """
-    from ..rig import load_rig
-    from ..rig.diagram import draw_rig, rig_summary
-
     loaded = load_rig(rig)
     click.echo(rig_summary(loaded))
     out = draw_rig(loaded, png or Path(f"{loaded.name}_rig.png"))
@@ -53,8 +52,6 @@ def show_command(rig: str, png: Path | None) -> None:
 @click.argument("rig")
 def check_command(rig: str) -> None:
     """Validate RIG, a rig file or shipped rig name (exit 2 with a one-line error if bad)."""
-    from ..rig import load_rig
-
     loaded = load_rig(rig)
     click.echo(f"ok: {loaded.name}: {len(loaded.cameras)} cameras ({', '.join(loaded.labels)})")
 
@@ -75,14 +72,13 @@ def check_command(rig: str) -> None:
     help="camera label to include (repeatable) [default: both SLAM cameras]",
 )
 @click.option("--subtype", default=None, help="device subtype DVT-S or DVT-L [default: from file]")
-@click.option("--record", default=0, show_default=True, help="line of an online .jsonl file")
+@option("--record", 0, None, "line of an online .jsonl file")
 @click.option("--name", default=None, help="rig name [default: aria-<serial>]")
-@click.option(
+@option(
     "--parser",
-    type=click.Choice(["auto", "projectaria", "own"]),
-    default="auto",
-    show_default=True,
-    help="who reads the calibration: projectaria_tools, the own reader, or projectaria_tools where installed",
+    "auto",
+    click.Choice(["auto", "projectaria", "own"]),
+    "who reads the calibration: projectaria_tools, the own reader, or projectaria_tools where installed",
 )
 def import_aria_command(
     calibration: Path,
@@ -94,9 +90,6 @@ def import_aria_command(
     parser: str,
 ) -> None:
     """Turn an Aria device calibration (factory JSON or MPS online calibration) into a rig."""
-    from ..rig import save_rig
-    from ..rig.aria import DEFAULT_CAMERAS, rig_from_aria_calibration
-
     rig = rig_from_aria_calibration(
         calibration, cameras or DEFAULT_CAMERAS, subtype=subtype, record=record, name=name, parser=parser
     )
@@ -112,10 +105,6 @@ def upright_command(rig: str, out: Path) -> None:
     the headset (Aria's SLAM cameras are mounted sideways; SimXR and `adt-shards` use them
     upright). The camera models stay exact; render and output sizes turn with them, so
     `simxr-data render --rig OUT` renders synthetic images in the layout of ADT's shards."""
-    from dataclasses import replace
-
-    from ..rig import load_rig, save_rig, upright_rig
-
     loaded = load_rig(rig)
     try:
         turned, turns = upright_rig(loaded)

@@ -22,6 +22,7 @@ from pathlib import Path
 
 from tqdm import tqdm
 
+from ..builtin.generator import generate_clip
 from ..errors import InputError
 from ..library import CLIPS_DIR, DEFAULT_SPLIT_SEED, INDEX_NAME, LibraryEntry, MotionLibrary, sha256_file
 from ..locking import DISK_ERRNOS, folder_lock, os_problem
@@ -147,8 +148,6 @@ def _import_locked(
 
 def _read_all(source, inputs, builtin, fps, progress):
     if source == "builtin":
-        from ..builtin.generator import generate_clip  # imported here: only builtin needs it
-
         spec = builtin or BuiltinSpec(activities=())
         jobs = [(a, spec.seed + i) for a in spec.activities for i in range(spec.clips_per_activity)]
         for activity, seed in tqdm(jobs, desc="generating", unit="clip", disable=not progress):

@@ -1,6 +1,6 @@
 """Backgrounds: cube maps of luma for the environment at infinity around the wearer.
 
-A background is six square faces of luma (:class:`~simxr_data.render.scene.Background`),
+A background is six square faces of luma (:class:`~simxr_data.scene.description.Background`),
 each made by evaluating a function of the *direction* at every face pixel, so
 nothing depends on a parametrisation of the sphere and there is no singular
 point (an equirectangular image drawn in latitude and longitude pinches into a
@@ -21,7 +21,7 @@ Luma is ITU-R BT.601 of linear RGB in [0, 1] (the cameras are monochrome):
 photos' pixel values are taken as linear; high dynamic range images are scaled
 so that their 99th percentile is 1, then clipped.
 
-The cube convention is :mod:`simxr_data.render.cubemap`'s.
+The cube convention is :mod:`simxr_data.scene.cubemap`'s.
 """
 
 from __future__ import annotations
@@ -31,11 +31,12 @@ from pathlib import Path
 
 import cv2
 import numpy as np
+import OpenEXR
 
 from ..errors import InputError
 from ..randomness import rng_for
-from ..render.cubemap import cube_directions, cube_lookup
-from ..render.lookup import lookup
+from ..scene.cubemap import cube_directions, cube_lookup
+from ..scene.lookup import lookup
 from .colour import luma, random_colour
 from .noise import value_noise_3d
 
@@ -107,12 +108,18 @@ def _noise_lookup(n: int) -> tuple[np.ndarray, np.ndarray]:
 
 def list_photos(folder: str | Path) -> tuple[Path, ...]:
     """Image files directly in ``folder`` (sorted); an InputError if there are none."""
+    return image_files(folder, PHOTO_SUFFIXES, "backgrounds")
+
+
+def image_files(folder: str | Path, suffixes: tuple[str, ...], option: str) -> tuple[Path, ...]:
+    """The files directly in ``folder`` with one of ``suffixes`` (sorted); an InputError naming
+    ``--option`` if ``folder`` is no folder, or has none."""
     folder = Path(folder)
     if not folder.is_dir():
-        raise InputError(folder, "--backgrounds must be a folder of images")
-    files = tuple(sorted(p for p in folder.iterdir() if p.suffix.lower() in PHOTO_SUFFIXES))
+        raise InputError(folder, f"--{option} must be a folder of images")
+    files = tuple(sorted(p for p in folder.iterdir() if p.suffix.lower() in suffixes))
     if not files:
-        raise InputError(folder, f"no images ({', '.join(PHOTO_SUFFIXES)}) in the backgrounds folder")
+        raise InputError(folder, f"no images ({', '.join(suffixes)}) in the {option} folder")
     return files
 
 
@@ -143,8 +150,6 @@ def read_luma(path: Path) -> np.ndarray:
 
 def _read_exr(path: Path) -> np.ndarray:
     """Luma of an OpenEXR file's RGB (or Y) channels, through the OpenEXR package."""
-    import OpenEXR
-
     try:
         with OpenEXR.File(str(path)) as f:
             channels = {name: np.asarray(c.pixels, np.float32) for name, c in f.channels().items()}

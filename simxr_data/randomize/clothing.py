@@ -17,7 +17,7 @@ import numpy as np
 
 from ..body.model import LIMB_ARM, LIMB_LEG, SURFACE_EYE, SURFACE_INNER, RiggedBody
 from ..randomness import choose, rng_for
-from ..render.scene import Surface
+from ..scene.description import Surface
 from ..skeleton import JOINT_INDEX
 from .colour import HAIR_COLOURS, SKIN_TONES, jitter, random_colour
 

@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..randomness import choose
-from ..render.scene import LIGHT_KINDS, Light
+from ..scene.description import LIGHT_KINDS, Light
 from .colour import kelvin_to_rgb
 
 KIND_PROBABILITIES = (0.4, 0.35, 0.25)  # directional, point, spot

@@ -2,7 +2,7 @@
 
 :func:`sample_room` draws a :class:`RoomDraw` (plain values, recorded in the
 shards), :func:`resolve_room` turns one into the renderer's
-:class:`~simxr_data.render.scene.Room` for a frame.
+:class:`~simxr_data.scene.description.Room` for a frame.
 
 A room is drawn around an *anchor*: the point on the floor under the pelvis in
 the frame the draw was made for. In its own frame (turned by ``yaw`` about z)
@@ -27,7 +27,8 @@ import numpy as np
 
 from ..errors import InputError
 from ..randomness import choose
-from ..render.scene import Block, Light, Room, Texture
+from ..scene.description import Block, Light, Room, Texture
+from .background import image_files
 
 WALL_CLEARANCE_M = 0.8
 BLOCK_CLEARANCE_M = 0.75
@@ -55,7 +56,7 @@ BLOCK_SIZES = {
 
 @dataclass(frozen=True)
 class TextureDraw:
-    """A drawn :class:`~simxr_data.render.scene.Texture` (``image``: a user texture's file
+    """A drawn :class:`~simxr_data.scene.description.Texture` (``image``: a user texture's file
     name for kind ``image``, else empty)."""
 
     kind: str
@@ -146,13 +147,7 @@ def sample_room(rng: np.random.Generator, textures: tuple[str, ...] = ()) -> Roo
 
 def list_textures(folder: str | Path) -> tuple[Path, ...]:
     """Image files directly in ``folder`` (sorted); an InputError if there are none."""
-    folder = Path(folder)
-    if not folder.is_dir():
-        raise InputError(folder, "--textures must be a folder of images")
-    files = tuple(sorted(p for p in folder.iterdir() if p.suffix.lower() in TEXTURE_SUFFIXES))
-    if not files:
-        raise InputError(folder, f"no images ({', '.join(TEXTURE_SUFFIXES)}) in the textures folder")
-    return files
+    return image_files(folder, TEXTURE_SUFFIXES, "textures")
 
 
 @functools.lru_cache(maxsize=64)

@@ -13,7 +13,6 @@ the shards record for each frame.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,8 +20,9 @@ from typing import Any
 
 import numpy as np
 
+from ..frame_records import plain_fields
 from ..randomness import rng_for
-from ..render.scene import Background
+from ..scene.description import Background
 from ..scene_mesh.model import ScenePlacement
 from .background import load_photo, procedural_background
 from .clothing import Outfit, sample_outfit
@@ -90,15 +90,7 @@ class Randomization:
     def to_dict(self) -> dict[str, Any]:
         """Plain values, as ``dataclasses.asdict`` gives them (nested dataclasses become dicts;
         their fields are scalars and tuples, kept as they are), several times faster."""
-        return _as_dict(self)
-
-
-def _as_dict(value: Any) -> Any:
-    if dataclasses.is_dataclass(value):
-        return {f.name: _as_dict(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, tuple):
-        return tuple(_as_dict(v) for v in value)
-    return value
+        return plain_fields(self)
 
 
 class DomainRandomizer:

@@ -64,6 +64,8 @@ import numpy as np
 from .culling import Rect, footprint, hull_view, in_frustum, union
 from .gl_targets import COLOUR_FORMATS, SEGMENT_ATTACHMENT, BoxResolve, make_framebuffer
 from .platform import configure_platform
+from .scene_gl import SceneDrawer
+from .shading import BodyProgramCache
 
 if TYPE_CHECKING:
     from ..scene_mesh.model import SceneMesh
@@ -135,8 +137,6 @@ class PyrenderBackend:
             self.size, depth=True, colour_texture=True, segments=True, channels=self.channels
         )
         self._renderer = _renderer_drawing_into(self._target, self.size)
-        from .shading import BodyProgramCache
-
         self._programs = BodyProgramCache()
         self._renderer._program_cache = self._programs
         self._scene = pyrender.Scene(bg_color=[0.0, 0.0, 0.0, 0.0], ambient_light=[0.0, 0.0, 0.0])
@@ -279,8 +279,6 @@ class PyrenderBackend:
         if self.channels != 3:
             raise ValueError("a scene mesh needs a backend made with channels=3")
         if scene.name not in self._scene_drawers:
-            from .scene_gl import SceneDrawer
-
             self._context.make_current()
             self._scene_drawers[scene.name] = SceneDrawer(scene)
         self._scene_drawer = self._scene_drawers[scene.name]

@@ -22,6 +22,10 @@ from ..builtin.generator import ACTIVITY_NAMES
 from ..errors import InputError
 from ..library import MotionLibrary, assign_split
 from ..motion import CANONICAL_FPS, MAX_SEQUENCE_FRAMES
+from ..randomize.background import list_photos
+from ..randomize.room import list_textures
+from ..randomize.sampler import RANDOMIZE_MODES, SCENES
+from ..randomize.sensor import AT_SENSOR_SIZE, SENSOR_MODELS
 from ..rig import Rig, load_rig, rig_to_dict
 from ..shards.dataset_writer import config_hash
 from .scene_plan import ScenePlan, plan_scenes
@@ -62,6 +66,7 @@ class RenderConfig:
     scene_units: str | None = None  # the scene files' units and up axis (None: as the files say)
     scene_up: str | None = None
     scene_floor: float | None = None  # the floor's height in the files' coordinates (None: found)
+    scene_max_triangles: int = 40_000  # a scene above it is drawn simplified to it (scene_mesh/simplify.py); 0: all
     sensor_model: str = "generic"  # simxr_data.randomize.sensor.SENSOR_MODELS
 
 
@@ -132,8 +137,6 @@ def sensor_scale(model: str, rig: Rig, output_size: tuple[int, int]) -> int:
     drawn at the stored size; for those drawn at the sensor size
     (:data:`~simxr_data.randomize.sensor.AT_SENSOR_SIZE`), the rig's image size (its sensor)
     over ``output_size``, which must be a whole factor (:class:`InputError` otherwise)."""
-    from ..randomize.sensor import AT_SENSOR_SIZE
-
     if model not in AT_SENSOR_SIZE:
         return 1
     sensor = rig.cameras[0].camera.size
@@ -200,11 +203,6 @@ def _library_sequences(cfg: RenderConfig) -> tuple[list[SequenceJob], list[str]]
 
 def make_plan(cfg: RenderConfig) -> DatasetPlan:
     """The plan of a run; bad arguments raise :class:`InputError` (nothing is written)."""
-    from ..randomize.background import list_photos
-    from ..randomize.room import list_textures
-    from ..randomize.sampler import RANDOMIZE_MODES, SCENES
-    from ..randomize.sensor import SENSOR_MODELS
-
     if cfg.randomize not in RANDOMIZE_MODES:
         raise InputError(None, f"--randomize must be one of {', '.join(RANDOMIZE_MODES)}")
     if cfg.scene not in SCENES:

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from .cubemap import cube_lookup
-from .scene import Background
+from ..scene.cubemap import cube_lookup
+from ..scene.description import Background
 from .tiles import TilePlan
 
 

@@ -1,7 +1,7 @@
 """A frame's random draw resolved into what the renderer and the sensor take.
 
 The draw (:class:`~simxr_data.randomize.sampler.Randomization`) is a record of
-values; here it becomes a :class:`~.scene.FrameScene` (the body's material,
+values; here it becomes a :class:`~simxr_data.scene.description.FrameScene` (the body's material,
 the lights moved to the wearer, the background image) and the sensor's inputs
 (parameters, one noise seed per camera), before anything is drawn.
 """
@@ -16,8 +16,8 @@ from ..body.posing import PosedBody
 from ..randomize.room import lights_inside, resolve_room
 from ..randomize.sampler import DomainRandomizer, Randomization
 from ..randomize.sensor import SensorParams
+from ..scene.description import Background, FrameScene, SceneInFrame, Surface
 from ..scene_mesh.model import ScenePlacement
-from .scene import Background, FrameScene, SceneInFrame, Surface
 
 #: the background of a closed room: never seen (every ray meets a wall, the floor or the ceiling),
 #: so not made; mid grey should a ray slip through an edge
@@ -34,7 +34,7 @@ class FrameInputs:
     noise_seeds: dict[str, int]
 
 
-def build_scene(
+def resolve_frame(
     posed: PosedBody,
     t: int,
     surface: Surface,
@@ -42,10 +42,12 @@ def build_scene(
     randomizer: DomainRandomizer,
     T_world_headset: np.ndarray,
     cameras: dict[str, np.ndarray],
-) -> FrameScene:
-    """The :class:`FrameScene` of frame ``t``: lights follow the pelvis, the eye is the headset;
-    a drawn room stands around the floor point under the pelvis of the frame it was drawn
-    for, with the point and spot lights moved inside it."""
+    sequence_id: str,
+) -> FrameInputs:
+    """Frame ``t`` of ``sequence_id`` resolved (``cameras``: label -> ``T_world_camera``, in
+    the rig's order, which orders the noise seeds). Its :class:`FrameScene`: lights follow the
+    pelvis, the eye is the headset; a drawn room stands around the floor point under the pelvis
+    of the frame it was drawn for, with the point and spot lights moved inside it."""
     pelvis = posed.joints[t, 0].copy()
     pelvis[2] = 0.0
     lights = tuple(light.moved(pelvis) for light in draw.lighting.lights)
@@ -61,7 +63,7 @@ def build_scene(
         m = draw.scene.mesh[0]
         T = ScenePlacement(m.file, m.start, m.yaw, m.origin).T_world_scene()
         mesh = SceneInFrame(m.file, T, m.tint)
-    return FrameScene(
+    scene = FrameScene(
         vertices=posed.vertices[t],
         normals=posed.normals[t],
         surface=surface,
@@ -73,20 +75,5 @@ def build_scene(
         room=room,
         mesh=mesh,
     )
-
-
-def resolve_frame(
-    posed: PosedBody,
-    t: int,
-    surface: Surface,
-    draw: Randomization,
-    randomizer: DomainRandomizer,
-    T_world_headset: np.ndarray,
-    cameras: dict[str, np.ndarray],
-    sequence_id: str,
-) -> FrameInputs:
-    """Frame ``t`` of ``sequence_id`` resolved (``cameras``: label -> ``T_world_camera``, in
-    the rig's order, which orders the noise seeds)."""
-    scene = build_scene(posed, t, surface, draw, randomizer, T_world_headset, cameras)
     seeds = randomizer.noise_seeds(sequence_id, t, tuple(cameras))
     return FrameInputs(scene, draw.sensor, seeds)

@@ -24,6 +24,7 @@ from ..body.model import RiggedBody
 from ..body.posing import PosedBody
 from ..cameras.fov import image_rays
 from ..rig import EYES_IN_HEAD_M, Rig
+from ..scene.description import FrameScene
 from ..skeleton import JOINT_INDEX, JOINT_NAMES
 from ..timing import StageTimer
 from .backend import PyrenderBackend
@@ -46,7 +47,6 @@ from .labels import (
     segment_window_radius,
 )
 from .room import RoomCameras
-from .scene import FrameScene
 from .shading import vertex_luma
 from .tiles import MARGIN_PX, TilePlan, plan_cameras, shrunk_plan
 
@@ -176,7 +176,7 @@ class FrameRenderer:
 
     def set_scene(self, scene_mesh) -> None:
         """The :class:`~simxr_data.scene_mesh.SceneMesh` drawn around the body from now on (None:
-        none); frames name it in :attr:`~.scene.FrameScene.mesh`."""
+        none); frames name it in :attr:`~simxr_data.scene.description.FrameScene.mesh`."""
         self.backend.set_scene(scene_mesh)
 
     def camera_poses(self, T_world_headset: np.ndarray) -> dict[str, np.ndarray]:

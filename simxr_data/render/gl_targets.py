@@ -73,6 +73,18 @@ class Framebuffer(int):
 COLOUR_FORMATS = {2: (GL.GL_RG8, GL.GL_RG), 3: (GL.GL_RGB8, GL.GL_RGB)}
 
 
+def texture_sampling(min_filter: int, wrap: int) -> None:
+    """The bound 2-D texture's sampling: ``min_filter`` when minified, linear when magnified,
+    ``wrap`` at its edges both ways."""
+    for name, value in (
+        (GL.GL_TEXTURE_MIN_FILTER, min_filter),
+        (GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR),
+        (GL.GL_TEXTURE_WRAP_S, wrap),
+        (GL.GL_TEXTURE_WRAP_T, wrap),
+    ):
+        GL.glTexParameteri(GL.GL_TEXTURE_2D, name, value)
+
+
 def make_framebuffer(
     size: tuple[int, int], depth: bool, colour_texture: bool = False, segments: bool = False, channels: int = 2
 ) -> Framebuffer:
@@ -88,13 +100,7 @@ def make_framebuffer(
         fb.colour_texture = int(GL.glGenTextures(1))
         GL.glBindTexture(GL.GL_TEXTURE_2D, fb.colour_texture)
         GL.glTexImage2D(GL.GL_TEXTURE_2D, 0, internal_format, *size, 0, pixel_format, GL.GL_UNSIGNED_BYTE, None)
-        for name, value in (
-            (GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR),
-            (GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR),
-            (GL.GL_TEXTURE_WRAP_S, GL.GL_CLAMP_TO_EDGE),
-            (GL.GL_TEXTURE_WRAP_T, GL.GL_CLAMP_TO_EDGE),
-        ):
-            GL.glTexParameteri(GL.GL_TEXTURE_2D, name, value)
+        texture_sampling(GL.GL_LINEAR, GL.GL_CLAMP_TO_EDGE)
         GL.glFramebufferTexture2D(GL.GL_FRAMEBUFFER, GL.GL_COLOR_ATTACHMENT0, GL.GL_TEXTURE_2D, fb.colour_texture, 0)
         GL.glBindTexture(GL.GL_TEXTURE_2D, 0)
     attachments = (

@@ -1,7 +1,7 @@
 """The room around the body, ray cast at the stored image size: floor, walls, ceiling, blocks.
 
 Every output pixel's ray (world frame, from its camera's centre) is met with
-the room's surfaces (:class:`~.scene.Room`): the floor plane z = 0, the walls
+the room's surfaces (:class:`~simxr_data.scene.description.Room`): the floor plane z = 0, the walls
 and ceiling of a turned box, and the blocks (turned boxes on the floor, by the
 slab method); the nearest hit is shaded, the rays that meet nothing see the
 background. The body is drawn over the result: it stands inside the room,
@@ -35,6 +35,7 @@ import numpy as np
 
 from ..cameras.fov import valid_pixels_and_rays
 from ..randomize.colour import LUMA_WEIGHTS
+from ..scene.description import FrameScene, Light, Room, Texture
 from .room_rays import (
     CEILING,
     FLOOR,
@@ -48,7 +49,6 @@ from .room_rays import (
     splat,
     warm_up,
 )
-from .scene import FrameScene, Light, Room, Texture
 from .textures import texture_albedo
 
 f32 = np.float32

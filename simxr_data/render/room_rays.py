@@ -33,7 +33,8 @@ import numba
 import numpy as np
 
 from ..randomize.colour import LUMA_WEIGHTS
-from .scene import LIGHT_KINDS, Light, Room
+from ..randomize.noise import lattice_hash, value_noise_2d, value_noise_3d
+from ..scene.description import LIGHT_KINDS, Light, Room
 
 f32 = np.float32
 FLOOR, CEILING, WALL_X, WALL_Y = 0, 1, 2, 3  # surface ids; block k is 4 + k
@@ -247,8 +248,6 @@ def splat(grid, points, origin_x, origin_y, cell):
 def warm_up() -> None:
     """Load (or, the first time after an install, compile: seconds) the compiled loops of the
     room and of the lattice noise, so that the first frame does not pay for it."""
-    from ..randomize.noise import lattice_hash, value_noise_2d, value_noise_3d
-
     z = np.zeros(1, f32)
     lattice_hash(0, np.zeros(1, np.int64))
     value_noise_2d(z, z, 0)

@@ -32,23 +32,29 @@ import contextlib
 import errno
 import hashlib
 import sys
+import tempfile
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
+import cv2
 from tqdm import tqdm
 
 from ..atomic import atomic_write_bytes
+from ..body import load_body
 from ..errors import InputError
-from ..library import MotionLibrary
+from ..library import MotionLibrary, sha256_file
 from ..locking import os_problem
 from ..pool import report_progress, run_jobs
+from ..randomize.background import read_luma
+from ..ray_pool import check_ray, run_jobs_on_ray
 from ..shards.dataset_writer import DatasetWriter, index_rows
 from ..shards.index import INDEX_NAME, VISIBILITY_KEY, dataset_json, joint_visibility
 from ..shards.writer import ShardInfo
 from ..timing import StageTimer
 from .dataset_plan import DatasetPlan, RenderConfig, ShardJob, make_plan
 from .frame_renderer import rig_tile_plans
+from .worker import Worker
 
 
 @dataclass
@@ -92,7 +98,7 @@ class _Progress:
 def finished_shards(plan: DatasetPlan, folder: DatasetWriter) -> dict[int, ShardInfo]:
     """Shards kept on resume: finished, intact (the sha256 the index recorded, else their
     CRCs; see :func:`~simxr_data.shards.dataset_writer.kept_shard`) and listing exactly the
-    planned sequences. A damaged shard is not kept: it is rendered again."""
+    planned sequences. A damaged shard is rendered again."""
     done = {}
     for shard in plan.shards:
         info = folder.kept(shard.file, [s.sequence_id for s in shard.sequences])
@@ -104,11 +110,6 @@ def finished_shards(plan: DatasetPlan, folder: DatasetWriter) -> dict[int, Shard
 def check_inputs(plan: DatasetPlan) -> None:
     """Read what the workers will need before anything is written: every background photo
     and texture decodes, every library clip exists and matches its checksum (InputError otherwise)."""
-    import cv2
-
-    from ..library import sha256_file
-    from ..randomize.background import read_luma
-
     for photo in plan.background_files:
         read_luma(photo)  # an InputError naming the file if it does not decode
     for texture in plan.texture_files:
@@ -133,8 +134,6 @@ _WORKER = None
 
 def _init_worker(plan: DatasetPlan, tile_plans, body) -> None:
     global _WORKER
-    from .worker import Worker
-
     _WORKER = Worker(plan, tile_plans, body)
 
 
@@ -147,11 +146,8 @@ def _run_shard(shard: ShardJob) -> tuple[ShardInfo, dict[str, float]]:
 
 def _init_collecting_worker(plan: DatasetPlan, tile_plans, body) -> None:
     """A worker that writes its shards into a folder of its own machine (``--collect``)."""
-    import dataclasses
-    import tempfile
-
     local = Path(tempfile.mkdtemp(prefix="simxr-shards-"))
-    _init_worker(dataclasses.replace(plan, config=dataclasses.replace(plan.config, out=local)), tile_plans, body)
+    _init_worker(replace(plan, config=replace(plan.config, out=local)), tile_plans, body)
 
 
 def _run_shard_collected(shard: ShardJob) -> tuple[ShardInfo, dict[str, float], bytes]:
@@ -187,8 +183,6 @@ def _render(plan, todo, tile_plans, body, bar, timer, workers) -> dict[int, Shar
     if plan.config.ray is None:
         jobs = run_jobs(_run_shard, todo, workers, _init_worker, (plan, tile_plans, body), **how)
     else:  # the same jobs as Ray actors: the shards' bytes do not depend on where they are made
-        from ..ray_pool import run_jobs_on_ray
-
         collect = plan.config.collect
         fn, setup = (_run_shard_collected, _init_collecting_worker) if collect else (_run_shard, _init_worker)
         jobs = run_jobs_on_ray(fn, todo, workers, plan.config.ray, setup, (plan, tile_plans, body), **how)
@@ -236,8 +230,6 @@ def render_dataset(cfg: RenderConfig) -> RenderReport:
     if cfg.collect and cfg.ray is None:
         raise InputError(None, "--collect sends shards from Ray workers: give --ray too")
     if cfg.ray is not None:
-        from ..ray_pool import check_ray
-
         check_ray(cfg.ray)
     with DatasetWriter(cfg.out, "simxr-data render", plan.config_hash) as folder:
         try:
@@ -256,8 +248,6 @@ def _render_locked(plan: DatasetPlan, folder: DatasetWriter, t0: float) -> Rende
     report = RenderReport(out, shards_kept=len(done))
     timer = StageTimer()
     if todo:
-        from ..body import load_body
-
         check_inputs(plan)
         # made once here and sent to the workers (pickled, a few MB), which then need not import
         # and build the body model themselves

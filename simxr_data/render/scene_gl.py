@@ -28,6 +28,7 @@ import numpy as np
 from ..randomize.colour import LUMA_WEIGHTS
 from ..scene_mesh.model import SceneMesh, ScenePart
 from .culling import in_frustum
+from .gl_targets import texture_sampling
 from .platform import configure_platform
 from .scene_lighting import lights_in_scene, lit_vertex_colours
 
@@ -151,13 +152,7 @@ def _texture(image: np.ndarray | None) -> int:
         GL.GL_TEXTURE_2D, 0, GL.GL_RGB8, data.shape[1], data.shape[0], 0, GL.GL_RGB, GL.GL_UNSIGNED_BYTE, data
     )
     GL.glGenerateMipmap(GL.GL_TEXTURE_2D)
-    for name, value in (
-        (GL.GL_TEXTURE_MIN_FILTER, GL.GL_LINEAR_MIPMAP_LINEAR),
-        (GL.GL_TEXTURE_MAG_FILTER, GL.GL_LINEAR),
-        (GL.GL_TEXTURE_WRAP_S, GL.GL_REPEAT),
-        (GL.GL_TEXTURE_WRAP_T, GL.GL_REPEAT),
-    ):
-        GL.glTexParameteri(GL.GL_TEXTURE_2D, name, value)
+    texture_sampling(GL.GL_LINEAR_MIPMAP_LINEAR, GL.GL_REPEAT)
     GL.glBindTexture(GL.GL_TEXTURE_2D, 0)
     return tex
 

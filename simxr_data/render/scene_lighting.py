@@ -18,7 +18,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .scene import Light
+from ..scene.description import Light
 
 f32 = np.float32
 

@@ -18,6 +18,7 @@ from ..randomness import rng_for
 from ..scene_mesh.loading import list_scene_files, load_scene_mesh
 from ..scene_mesh.model import SceneMesh, ScenePlacement
 from ..scene_mesh.placement import place_wearer, scene_grid
+from .sequence_motion import sequence_clip
 
 
 @dataclass(frozen=True)
@@ -53,8 +54,6 @@ def load_scenes(path: Path, units: str | None, up: str | None, floor: float | No
 def plan_scenes(cfg, sequences: list) -> ScenePlan:
     """The :class:`ScenePlan` of ``cfg`` (a RenderConfig with ``scene_mesh``) for its planned
     sequences (SequenceJob), each placed in its drawn scene."""
-    from .worker import sequence_clip  # here: the worker module imports the plan's types
-
     files = {p.name: p for p in list_scene_files(cfg.scene_mesh)}
     scenes = load_scenes(cfg.scene_mesh, cfg.scene_units, cfg.scene_up, cfg.scene_floor)
     names = sorted(scenes)
@@ -78,5 +77,6 @@ def plan_scenes(cfg, sequences: list) -> ScenePlan:
         "scene_units": cfg.scene_units,
         "scene_up": cfg.scene_up,
         "scene_floor": cfg.scene_floor,
+        "scene_max_triangles": cfg.scene_max_triangles,
     }
     return ScenePlan(files, placements, tuple(skipped), moved, hashed)

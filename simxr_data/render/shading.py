@@ -41,8 +41,8 @@ from typing import ClassVar
 import numpy as np
 
 from ..randomize.colour import LUMA_WEIGHTS
+from ..scene.description import Light
 from .platform import configure_platform
-from .scene import Light
 
 configure_platform()  # before pyrender imports OpenGL
 from pyrender.shader_program import ShaderProgram, ShaderProgramCache

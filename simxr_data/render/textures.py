@@ -1,6 +1,6 @@
 """Procedural and image textures of room surfaces, evaluated point by point.
 
-:func:`texture_albedo` gives the luma albedo of a :class:`~.scene.Texture` at
+:func:`texture_albedo` gives the luma albedo of a :class:`~simxr_data.scene.description.Texture` at
 plane coordinates (u, v) in metres. Each point is evaluated on its own (hashed
 lattice values, :mod:`simxr_data.randomize.noise`), so the renderer can shade
 exactly the points its rays hit. ``footprint`` is the size of a pixel on the
@@ -14,8 +14,8 @@ import cv2
 import numpy as np
 
 from ..randomize.noise import fractal_noise_2d, lattice_hash, value_noise_2d
-from .lookup import lookup
-from .scene import Texture
+from ..scene.description import Texture
+from ..scene.lookup import lookup
 
 f32 = np.float32
 

@@ -17,15 +17,15 @@ import cv2
 import torch
 
 from ..body import RiggedBody, Skinner, load_body, pose_body, sample_phenotypes
-from ..builtin.generator import generate_clip
 from ..motion import MotionClip
 from ..randomize.clothing import body_surface
 from ..randomize.sampler import MESH_SCENE, DomainRandomizer
 from ..randomness import rng_for
 from ..scene_mesh.loading import load_scene_mesh
 from ..scene_mesh.model import SceneMesh
+from ..scene_mesh.simplify import simplify_scene
 from ..shards.calibration import calibration_fields
-from ..shards.frames import write_frame
+from ..shards.frames import BodyFrame, write_frame_messages
 from ..shards.index import VISIBILITY_KEY
 from ..shards.messages import frame_time_ns, sequence_cameras
 from ..shards.writer import ShardInfo, ShardWriter
@@ -35,20 +35,10 @@ from .dataset_plan import DatasetPlan, SequenceJob, ShardJob, sensor_scale
 from .frame_inputs import resolve_frame
 from .frame_renderer import FrameRenderer, head_poses, headset_mount
 from .labels import VisibilityCounts
+from .sequence_motion import sequence_clip
 from .tiles import TilePlan
 
 Progress = Callable[[int], None]
-
-
-def sequence_clip(seq: SequenceJob) -> MotionClip:
-    """The motion of a planned sequence (frames ``frame_start`` .. + ``frames``)."""
-    if seq.source == "builtin":
-        clip = generate_clip(seq.activity, seed=seq.motion_seed, duration=(seq.frames + 1) / seq.fps, fps=seq.fps)
-    else:
-        clip = MotionClip.load(seq.clip_file)
-    if clip.num_frames < seq.frame_start + seq.frames:
-        raise ValueError(f"motion {seq.motion_id} has {clip.num_frames} frames, fewer than planned")
-    return clip.slice(seq.frame_start, seq.frame_start + seq.frames)
 
 
 class Worker:
@@ -112,7 +102,8 @@ class Worker:
         if name not in self._scene_meshes:
             cfg = self.plan.config
             path = self.plan.scenes.files[name]
-            self._scene_meshes[name] = load_scene_mesh(path, cfg.scene_units, cfg.scene_up, cfg.scene_floor)
+            scene = load_scene_mesh(path, cfg.scene_units, cfg.scene_up, cfg.scene_floor)
+            self._scene_meshes[name] = simplify_scene(scene, cfg.scene_max_triangles)
         return self._scene_meshes[name]
 
     def _skinner(self, body: RiggedBody) -> Skinner:
@@ -160,14 +151,15 @@ class Worker:
             )
             with tm.stage("randomising"):
                 frames = self.sensors.expose(renders, inputs.sensor, inputs.noise_seeds)
-            write_frame(
+            body_frame = BodyFrame.of(posed, t)
+            write_frame_messages(
                 writer,
                 t_ns,
                 t,
                 frames,
                 T_heads[t],
                 T_headset_cams,
-                posed,
+                body_frame,
                 draw,
                 self.calibrations,
                 cfg.masks,

@@ -23,7 +23,6 @@ from .writer import ShardWriter
 
 if TYPE_CHECKING:  # the producers' types, named only: storage imports no producer (docs/ARCHITECTURE.md)
     from ..body.posing import PosedBody
-    from ..randomize.sampler import Randomization
 
 # zlib's run-length strategy at level 1 and PNG's "average" filter on every row: sensor
 # noise leaves LZ77 little to match, while the black outside the fisheye circle and the
@@ -67,37 +66,6 @@ class BodyFrame:
     def of(cls, posed: PosedBody, frame: int) -> BodyFrame:
         clip = posed.clip
         return cls(posed.joints[frame], posed.rotations[frame], clip.root_translation[frame], clip.local_quats[frame])
-
-
-def write_frame(
-    writer: ShardWriter,
-    t_ns: int,
-    frame: int,
-    cameras: dict[str, CameraFrame],
-    T_world_headset: np.ndarray,
-    T_headset_cameras: dict[str, np.ndarray],
-    posed: PosedBody,
-    draw: Randomization,
-    calibrations: dict[str, dict],
-    masks: bool,
-    depth: bool,
-    timer: StageTimer,
-) -> None:
-    """All messages of one rendered frame, at log time ``t_ns``; ``frame`` indexes ``posed``."""
-    write_frame_messages(
-        writer,
-        t_ns,
-        frame,
-        cameras,
-        T_world_headset,
-        T_headset_cameras,
-        BodyFrame.of(posed, frame),
-        draw,
-        calibrations,
-        masks,
-        depth,
-        timer,
-    )
 
 
 def write_frame_messages(

@@ -24,6 +24,7 @@ from __future__ import annotations
 import importlib.metadata
 import json
 import platform as _platform
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
@@ -34,6 +35,7 @@ from ..atomic import atomic_path, atomic_write_bytes
 from ..errors import InputError
 from ..rig import rig_to_dict
 from ..skeleton import JOINT_NAMES
+from .frames import messages_per_frame
 
 INDEX_NAME = "index.parquet"
 DATASET_NAME = "dataset.json"
@@ -139,8 +141,6 @@ def describe_dataset(
     **extra: Any,
 ) -> dict[str, Any]:
     """The dataset.json contents (see the module doc); ``extra`` adds source-specific keys."""
-    from .frames import messages_per_frame
-
     labels = list(rig.labels)
     return {
         "format": FORMAT,
@@ -207,8 +207,6 @@ def dataset_json(
 ) -> dict[str, Any]:
     """The dataset.json contents for a :class:`~simxr_data.render.dataset_plan.DatasetPlan`;
     ``visibility``: the joint shares (:func:`joint_visibility`), left out if None."""
-    from dataclasses import asdict
-
     cfg = plan.config
     config = {
         k: (str(v) if isinstance(v, Path) else v)

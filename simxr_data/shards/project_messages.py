@@ -40,6 +40,7 @@ from typing import Any
 import numpy as np
 from google.protobuf.message import DecodeError
 
+from ..frame_records import plain_fields
 from .protobuf_schema import MessageType, derived_type, schema_type, to_python
 
 
@@ -419,17 +420,8 @@ def randomization_message(frame: int, values: Any) -> Any:
     written as ``simxr.<its class>``) or, for real recordings, a :class:`FrameSource` dict."""
     if dataclasses.is_dataclass(values) and not isinstance(values, type):
         mt = randomization_type(type(values))
-        return mt.message_class(frame=frame, **_as_dict(values))
+        return mt.message_class(frame=frame, **plain_fields(values))
     return FRAME_SOURCE.message_class(frame=frame, **values)
-
-
-def _as_dict(value: Any) -> Any:
-    """A dataclass instance's fields as nested dicts (tuples kept), as protobuf constructors take them."""
-    if dataclasses.is_dataclass(value):
-        return {f.name: _as_dict(getattr(value, f.name)) for f in dataclasses.fields(value)}
-    if isinstance(value, tuple):
-        return tuple(_as_dict(v) for v in value)
-    return value
 
 
 PROJECT_ENCODERS = {

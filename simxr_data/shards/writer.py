@@ -18,6 +18,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from mcap.reader import make_reader
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import register_schema
 
@@ -115,8 +116,6 @@ class ShardWriter:
 
 def read_shard_info(path: str | Path) -> ShardInfo:
     """The :class:`ShardInfo` of a finished shard (from its metadata record and summary)."""
-    from mcap.reader import make_reader
-
     path = Path(path)
     with open(path, "rb") as f:
         reader = make_reader(f)

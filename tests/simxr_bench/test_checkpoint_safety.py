@@ -22,11 +22,12 @@ from click.testing import CliRunner
 
 from simxr_bench.checkpoint import TrainingCheckpoint, load_checkpoint, save_checkpoint
 from simxr_bench.cli import main as bench_main
-from simxr_bench.policies.registry import load_policy, shipped_checkpoint
+from simxr_bench.policies.registry import load_policy
 from simxr_bench.policies.simxr.config import SimXRConfig
 from simxr_bench.policies.simxr.model import SimXRNet
+from simxr_bench.teachers.registry import shipped_checkpoint
 from simxr_bench.teachers.residual.checkpoint import ResidualCheckpoint
-from simxr_data.cli import main as data_main
+from tests.cli_checks import import_builtin
 
 
 class Evil:
@@ -48,11 +49,7 @@ def write_evil(path: Path, marker: Path, method: str) -> Path:
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> Path:
-    lib = tmp_path_factory.mktemp("lib") / "lib"
-    args = ["import", "--out", str(lib), "--activities", "walk", "--clips-per-activity", "1", "--duration", "4"]
-    result = CliRunner().invoke(data_main, [*args, "--quiet"])
-    assert result.exit_code == 0, result.output
-    return lib
+    return import_builtin(tmp_path_factory.mktemp("lib") / "lib", "walk", 4)
 
 
 # (name, method the crafted file claims, where it goes, arguments given {evil}, {run}, {lib}, {ds})

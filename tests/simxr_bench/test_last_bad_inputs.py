@@ -15,18 +15,14 @@ import pytest
 from click.testing import CliRunner
 
 from simxr_bench.cli import main as bench_main
-from simxr_data.cli import main as data_main
 from simxr_data.library import MotionLibrary
+from tests.cli_checks import import_builtin
 from tests.signal_checks import BENCH, children, temporaries, terminate_when
 
 
 @pytest.fixture(scope="module")
 def library(tmp_path_factory) -> Path:
-    lib = tmp_path_factory.mktemp("lib") / "lib"
-    args = ["import", "--out", str(lib), "--activities", "walk,jog", "--clips-per-activity", "1", "--duration", "10"]
-    result = CliRunner().invoke(data_main, [*args, "--quiet"])
-    assert result.exit_code == 0, result.output
-    return lib
+    return import_builtin(tmp_path_factory.mktemp("lib") / "lib", "walk,jog", 10)
 
 
 def test_sigterm_to_train_is_one_line_exit_143(tmp_path, quest_dir):

@@ -1,12 +1,34 @@
-"""Pose metrics: definitions from NOTES.md checked on constructed cases."""
+"""Pose metrics: definitions from NOTES.md checked on constructed cases; the table of metrics."""
 
 from __future__ import annotations
 
+import csv
+import json
+
 import numpy as np
 import pytest
+import torch
+from click.testing import CliRunner
 from scipy.spatial.transform import Rotation
 
-from simxr_bench.metrics import ALL_JOINTS, aggregate, procrustes_align, sequence_errors
+from simxr_bench.cli import main as bench_main
+from simxr_bench.eval.method import MethodRow, evaluate_method
+from simxr_bench.metrics import (
+    ALL_JOINTS,
+    METRICS,
+    Metric,
+    aggregate,
+    frame_metrics,
+    procrustes_align,
+    register,
+    registered,
+    sequence_errors,
+    table_metrics,
+)
+from simxr_bench.policies.simxr.config import SimXRConfig
+from simxr_bench.policies.simxr.model import SimXRNet
+from simxr_bench.policies.simxr.policy import SimXRPolicy
+from simxr_bench.sensors import SensorStream
 from simxr_data.skeleton import EVAL_JOINTS, JOINT_INDEX
 
 
@@ -74,3 +96,69 @@ def test_bad_shapes():
         sequence_errors(np.zeros((5, 24, 3)), np.zeros((6, 24, 3)))
     with pytest.raises(ValueError):
         sequence_errors(np.zeros((5, 24, 3)), np.zeros((5, 24, 3)), relative_to="pelvis")
+
+
+def _max_error(pred: np.ndarray, gt: np.ndarray, joints: list[int], anchor: int) -> np.ndarray:
+    """A metric the toolkit does not have: the worst joint's distance per frame (mm)."""
+    return np.linalg.norm(pred[:, joints] - gt[:, joints], axis=-1).max(axis=-1) * 1000.0
+
+
+MAX_ERROR = Metric("max_error", "max error", "mm", _max_error)
+
+
+def test_a_registered_metric_reaches_the_eval_file_the_console_and_table2(tmp_path, quest_dir):
+    """One entry in the table of metrics, registered by this test only: the evaluation code
+    computes it, the eval file and the console table hold it, the report's Table 2 shows it."""
+    stream = SensorStream(quest_dir)
+    names = stream.split("all")
+    torch.manual_seed(0)
+    config = SimXRConfig(backbone="small", mlp=(32, 32), vision=False, views=4, image_size=stream.image_shape[1:])
+    with registered(MAX_ERROR):
+        table = evaluate_method(stream, SimXRPolicy(SimXRNet(config)), names, envs=3, workers=0, progress=False)
+        table.source = {
+            "checkpoint": str(tmp_path / "run" / "checkpoint.pt"),
+            "split": "all",
+            "dataset": stream.identity(),
+        }
+        table.model = {"size_mb": 0.1, "physics": True, "config": config.to_dict(), "train_config": {}}
+        (tmp_path / "run").mkdir()
+        table.save(tmp_path / "run" / "test.json")
+        console = table.to_markdown()
+        res = CliRunner().invoke(
+            bench_main, ["report", str(tmp_path / "run"), "--out", str(tmp_path / "r"), "--no-video"]
+        )
+        assert res.exit_code == 0, res.output
+    assert "max_error" not in METRICS  # registered for the block only
+
+    saved = json.loads((tmp_path / "run" / "test.json").read_text())
+    row = saved["rows"][0]
+    assert list(row)[-1] == "max_error" and row["max_error"] > row["g_mpjpe"] > 0  # the worst joint above the mean
+    pieces = [e["errors"]["max_error"] for e in saved["episodes"]]  # per-sequence sums for the bootstrap
+    assert row["max_error"] == pytest.approx(sum(p[0] for p in pieces) / sum(p[1] for p in pieces))
+    assert "| max error |" in console and f"| {row['max_error']:.1f} |" in console
+    with open(tmp_path / "r" / "table2.csv") as f:
+        rows = list(csv.DictReader(f))
+    measured = next(r for r in rows if r["source"] == "measured")
+    assert float(measured["max error"]) == pytest.approx(row["max_error"])
+    assert float(measured["max error low"]) <= row["max_error"] <= float(measured["max error high"])
+    assert all(r["max error"] == "" for r in rows if r["source"] == "paper")  # the paper has no such figure
+    md = (tmp_path / "r" / "report.md").read_text()
+    table2 = md[md.index("## Table 2") : md.index("## Table 3")]
+    assert "| max error |" in table2 and f"{row['max_error']:.1f} [" in table2
+
+
+def test_the_table_of_metrics():
+    assert [m.column for m in table_metrics()] == ["Succ (%)", "G-MPJPE", "MPJPE", "PA-MPJPE", "acc", "vel"]
+    assert [m.key for m in frame_metrics()] == ["g_mpjpe", "mpjpe", "pa_mpjpe", "vel", "acc"]  # the files' order
+    with pytest.raises(ValueError, match="registered already"):
+        register(Metric("vel", "vel", "mm/frame", _max_error))
+    with pytest.raises(ValueError, match="per-frame function"):
+        register(Metric("other", "other", "%", None))
+    with registered(Metric("far", "far", "mm", _max_error, needs_physics=True)):
+        row = MethodRow("all", "until fall", 11, 1, 10, succ=1.0, g_mpjpe=5.0, mpjpe=4.0, far=9.0)
+        assert row.far == 9.0 and row.without_physics().values == {
+            "succ": None,
+            "g_mpjpe": None,
+            "mpjpe": 4.0,
+            "far": None,
+        }

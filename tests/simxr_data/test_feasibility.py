@@ -212,7 +212,7 @@ def test_method_rows_over_feasible_sequences():
     from types import SimpleNamespace
 
     from simxr_bench.eval.method import score_episodes
-    from simxr_bench.eval.policy_rollout import PolicyEpisode
+    from simxr_bench.rollout.policy import PolicyEpisode
 
     walk = generate_clip("walk", seed=0, duration=2.0).joint_positions()
     truth = {"walk": walk, "lifted": walk + [0.0, 0.0, 0.5]}
@@ -226,6 +226,11 @@ def test_method_rows_over_feasible_sequences():
     by_label = {(r.label, r.scoring, r.joints): r for r in rows}
     assert by_label[("feasible", "until fall", 11)].sequences == 1
     assert by_label[("all", "until fall", 11)].sequences == 2
+
+
+def _flat(options: dict) -> list[str]:
+    """``{"--name": value}`` as command-line arguments."""
+    return [str(x) for pair in options.items() for x in pair]
 
 
 def test_methods_train_and_evaluate_on_feasible_sequences_only(small_library, tmp_path):
@@ -242,54 +247,16 @@ def test_methods_train_and_evaluate_on_feasible_sequences_only(small_library, tm
     assert res.exit_code == 0, res.output
     stream = SensorStream(ds)
     assert stream.split("train") == ["lifted", "walk"] and stream.split("train", feasible_only=True) == ["walk"]
-    tiny = [
-        "--backbone",
-        "small",
-        "--no-vision",
-        "--epochs",
-        "1",
-        "--envs",
-        "1",
-        "--horizon",
-        "4",
-        "--minibatch",
-        "4",
-        "--mini-epochs",
-        "1",
-        "--eval-every",
-        "0",
-        "--workers",
-        "0",
-        "--quiet",
-    ]
+    tiny = {"--backbone": "small", "--epochs": 1, "--envs": 1, "--horizon": 4, "--minibatch": 4, "--mini-epochs": 1}
+    tiny |= {"--eval-every": 0, "--workers": 0, "--dataset": ds, "--out": run}
     res = CliRunner().invoke(
-        bench_cli,
-        ["train", "simxr", "--dataset", str(ds), "--out", str(run), "--feasible-only", *tiny],
-        catch_exceptions=False,
+        bench_cli, ["train", "simxr", "--feasible-only", "--no-vision", "--quiet", *_flat(tiny)], catch_exceptions=False
     )
     assert res.exit_code == 0 and "1 training sequences" in res.output, res.output
     out = tmp_path / "eval.json"
+    scored = {"--checkpoint": run, "--dataset": ds, "--split": "all", "--envs": 1, "--workers": 0, "--out": out}
     res = CliRunner().invoke(
-        bench_cli,
-        [
-            "eval",
-            "simxr",
-            "--checkpoint",
-            str(run),
-            "--dataset",
-            str(ds),
-            "--split",
-            "all",
-            "--feasible-only",
-            "--envs",
-            "1",
-            "--workers",
-            "0",
-            "--out",
-            str(out),
-            "--quiet",
-        ],
-        catch_exceptions=False,
+        bench_cli, ["eval", "simxr", "--feasible-only", "--quiet", *_flat(scored)], catch_exceptions=False
     )
     data = json.loads(out.read_text())
     assert res.exit_code == 0 and [e["name"] for e in data["episodes"]] == ["walk"], res.output

@@ -23,6 +23,7 @@ from simxr_data.render import RenderConfig, render_dataset
 from simxr_data.shards.verify import verify_dataset
 from simxr_data.shards.writer import sha256_file
 from tests.jobs import SLOW_RENDER_ARGS, die_on_two, fail_on_two
+from tests.signal_checks import children, wait_for
 
 TINY = {
     "sequences": 2,
@@ -162,20 +163,12 @@ def test_resume_redoes_a_damaged_shard(tiny, tmp_path):
 
 
 # ------------------------------------------------------------------ item 1: worker lifecycle
-def _children(pid: int) -> list:
-    psutil = pytest.importorskip("psutil")
-    try:
-        return psutil.Process(pid).children(recursive=True)
-    except psutil.NoSuchProcess:
-        return []
-
-
 def _workers(pid: int) -> list:
     """The render's worker processes (spawned; not the resource tracker)."""
     import psutil
 
     out = []
-    for c in _children(pid):
+    for c in children(pid):
         try:
             if "spawn_main" in " ".join(c.cmdline()):
                 out.append(c)
@@ -194,15 +187,6 @@ def _start(out: Path, extra: list[str] = ()) -> subprocess.Popen:
     )
 
 
-def _wait_for(condition, timeout: float = 180.0, what: str = "") -> None:
-    deadline = time.time() + timeout
-    while time.time() < deadline:
-        if condition():
-            return
-        time.sleep(0.02)
-    pytest.fail(f"timed out waiting for {what}")
-
-
 def _finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str, float]:
     t0 = time.perf_counter()
     try:
@@ -217,7 +201,7 @@ def _finish(proc: subprocess.Popen, timeout: float) -> tuple[int, str, float]:
 def test_a_worker_killed_at_start_up_ends_the_run_in_seconds(tmp_path):
     out = tmp_path / "ds"
     proc = _start(out)
-    _wait_for(lambda: _workers(proc.pid), what="a worker")
+    wait_for(lambda: _workers(proc.pid), what="a worker")
     _workers(proc.pid)[0].kill()  # right after it appears: while it starts and receives its set-up
     rc, err, seconds = _finish(proc, 30)
     lines = err.strip().splitlines()
@@ -230,7 +214,7 @@ def test_a_worker_killed_at_start_up_ends_the_run_in_seconds(tmp_path):
 def test_a_worker_killed_mid_shard_then_resume(tmp_path):
     out = tmp_path / "ds"
     proc = _start(out)
-    _wait_for(lambda: list(out.glob(".shard-*.tmp")), what="a shard being written")
+    wait_for(lambda: list(out.glob(".shard-*.tmp")), what="a shard being written")
     # two concurrent renders: the second is refused at once (in this process: no start-up to wait for)
     other = CliRunner().invoke(main, ["render", "--out", str(out), *SLOW_CLI])
     assert other.exit_code == 2 and f"pid {proc.pid}" in other.stderr
@@ -251,14 +235,14 @@ def test_a_worker_killed_mid_shard_then_resume(tmp_path):
 def test_the_parent_killed_takes_its_workers_with_it(tmp_path):
     out = tmp_path / "ds"
     proc = _start(out)
-    _wait_for(lambda: list(out.glob(".shard-*.tmp")), what="a shard being written")
-    children = _children(proc.pid)
-    assert len(children) >= 2
+    wait_for(lambda: list(out.glob(".shard-*.tmp")), what="a shard being written")
+    started = children(proc.pid)
+    assert len(started) >= 2
     os.kill(proc.pid, signal.SIGKILL)
     proc.communicate()
     t0 = time.perf_counter()
     psutil = pytest.importorskip("psutil")
-    _, alive = psutil.wait_procs(children, timeout=10)
+    _, alive = psutil.wait_procs(started, timeout=10)
     assert not alive, [c.cmdline() for c in alive]
     assert time.perf_counter() - t0 < 10
 
@@ -266,7 +250,7 @@ def test_the_parent_killed_takes_its_workers_with_it(tmp_path):
 def test_ctrl_c_is_one_line_exit_130_and_removes_temporaries(tmp_path):
     out = tmp_path / "ds"
     proc = _start(out)
-    _wait_for(lambda: list(out.glob(".shard-*.tmp")), what="a shard being written")
+    wait_for(lambda: list(out.glob(".shard-*.tmp")), what="a shard being written")
     os.killpg(proc.pid, signal.SIGINT)  # as a terminal's Ctrl-C: the whole process group
     rc, err, seconds = _finish(proc, 30)
     assert rc == 130 and err.strip().splitlines() == ["error: interrupted; re-run the same command to resume"], err

@@ -6,35 +6,26 @@ Its ``config`` is an :class:`~.config.EncoderConfig`, ``model`` the
 :class:`~.model.PoseEncoderNet`'s state dict (the backbone under ``encoder.``, the
 joint head under ``head.``), ``dataset`` the identity of the dataset whose training
 split it learned from, ``train_config`` the optimisation and the validation sequences,
-``history`` one entry per epoch and learning rate tried (training and validation
+``history`` one entry per epoch of each learning rate searched (training and validation
 MPJPE, mm; ``selected`` marks the weights kept). A student that freezes it records
 the file's SHA-256 (:attr:`PretrainedEncoder.sha256`).
 """
 
 from __future__ import annotations
 
-import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 
 import torch
 
 from simxr_data.errors import InputError
+from simxr_data.library import sha256_file
 
 from ...checkpoint import checkpoint_file, load_checkpoint
 from .config import EncoderConfig
 
 METHOD = "encoder"
 PREFIX = "encoder."  # the backbone's keys in the model's state dict
-
-
-def file_sha256(path: str | Path) -> str:
-    """The hex SHA-256 of a file's bytes."""
-    digest = hashlib.sha256()
-    with open(path, "rb") as f:
-        for block in iter(lambda: f.read(1 << 20), b""):
-            digest.update(block)
-    return digest.hexdigest()
 
 
 @dataclass(frozen=True, eq=False)
@@ -74,7 +65,7 @@ def load_encoder(path: str | Path) -> PretrainedEncoder:
         raise InputError(target, f"not an encoder of this toolkit's version ({exc})") from None
     return PretrainedEncoder(
         target,
-        file_sha256(target),
+        sha256_file(target),
         config,
         state,
         dict(ckpt.dataset or {}),

@@ -5,8 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import ClassVar
 
+from ...teachers.registry import parse_teacher_name
 from ..config_io import DictConfig
-from ..registry import parse_teacher_name
 from ..simxr.config import PAPER_MLP, SimXRConfig
 
 

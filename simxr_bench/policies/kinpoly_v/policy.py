@@ -40,9 +40,9 @@ from ...sim.humanoid import Humanoid, humanoid_for
 from ...sim.reference import TargetFrame
 from ...sim.state import SimState, read_state
 from ...teachers.base import Action, Imitator
+from ...teachers.registry import make_teacher
 from ..base import Observation, Policy
-from ..registry import make_teacher
-from ..simxr.policy import StudentInputs, _batch, as_tensors, latent_tensor, student_inputs
+from ..inputs import StudentInputs, as_tensors, batch_one, latent_tensor, student_inputs
 from .config import KinPolyVConfig
 from .model import KinPolyNet
 from .pose import body_offsets, current_pose, to_qpos_qvel
@@ -141,7 +141,7 @@ class KinPolyVPolicy(Policy):
 
     def act(self, observation: Observation) -> Action:
         single = not observation.batched
-        obs = _batch(observation) if single else observation
+        obs = batch_one(observation) if single else observation
         poses = self.predict(student_inputs(self.network, obs), obs.state)
         action = self.track(obs, self.reference_frames(obs, poses))
         if single:

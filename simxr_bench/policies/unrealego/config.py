@@ -23,6 +23,7 @@ AE_CHANNELS: dict[str, tuple[int, int, int]] = {"resnet18": (64, 128, 256), "sma
 AE_HIDDEN: dict[str, tuple[int, ...]] = {"resnet18": (2048, 512), "small": (256, 128)}
 #: the heatmap-less joints of SimXR's rule on this skeleton (its code drops head and neck)
 HEAD_NECK: tuple[int, ...] = (JOINT_INDEX["Neck"], JOINT_INDEX["Head"])
+METHOD = "unrealego"  # the checkpoints' and run folders' method name
 STRIDE = 32  # the encoder's total stride: padded image sides are multiples of it
 HEATMAP_STRIDE = 4  # heatmaps are at 1/4 of the padded image
 

@@ -11,12 +11,15 @@ headset frame (Aria CPF axes: x left, y up, z forward; metres):
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from simxr_data.cameras.rotate import turn_pixels
+from simxr_data.errors import InputError
 
 from ...sensors import SensorStream
+from .config import UnrealEgoConfig
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,3 +70,14 @@ def load_frames(stream: SensorStream, sequences: list[str], stride: int = 1) -> 
         parts["frame"].append(keep)
     stacked = {k: np.concatenate(v) for k, v in parts.items()}
     return FrameSet(names=tuple(sequences), **stacked)
+
+
+def check_fits(config: UnrealEgoConfig, stream: SensorStream, where: str | Path) -> None:
+    """InputError unless ``stream``'s images are the (V, h, w) ``config`` was built for."""
+    views, h, w = stream.image_shape
+    if (config.views, *config.image_size) != (views, h, w):
+        raise InputError(
+            where,
+            f"expects {config.views} images of {config.image_size[1]}x{config.image_size[0]}; "
+            f"{stream.root} has {views} of {w}x{h} (another rig or image size)",
+        )

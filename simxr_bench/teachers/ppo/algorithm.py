@@ -1,4 +1,4 @@
-"""PPO's pieces shared by the imitators' trainers: rollout storage, GAE, the clipped update.
+"""PPO's pieces shared by the imitators' trainers: rollout storage, GAE, the clipped update, the loop.
 
 A trainer collects ``S`` control steps of ``N`` environments into a
 :class:`Rollout` (arrays [S, N, ...]: numpy arrays, or torch tensors on the
@@ -12,7 +12,10 @@ from generators seeded by the caller.
 
 from __future__ import annotations
 
-from typing import Protocol
+import time
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any, Protocol
 
 import numpy as np
 import torch
@@ -141,3 +144,54 @@ def ppo_update(
             loss.backward()
             torch.nn.utils.clip_grad_norm_(model.parameters(), cfg.max_grad_norm)
             opt.step()
+
+
+class IterativeTrainer:
+    """The imitators' training loop (:meth:`train`) over a subclass's ``config`` (``iterations``,
+    ``num_envs``), ``model``, ``ckpt`` (``iteration``), ``episode_len`` (control steps of each
+    environment's episode) and steps: ``_reset(ids)`` (the first state of environments ``ids``),
+    ``collect(state) -> (samples, state, ended episodes' lengths, a figure of the iteration)``,
+    ``_learn(samples, lengths, figure, start) -> log`` (the update and the iteration's log; ``start``:
+    its ``time.perf_counter()``), ``_save(out)`` and ``_close()``."""
+
+    def _stored(self, rollout: Rollout, finished: list[int], obs, act, logp, val, rew, nxt) -> Any:
+        """One control step added to ``rollout``; the environments whose episode it ended restart
+        (their lengths appended to ``finished``). Returns the state the next step starts from."""
+        self.episode_len += 1
+        rollout.add(obs, act, logp, val, rew, nxt.done)
+        ended = np.flatnonzero(nxt.done)
+        if ended.size:
+            finished += self.episode_len[ended].tolist()
+            nxt = self._reset(ended)
+        return nxt
+
+    def train(
+        self,
+        out: str | Path | None = None,
+        progress: Callable[[Any], None] | None = None,
+        save_every: int = 10,
+        max_seconds: float | None = None,
+    ) -> Any:
+        """Run ``config.iterations`` iterations (or until ``max_seconds`` of wall time), each log
+        handed to ``progress``, saving to ``out`` every ``save_every`` iterations (counted over
+        earlier runs too) and at the end; returns the checkpoint."""
+        began = time.perf_counter()
+        step = self._reset(np.arange(self.config.num_envs))
+        try:
+            for _ in range(self.config.iterations):
+                start = time.perf_counter()
+                self.model.train()
+                data, step, finished, figure = self.collect(step)
+                log = self._learn(data, finished, figure, start)
+                if progress:
+                    progress(log)
+                if out and log.iteration % save_every == 0:
+                    self._save(out)
+                if max_seconds is not None and time.perf_counter() - began >= max_seconds:
+                    break
+        finally:
+            self._close()
+        self.model.eval()
+        if out:
+            self._save(out)
+        return self.ckpt

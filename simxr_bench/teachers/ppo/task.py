@@ -5,7 +5,7 @@
 * :func:`step_reward`: PHC's reward (:mod:`.reward`) of the state each environment
   reached against its reference frame, with the actuators' power penalty;
 * :class:`EpisodeStarts`: seeded episode starts, a clip of the training set (uniform,
-  or drawn by a :class:`~simxr_bench.train.sampler.SequenceSampler`: hard negatives) and
+  or drawn by a :class:`~simxr_bench.rollout.sampler.SequenceSampler`: hard negatives) and
   a frame of it (uniform, at least 10 frames before the clip's end).
 """
 
@@ -15,9 +15,9 @@ import numpy as np
 
 from simxr_data.randomness import rng_for
 
+from ...rollout.sampler import SequenceSampler
 from ...sim.batched import BatchStep
 from ...sim.features import imitation_observation
-from ...train.sampler import SequenceSampler
 from .reward import imitation_reward
 
 

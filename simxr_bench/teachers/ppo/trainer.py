@@ -3,7 +3,8 @@
 Each iteration collects ``steps_per_env`` control steps from ``num_envs``
 environments (:class:`~simxr_bench.sim.batched.BatchedEnv` on MuJoCo C worker
 processes; ``engine="warp"``: :class:`~.warp_trainer.WarpPPOTrainer`, the same
-loop with MuJoCo Warp and every tensor on its device), each imitating a
+loop with MuJoCo Warp and every tensor on its device; :func:`~.engine.ppo_trainer`
+picks one), each imitating a
 clip of the training split from a random start frame, with PHC's observation
 (934-d) and reward (:mod:`.reward`) and early termination when any body
 (ankles and toes aside) is more than 0.25 m from its reference; finished
@@ -16,7 +17,6 @@ and torch is seeded, so a run is repeatable.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -27,18 +27,11 @@ from simxr_data.motion import MotionClip
 
 from ...sim.batched import BatchedEnv, BatchStep
 from ...sim.success import TRAINING_TERMINATION
-from .algorithm import Rollout, advantages, ppo_loss, ppo_update
+from .algorithm import IterativeTrainer, Rollout, advantages, ppo_loss, ppo_update
 from .policy import ActorCritic, Checkpoint, PolicyConfig, pd_targets
 from .task import EpisodeStarts, step_observation, step_reward
 
-__all__ = [
-    "IterationLog",
-    "PPOConfig",
-    "PPOTrainer",
-    "advantages",
-    "ppo_loss",
-    "ppo_trainer",
-]  # the last two: ppo_student's
+__all__ = ["IterationLog", "PPOConfig", "PPOTrainer", "advantages", "ppo_loss"]  # the last two: ppo_student's
 
 
 @dataclass(frozen=True)
@@ -79,7 +72,7 @@ class IterationLog:
     seconds: float
 
 
-class PPOTrainer:
+class PPOTrainer(IterativeTrainer):
     """Runs the loop of the module doc; :meth:`train` returns the checkpoint."""
 
     def __init__(
@@ -123,70 +116,30 @@ class PPOTrainer:
             act, logp, val = self.model.act(obs)
             nxt = self.env.step(pd_targets(self.model.config, act.astype(np.float64), step.ref_next.plan_qpos))
             rew = step_reward(nxt)
-            self.episode_len += 1
-            rollout.add(obs, act, logp, val, rew, nxt.done)
-            ended = np.flatnonzero(nxt.done)
-            if ended.size:
-                finished += self.episode_len[ended].tolist()
-                nxt = self._reset(ended)
-            step = nxt
+            step = self._stored(rollout, finished, obs, act, logp, val, rew, nxt)
         data = rollout.finish(self.model.act(step_observation(step))[2], cfg.gamma, cfg.lam)  # [S, N, ...]
         return data, step, finished, float(data["rew"].mean())
 
     def update(self, data: dict) -> None:
         ppo_update(self.model, self.opt, data, self.config, self.config.seed + self.ckpt.iteration)
 
-    def train(
-        self,
-        out: str | Path | None = None,
-        progress: Callable[[IterationLog], None] | None = None,
-        save_every: int = 10,
-        max_seconds: float | None = None,
-    ) -> Checkpoint:
-        """Run ``config.iterations`` iterations (or until ``max_seconds`` of wall time), saving
-        to ``out`` every ``save_every`` iterations and at the end."""
+    def _save(self, out: str | Path) -> None:
+        self.ckpt.save(out)
+
+    def _close(self) -> None:
+        self.env.close()
+
+    def _learn(self, data: dict, finished: list[int], mean_rew: float, start: float) -> IterationLog:
         cfg = self.config
-        began = time.perf_counter()
-        step = self._reset(np.arange(cfg.num_envs))
-        try:
-            for _ in range(cfg.iterations):
-                start = time.perf_counter()
-                self.model.train()
-                data, step, finished, mean_rew = self.collect(step)
-                self.update(data)
-                self.ckpt.iteration += 1
-                log = IterationLog(
-                    self.ckpt.iteration,
-                    cfg.num_envs * cfg.steps_per_env,
-                    mean_rew,
-                    float(np.mean(finished)) if finished else float("nan"),
-                    len(finished),
-                    time.perf_counter() - start,
-                )
-                self.ckpt.history.append({**asdict(log), "config": asdict(cfg)} if log.iteration == 1 else asdict(log))
-                if progress:
-                    progress(log)
-                if out and self.ckpt.iteration % save_every == 0:
-                    self.ckpt.save(out)
-                if max_seconds is not None and time.perf_counter() - began >= max_seconds:
-                    break
-        finally:
-            self.env.close()
-        self.model.eval()
-        if out:
-            self.ckpt.save(out)
-        return self.ckpt
-
-
-def ppo_trainer(
-    clips: dict[str, MotionClip],
-    config: PPOConfig = PPOConfig(),
-    policy: PolicyConfig | None = None,
-    checkpoint: Checkpoint | None = None,
-) -> PPOTrainer:
-    """The trainer of ``config.engine``."""
-    if config.engine == "warp":
-        from .warp_trainer import WarpPPOTrainer
-
-        return WarpPPOTrainer(clips, config, policy, checkpoint)
-    return PPOTrainer(clips, config, policy, checkpoint)
+        self.update(data)
+        self.ckpt.iteration += 1
+        log = IterationLog(
+            self.ckpt.iteration,
+            cfg.num_envs * cfg.steps_per_env,
+            mean_rew,
+            float(np.mean(finished)) if finished else float("nan"),
+            len(finished),
+            time.perf_counter() - start,
+        )
+        self.ckpt.history.append({**asdict(log), "config": asdict(cfg)} if log.iteration == 1 else asdict(log))
+        return log

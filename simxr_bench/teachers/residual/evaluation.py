@@ -3,7 +3,7 @@
 PHC's hard-negative mining (``update_soft_sampling_weight``) runs every training
 sequence from its first frame with the current policy and counts the failures;
 episode starts are then drawn towards the failed sequences
-(:class:`~simxr_bench.train.sampler.SequenceSampler`). Here the policy's mean
+(:class:`~simxr_bench.rollout.sampler.SequenceSampler`). Here the policy's mean
 action corrects the tracking controller (:func:`~.imitator.act_batch`), every clip
 runs in its own environment of one batch, and a clip fails where SimXR's rule
 stops it (the simulated headset more than 0.5 m from the reference's) or the

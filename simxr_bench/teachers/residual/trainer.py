@@ -24,7 +24,6 @@ generators, so a run is repeatable.
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
 from dataclasses import asdict, dataclass
 from pathlib import Path
 
@@ -33,13 +32,13 @@ import torch
 
 from simxr_data.motion import MotionClip
 
+from ...rollout.sampler import SequenceSampler
 from ...sim.batched import BatchedEnv, BatchStep
 from ...sim.env import HumanoidEnv
 from ...sim.humanoid import humanoid_for
 from ...sim.reference import ReferenceMotion
 from ...sim.success import TRAINING_TERMINATION
-from ...train.sampler import SequenceSampler
-from ..ppo.algorithm import Rollout, ppo_update
+from ..ppo.algorithm import IterativeTrainer, Rollout, ppo_update
 from ..ppo.task import EpisodeStarts, step_observation, step_reward
 from .checkpoint import ResidualCheckpoint
 from .config import ResidualConfig, ResidualTraining
@@ -77,7 +76,7 @@ def prepare_references(clips: dict[str, MotionClip | ReferenceMotion]) -> dict[s
     return refs
 
 
-class ResidualTrainer:
+class ResidualTrainer(IterativeTrainer):
     """Runs the loop of the module doc; :meth:`train` returns the checkpoint.
 
     ``dataset`` (library, split, ...) is recorded in the checkpoint; ``checkpoint``
@@ -146,13 +145,7 @@ class ResidualTrainer:
             nxt = self.env.step(actions.pd_targets, actions.residual)
             rew = step_reward(nxt) - self.training.residual_cost * actions.residual_force
             force += float(actions.residual_force.mean())
-            self.episode_len += 1
-            rollout.add(obs, act, logp, val, rew, nxt.done)
-            ended = np.flatnonzero(nxt.done)
-            if ended.size:
-                finished += self.episode_len[ended].tolist()
-                nxt = self._reset(ended)
-            step = nxt
+            step = self._stored(rollout, finished, obs, act, logp, val, rew, nxt)
         data = rollout.finish(self.model.act(step_observation(step))[2], cfg.gamma, cfg.lam)
         return data, step, finished, force / cfg.steps_per_env
 
@@ -174,54 +167,31 @@ class ResidualTrainer:
         self.ckpt.starts = self.starts.drawn
         self.ckpt.save(out)
 
-    def train(
-        self,
-        out: str | Path | None = None,
-        progress: Callable[[ResidualIterationLog], None] | None = None,
-        save_every: int = 10,
-        max_seconds: float | None = None,
-    ) -> ResidualCheckpoint:
-        """Run ``config.iterations`` iterations (or until ``max_seconds`` of wall time), saving
-        to ``out`` every ``save_every`` iterations and at the end."""
+    def _close(self) -> None:
+        self.env.close()
+        if self.evaluator is not None:
+            self.evaluator.close()
+
+    def _learn(self, data: dict, finished: list[int], force: float, start: float) -> ResidualIterationLog:
         cfg = self.config
-        began = time.perf_counter()
-        step = self._reset(np.arange(cfg.num_envs))
-        try:
-            for _ in range(cfg.iterations):
-                start = time.perf_counter()
-                self.model.train()
-                data, step, finished, force = self.collect(step)
-                warm = self.ckpt.iteration < self.training.critic_warmup
-                ppo_update(self.model, self.opt, data, cfg, cfg.seed + self.ckpt.iteration, not warm, warm)
-                self.ckpt.iteration += 1
-                self.ckpt.samples += cfg.num_envs * cfg.steps_per_env
-                every = self.training.eval_every
-                success, failed = self.evaluate() if every and self.ckpt.iteration % every == 0 else (None, None)
-                seconds = time.perf_counter() - start
-                self.ckpt.seconds += seconds
-                log = ResidualIterationLog(
-                    self.ckpt.iteration,
-                    self.ckpt.samples,
-                    float(data["rew"].mean()),
-                    float(np.mean(finished)) if finished else float("nan"),
-                    len(finished),
-                    force,
-                    seconds,
-                    success,
-                    failed,
-                )
-                self.ckpt.history.append(asdict(log))
-                if progress:
-                    progress(log)
-                if out and self.ckpt.iteration % save_every == 0:
-                    self._save(out)
-                if max_seconds is not None and time.perf_counter() - began >= max_seconds:
-                    break
-        finally:
-            self.env.close()
-            if self.evaluator is not None:
-                self.evaluator.close()
-        self.model.eval()
-        if out:
-            self._save(out)
-        return self.ckpt
+        warm = self.ckpt.iteration < self.training.critic_warmup
+        ppo_update(self.model, self.opt, data, cfg, cfg.seed + self.ckpt.iteration, not warm, warm)
+        self.ckpt.iteration += 1
+        self.ckpt.samples += cfg.num_envs * cfg.steps_per_env
+        every = self.training.eval_every
+        success, failed = self.evaluate() if every and self.ckpt.iteration % every == 0 else (None, None)
+        seconds = time.perf_counter() - start
+        self.ckpt.seconds += seconds
+        log = ResidualIterationLog(
+            self.ckpt.iteration,
+            self.ckpt.samples,
+            float(data["rew"].mean()),
+            float(np.mean(finished)) if finished else float("nan"),
+            len(finished),
+            force,
+            seconds,
+            success,
+            failed,
+        )
+        self.ckpt.history.append(asdict(log))
+        return log

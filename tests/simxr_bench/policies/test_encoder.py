@@ -18,17 +18,11 @@ from simxr_bench.policies.encoder import EncoderConfig, PoseEncoderNet, load_enc
 from simxr_bench.policies.kinpoly_v.config import KinPolyVConfig
 from simxr_bench.policies.simxr.config import CPU_MLP, PAPER_MLP, SimXRConfig, parse_mlp
 from simxr_bench.policies.simxr.model import SimXRNet
-from simxr_bench.sensors import SensorStream
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_bench.train.encoder import EncoderTrainConfig, train_encoder
 from simxr_data.errors import InputError
 
 TRAIN = EncoderTrainConfig(epochs=2, patience=1, batch=16, lrs=(1e-3, 3e-3), validation=0.5, frame_stride=2)
-
-
-@pytest.fixture(scope="module")
-def stream(quest_dir) -> SensorStream:
-    return SensorStream(quest_dir)
 
 
 @pytest.fixture(scope="module")

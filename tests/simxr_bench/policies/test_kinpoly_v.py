@@ -13,25 +13,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
-from click.testing import CliRunner
 from scipy.spatial.transform import Rotation
 
 from simxr_bench.checkpoint import load_checkpoint, save_checkpoint
-from simxr_bench.cli import main as bench_main
 from simxr_bench.policies.kinpoly_v.config import KinPolyVConfig
 from simxr_bench.policies.kinpoly_v.model import KinPolyNet
 from simxr_bench.policies.kinpoly_v.policy import KinPolyVPolicy
 from simxr_bench.policies.kinpoly_v.pose import POSE_DIM, current_pose, next_pose, to_qpos_qvel
-from simxr_bench.policies.registry import REGISTRY, load_policy, make_teacher
+from simxr_bench.policies.registry import load_policy, methods
 from simxr_bench.policies.simxr.policy import student_inputs
 from simxr_bench.report.tables import build_tables, load_results
 from simxr_bench.sensors import SensorStream
 from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.humanoid import humanoid_for
 from simxr_bench.sim.state import SimState
+from simxr_bench.teachers.registry import make_teacher
 from simxr_bench.train.kinpoly_v import KinPolyTrainConfig, KinPolyVTrainer
 from simxr_data.render import RenderConfig, render_dataset
+from tests.cli_checks import one_line_error, train_and_eval
 from tests.policy_checks import assert_never_reads_the_reference
+from tests.simxr_bench.policies.fitting import fixed_batch_losses
 
 torch.set_num_threads(1)
 SMALL = KinPolyVConfig(backbone="small", mlp=(64, 64))
@@ -40,11 +41,6 @@ TINY_TRAIN = KinPolyTrainConfig(
 )
 PD_TOL = 1e-5  # rad: teacher's PD targets, built frame against the true reference
 RESIDUAL_TOL = 1e-3  # N (body weight ~700 N): teacher's residual force
-
-
-@pytest.fixture(scope="module")
-def stream(quest_dir) -> SensorStream:
-    return SensorStream(quest_dir)
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +71,7 @@ def test_output_shapes(stream, network):
     assert out.shape == (2, POSE_DIM) == (2, 222) and out.abs().max() < 0.1  # starts near "hold the pose"
     blind = KinPolyNet(replace(network, vision=False, headset=False))
     assert blind.encoder is None and blind.predict(torch.zeros(3, 358), None, None).shape == (3, 222)
-    assert {n: e.kind for n, e in REGISTRY.items()}["kinpoly_v"] == "method"
+    assert methods()["kinpoly_v"].build_policy is KinPolyVPolicy
     names = stream.split("all")
     policy = KinPolyVPolicy(net)
     env, step = _start(stream, names, [0, 0, 0])
@@ -171,12 +167,8 @@ def test_kinpoly_v_never_reads_the_reference(stream, network):
 def test_a_few_steps_on_a_fixed_batch_lower_the_loss(tmp_path, stream, network):
     cfg = replace(TINY_TRAIN, replay=0)  # 2 passes of 3 minibatches per update
     trainer = KinPolyVTrainer(stream, network, cfg, tmp_path / "run")
-    with trainer._open_env() as env:
-        data, _ = trainer.collect(env)
+    data, first, last = fixed_batch_losses(trainer, 12)
     assert data["label"].shape == (6, 3, 444) and np.isfinite(data["label"]).all()
-    first = trainer.update(data)
-    for _ in range(12):
-        last = trainer.update(data)
     assert last < 0.5 * first
     assert set(trainer.last_terms) == {"root_position", "root_rotation", "joint_rotation", "velocity", "body_position"}
 
@@ -216,55 +208,9 @@ def test_run_folder(trained_run):
 
 # ------------------------------------------------------------------ CLI, report, bad input
 def test_cli_train_eval_and_report(tmp_path, quest_dir):
-    runner = CliRunner()
-    run = tmp_path / "cli_run"
-    args = [
-        "train",
-        "kinpoly-v",
-        "--dataset",
-        str(quest_dir),
-        "--out",
-        str(run),
-        "--backbone",
-        "small",
-        "--no-vision",
-        "--epochs",
-        "1",
-        "--envs",
-        "2",
-        "--horizon",
-        "4",
-        "--minibatch",
-        "8",
-        "--workers",
-        "0",
-        "--quiet",
-    ]
-    res = runner.invoke(bench_main, args)
-    assert res.exit_code == 0, res.output
-    assert "parameters" in res.output and json.loads((run / "config.json").read_text())["network"]["vision"] is False
-    out = tmp_path / "kinpoly.json"
-    res = runner.invoke(
-        bench_main,
-        [
-            "eval",
-            "kinpoly-v",
-            "--checkpoint",
-            str(run),
-            "--dataset",
-            str(quest_dir),
-            "--split",
-            "all",
-            "--envs",
-            "3",
-            "--workers",
-            "0",
-            "--out",
-            str(out),
-            "--quiet",
-        ],
-    )
-    assert res.exit_code == 0, res.output
+    run, out = tmp_path / "cli_run", tmp_path / "kinpoly.json"
+    trained, _ = train_and_eval("kinpoly-v", quest_dir, run, out, "--envs", "3")
+    assert "parameters" in trained and json.loads((run / "config.json").read_text())["network"]["vision"] is False
     table = json.loads(out.read_text())
     assert table["format"] == "simxr-eval" and table["method"] == "kinpoly_v" and table["model"]["physics"] is True
     row = next(r for r in table["rows"] if (r["label"], r["scoring"], r["joints"]) == ("all", "until fall", 11))
@@ -275,28 +221,22 @@ def test_cli_train_eval_and_report(tmp_path, quest_dir):
     assert dict(zip(t2.columns, t2.rows[0]))["variant"] == "no vision"
 
 
-def _fails(args) -> str:
-    res = CliRunner().invoke(bench_main, args)
-    assert res.exit_code == 2, res.output
-    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
-    assert len(lines) == 1, res.output
-    return lines[0]
-
-
 def test_bad_inputs(tmp_path, quest_dir, trained_run):
     base = ["eval", "kinpoly-v", "--dataset", str(quest_dir), "--workers", "0", "--quiet"]
     ckpt = load_checkpoint(trained_run)
     other = replace(ckpt, method="simxr")
     save_checkpoint(tmp_path / "simxr_run", other)
-    assert "holds a 'simxr' model, not 'kinpoly_v'" in _fails([*base, "--checkpoint", str(tmp_path / "simxr_run")])
-    assert "not found" in _fails([*base, "--checkpoint", str(tmp_path / "nothing")])
+    assert "holds a 'simxr' model, not 'kinpoly_v'" in one_line_error(
+        [*base, "--checkpoint", str(tmp_path / "simxr_run")]
+    )
+    assert "not found" in one_line_error([*base, "--checkpoint", str(tmp_path / "nothing")])
     save_checkpoint(tmp_path / "aria_run", replace(ckpt, rig="aria"))
-    line = _fails([*base, "--checkpoint", str(tmp_path / "aria_run")])
+    line = one_line_error([*base, "--checkpoint", str(tmp_path / "aria_run")])
     assert "quest2" in line and "aria" in line
     one = tmp_path / "one"
     render_dataset(RenderConfig(out=one, sequences=1, frames_per_sequence=4, render_size=(160, 120), progress=False))
     empty = "train" if SensorStream(one).split("test") else "test"
-    line = _fails(
+    line = one_line_error(
         [
             "eval",
             "kinpoly-v",

@@ -19,28 +19,27 @@ from simxr_bench.checkpoint import load_checkpoint, save_checkpoint
 from simxr_bench.cli import main as bench_main
 from simxr_bench.eval.imitation import ImitatorSpec
 from simxr_bench.eval.method import evaluate_method
-from simxr_bench.eval.policy_rollout import run_policy
 from simxr_bench.policies.backbones import ResNet18, SiameseEncoder
-from simxr_bench.policies.registry import REGISTRY, load_policy, make_teacher
+from simxr_bench.policies.registry import load_policy, methods
 from simxr_bench.policies.simxr.config import SimXRConfig
 from simxr_bench.policies.simxr.model import SimXRNet, parameter_count
 from simxr_bench.policies.simxr.policy import SimXRPolicy
+from simxr_bench.rollout.policy import run_policy
 from simxr_bench.sensors import SensorStream
 from simxr_bench.sim.batched import BatchedEnv
 from simxr_bench.sim.success import Termination
+from simxr_bench.teachers.registry import make_teacher, teachers
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_data.render import RenderConfig, render_dataset
+from tests.cli_checks import one_line_error, train_and_eval
 from tests.policy_checks import assert_never_reads_the_reference
+from tests.simxr_bench.policies.fitting import fixed_batch_losses
+from tests.simxr_bench.sim.states import turned_bodies
 
 SMALL = SimXRConfig(backbone="small", mlp=(64, 64))
 TINY_TRAIN = DistillConfig(
     epochs=2, num_envs=3, horizon=6, mini_epochs=2, minibatch=8, eval_every=2, checkpoint_every=1, workers=0, replay=64
 )
-
-
-@pytest.fixture(scope="module")
-def stream(quest_dir) -> SensorStream:
-    return SensorStream(quest_dir)
 
 
 @pytest.fixture(scope="module")
@@ -104,13 +103,9 @@ def test_no_vision_runs_no_backbone_and_gru_keeps_state():
 
 
 def test_registry_names_teachers_and_methods():
-    assert {n: e.kind for n, e in REGISTRY.items()} == {
-        "tracking": "teacher",
-        "ppo": "teacher",
-        "residual": "teacher",
-        "simxr": "method",
-        "kinpoly_v": "method",
-    }
+    assert sorted(teachers()) == ["ppo", "residual", "tracking"]
+    assert sorted(methods()) == ["kinpoly_v", "simxr", "unrealego"]
+    assert [n for n, m in methods().items() if m.build_policy is None] == ["unrealego"]  # no controller
     assert make_teacher("tracking").name == "tracking"
     with pytest.raises(ValueError, match="unknown teacher"):
         make_teacher("simxr")
@@ -152,12 +147,8 @@ def test_one_epoch_on_a_fixed_batch_lowers_the_loss(tmp_path, stream):
     v, h, w = stream.image_shape
     cfg = replace(TINY_TRAIN, mini_epochs=1, minibatch=18, replay=0)
     trainer = DistillTrainer(stream, replace(SMALL, views=v, image_size=(h, w)), cfg, tmp_path / "run")
-    with trainer._open_env() as env:
-        data, _ = trainer.collect(env)
+    data, first, last = fixed_batch_losses(trainer, 15)
     assert data["label"].shape == (6, 3, 75) and np.isfinite(data["label"]).all()
-    first = trainer.update(data)
-    for _ in range(15):
-        last = trainer.update(data)
     assert last < 0.8 * first
 
 
@@ -204,19 +195,8 @@ def test_eval_produces_every_column(stream, trained_run):
     assert all_phc["frames"] == sum(e["frames"] - 1 for e in table["episodes"])  # every frame, first dropped
     for key in ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe", "acc", "vel"):
         assert np.isfinite(all_phc[key])
-    assert list(table["per_joint_pa_mpjpe"]) == [
-        "Head",
-        "L_Shoulder",
-        "R_Shoulder",
-        "L_Elbow",
-        "R_Elbow",
-        "L_Wrist",
-        "R_Wrist",
-        "L_Knee",
-        "R_Knee",
-        "L_Ankle",
-        "R_Ankle",
-    ]
+    upper = ["Head", "L_Shoulder", "R_Shoulder", "L_Elbow", "R_Elbow", "L_Wrist", "R_Wrist"]
+    assert list(table["per_joint_pa_mpjpe"]) == [*upper, "L_Knee", "R_Knee", "L_Ankle", "R_Ankle"]  # the paper's 11
     assert {"in_frame", "visible", "pa_in_frame", "pa_out_of_frame", "pa_visible", "pa_occluded"} <= set(
         table["in_frame"][0]
     )
@@ -237,82 +217,30 @@ def test_run_policy_scores_falls_both_ways(stream, trained_run):
 
 # ------------------------------------------------------------------ CLI and bad input
 def test_cli_train_and_eval(tmp_path, quest_dir):
-    runner = CliRunner()
-    run = tmp_path / "cli_run"
-    args = [
-        "train",
-        "simxr",
-        "--dataset",
-        str(quest_dir),
-        "--out",
-        str(run),
-        "--backbone",
-        "small",
-        "--no-vision",
-        "--epochs",
-        "1",
-        "--envs",
-        "2",
-        "--horizon",
-        "4",
-        "--minibatch",
-        "8",
-        "--workers",
-        "0",
-        "--quiet",
-    ]
-    res = runner.invoke(bench_main, args)
-    assert res.exit_code == 0, res.output
-    assert "parameters" in res.output and json.loads((run / "config.json").read_text())["network"]["vision"] is False
-    out = tmp_path / "table.json"
-    res = runner.invoke(
-        bench_main,
-        [
-            "eval",
-            "simxr",
-            "--checkpoint",
-            str(run),
-            "--dataset",
-            str(quest_dir),
-            "--split",
-            "all",
-            "--workers",
-            "0",
-            "--out",
-            str(out),
-            "--quiet",
-        ],
-    )
-    assert res.exit_code == 0, res.output
-    assert "| all | PHC | 11 |" in res.output and json.loads(out.read_text())["format"] == "simxr-eval"
-
-
-def _fails(args) -> str:
-    res = CliRunner().invoke(bench_main, args)
-    assert res.exit_code == 2, res.output
-    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
-    assert len(lines) == 1
-    return lines[0]
+    run, out = tmp_path / "cli_run", tmp_path / "table.json"
+    trained, evaluated = train_and_eval("simxr", quest_dir, run, out)
+    assert "parameters" in trained and json.loads((run / "config.json").read_text())["network"]["vision"] is False
+    assert "| all | PHC | 11 |" in evaluated and json.loads(out.read_text())["format"] == "simxr-eval"
 
 
 def test_eval_bad_inputs(tmp_path, quest_dir, trained_run):
     bad = tmp_path / "bad.pt"
     bad.write_bytes(b"not a checkpoint")
     base = ["eval", "simxr", "--dataset", str(quest_dir), "--workers", "0", "--quiet"]
-    assert "not a readable checkpoint" in _fails([*base, "--checkpoint", str(bad)])
-    assert "not found" in _fails([*base, "--checkpoint", str(tmp_path / "nothing")])
+    assert "not a readable checkpoint" in one_line_error([*base, "--checkpoint", str(bad)])
+    assert "not found" in one_line_error([*base, "--checkpoint", str(tmp_path / "nothing")])
     aria = tmp_path / "aria"
     render_dataset(
         RenderConfig(out=aria, rig="aria", sequences=1, frames_per_sequence=4, render_size=(160, 120), progress=False)
     )
-    line = _fails(["eval", "simxr", "--checkpoint", str(trained_run), "--dataset", str(aria), "--workers", "0"])
+    line = one_line_error(["eval", "simxr", "--checkpoint", str(trained_run), "--dataset", str(aria), "--workers", "0"])
     assert "quest2" in line and "aria" in line
     ckpt = load_checkpoint(trained_run)
     ckpt.rig = "aria"
     save_checkpoint(tmp_path / "aria_run", ckpt)
     split = SensorStream(aria).split("test")
     empty = "train" if split else "test"
-    line = _fails(
+    line = one_line_error(
         [
             "eval",
             "simxr",
@@ -401,7 +329,6 @@ def test_action_vectors_round_trip_and_ignore_the_worlds_yaw(stream):
     from scipy.spatial.transform import Rotation
 
     from simxr_bench.policies.action_space import decode, encode
-    from simxr_bench.sim.state import SimState
 
     state = _reset_state(stream)
     rng = np.random.default_rng(0)
@@ -412,14 +339,7 @@ def test_action_vectors_round_trip_and_ignore_the_worlds_yaw(stream):
     assert np.allclose(back_pd, pd) and np.allclose(back_res, res)
     # the same body turned about z: the same vector for the force turned with it
     Rz = Rotation.from_euler("z", 1.1).as_matrix()
-    turned = SimState(
-        state.qpos,
-        state.qvel,
-        state.body_pos @ Rz.T,
-        Rz @ state.body_rot,
-        state.body_linvel @ Rz.T,
-        state.body_angvel @ Rz.T,
-    )
+    turned = turned_bodies(state, Rz)
     res_turned = np.concatenate([res[:, :3] @ Rz.T, res[:, 3:]], axis=-1)
     assert np.allclose(encode(pd, res_turned, turned, np.array([700.0]), True), vec)
 

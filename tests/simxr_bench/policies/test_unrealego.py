@@ -19,7 +19,7 @@ from simxr_bench.eval.unrealego import SequenceEstimate
 from simxr_bench.policies.backbones import ResNet18
 from simxr_bench.policies.simxr.model import parameter_count
 from simxr_bench.policies.unrealego.config import UnrealEgoConfig
-from simxr_bench.policies.unrealego.data import device_joints, load_frames
+from simxr_bench.policies.unrealego.data import check_fits, device_joints, load_frames
 from simxr_bench.policies.unrealego.heatmaps import (
     gaussian_targets,
     heatmap_peaks,
@@ -29,11 +29,9 @@ from simxr_bench.policies.unrealego.heatmaps import (
 )
 from simxr_bench.policies.unrealego.model import HeatmapNet, UnrealEgoNet, pyramid
 from simxr_bench.report.tables import build_tables, load_results
-from simxr_bench.sensors import SensorStream
 from simxr_bench.train.unrealego import (
     UnrealEgoTrainConfig,
     UnrealEgoTrainer,
-    check_fits,
     choose_heatmap_joints,
 )
 from simxr_data.errors import InputError
@@ -41,11 +39,6 @@ from simxr_data.skeleton import EVAL_JOINT_NAMES, JOINT_INDEX
 
 NEVER_SEEN = ("Chest", "Neck", "Head", "L_Thorax", "L_Shoulder", "R_Thorax", "R_Shoulder")
 TINY = UnrealEgoTrainConfig(heatmap_epochs=1, pose_epochs=1, batch=8, frame_stride=2, checkpoint_every=1)
-
-
-@pytest.fixture(scope="module")
-def stream(quest_dir) -> SensorStream:
-    return SensorStream(quest_dir)
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,11 @@ import json
 from pathlib import Path
 
 import numpy as np
+from click.testing import CliRunner
+
+from simxr_bench.cli import main as bench_main
+
+WRISTS = ("L_Wrist", "R_Wrist")
 
 
 def eval_file(
@@ -18,8 +23,10 @@ def eval_file(
     samples: int = 1200,
     config_hash: str = "abc",
     split: str = "test",
+    wrists: np.ndarray | None = None,
 ) -> Path:
-    """A constructed simxr-eval file: per sequence a success and G-MPJPE (20 frames each)."""
+    """A constructed simxr-eval file: per sequence a success and G-MPJPE (20 frames each),
+    and with ``wrists`` both wrists' PA-MPJPE."""
     names = [f"seq{i:03d}" for i in range(len(succ))]
     errors = {"g_mpjpe": g, "mpjpe": g - 2.0, "pa_mpjpe": g / 2.0, "acc": np.full_like(g, 5.0), "vel": g / 10}
     episodes = [
@@ -28,6 +35,7 @@ def eval_file(
             "frames": 21,
             "success": bool(succ[i]),
             "errors": {k: [float(v[i]) * 20, 20] for k, v in errors.items()},
+            **({} if wrists is None else {"per_joint_pa": {j: [float(wrists[i]) * 20, 20] for j in WRISTS}}),
         }
         for i, n in enumerate(names)
     ]
@@ -66,3 +74,11 @@ def eval_file(
     }
     (run / "test.json").write_text(json.dumps(data))
     return run / "test.json"
+
+
+def report_error(args: list[str]) -> str:
+    """The one ``error:`` line of a ``simxr-bench`` command that must fail with exit 2."""
+    res = CliRunner().invoke(bench_main, args)
+    assert res.exit_code == 2, res.output
+    (line,) = [x for x in res.output.splitlines() if x.startswith("error:")]
+    return line

@@ -75,14 +75,24 @@ def test_orderings_found_not_resolved_and_reversed_on_constructed_files(tmp_path
     rng = np.random.default_rng(4)
     n = 128
     hard = rng.normal(80.0, 20.0, n)
+    wrists = np.random.default_rng(40).normal(60.0, 15.0, n)  # apart: the draws above stay as they were
     files = []
     for seed in (0, 1):
         files += [
-            eval_file(tmp_path, "simxr", {}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed),
+            eval_file(tmp_path, "simxr", {}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed, wrists=wrists + 10),
             # clearly worse: found
             eval_file(tmp_path, "kinpoly_v", {}, rng.random(n) < 0.5, hard + 30 + rng.normal(0, 1, n), seed),
             # the same up to noise: not resolved
-            eval_file(tmp_path, "simxr", {"vision": False}, rng.random(n) < 0.9, hard + rng.normal(0, 1, n), seed),
+            # ... but its wrists 10 mm further: the wrist claim is found
+            eval_file(
+                tmp_path,
+                "simxr",
+                {"vision": False},
+                rng.random(n) < 0.9,
+                hard + rng.normal(0, 1, n),
+                seed,
+                wrists=wrists + 20,
+            ),
             # clearly better: reversed
             eval_file(
                 tmp_path, "simxr", {"norm": "batch"}, rng.random(n) < 0.99, hard - 20 + rng.normal(0, 1, n), seed
@@ -95,6 +105,8 @@ def test_orderings_found_not_resolved_and_reversed_on_constructed_files(tmp_path
     assert got["vision plus headset ahead of headset only"] == "not resolved"
     assert got["GroupNorm at least as good as BatchNorm"] == "reversed"
     assert got["distillation far ahead of RL from scratch"] == "-"  # no PPO run: not measured
+    wrist = next(r for r in table.rows if r[0].startswith("the wrists"))
+    assert wrist[3] == "found" and "PA-MPJPE L_Wrist +10" in wrist[2] and "PA-MPJPE R_Wrist +10" in wrist[2]
     first = next(r for r in table.rows if r[0].startswith("SimXR ahead"))
     assert first[3] == "found" and "G-MPJPE +30" in first[2] and "[" in first[2]
 

@@ -21,6 +21,7 @@ from simxr_bench.sim.features import (
 )
 from simxr_bench.sim.state import SimState
 from simxr_data.builtin.generator import generate_clip
+from tests.simxr_bench.sim.states import turned_bodies
 
 
 @pytest.fixture(scope="module")
@@ -92,14 +93,7 @@ def test_invariant_to_world_yaw_and_horizontal_shift(pair, yaw, shift):
     assert np.allclose(hf, hf_moved, atol=1e-9)
     # ... but not to a tilt of the world: features are heading-local, not fully local
     tilt = Rotation.from_euler("x", 0.5).as_matrix()
-    tilted = SimState(
-        state.qpos,
-        state.qvel,
-        state.body_pos @ tilt.T,
-        tilt @ state.body_rot,
-        state.body_linvel @ tilt.T,
-        state.body_angvel @ tilt.T,
-    )
+    tilted = turned_bodies(state, tilt)
     p0 = proprioception(state.body_pos, state.body_rot, state.body_linvel, state.body_angvel)
     p1 = proprioception(tilted.body_pos, tilted.body_rot, tilted.body_linvel, tilted.body_angvel)
     assert not np.allclose(p0, p1, atol=1e-3)

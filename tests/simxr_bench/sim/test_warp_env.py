@@ -17,10 +17,10 @@ from simxr_bench.sim.spec import SUBSTEPS
 from simxr_bench.sim.success import TRAINING_TERMINATION
 from simxr_bench.sim.warp_env import WarpImitationEnv
 from simxr_bench.sim.warp_physics import warp_spec
+from simxr_bench.teachers.ppo.engine import PPOConfig, ppo_trainer
 from simxr_bench.teachers.ppo.imitator import PPOImitator
 from simxr_bench.teachers.ppo.policy import Checkpoint
 from simxr_bench.teachers.ppo.task import step_observation, step_reward
-from simxr_bench.teachers.ppo.trainer import PPOConfig, ppo_trainer
 from simxr_bench.teachers.ppo.warp_trainer import warp_observation, warp_reward
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.errors import InputError
@@ -166,9 +166,9 @@ def test_warp_evaluation_scores_as_the_cpu_rollouts_do_on_the_same_model(tmp_pat
     """The imitation table's episodes on Warp against rollout / rollout_reset_after_fall on
     MuJoCo C with the same (Newton) model: an untrained policy (the plan's poses, nearly)
     falls on both at the same frame, and the errors agree within 1 mm."""
-    from simxr_bench.eval.rollout import rollout, rollout_reset_after_fall
     from simxr_bench.eval.warp_imitation import evaluate_ppo_on_warp
     from simxr_bench.metrics import sequence_errors
+    from simxr_bench.rollout.imitator import rollout, rollout_reset_after_fall
     from simxr_bench.sim.env import HumanoidEnv
     from simxr_bench.teachers.ppo.policy import ActorCritic, PolicyConfig
 

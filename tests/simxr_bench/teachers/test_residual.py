@@ -12,9 +12,9 @@ from click.testing import CliRunner
 from simxr_bench.checkpoint import load_checkpoint
 from simxr_bench.cli import main
 from simxr_bench.eval.imitation import ImitatorSpec
-from simxr_bench.policies.registry import make_teacher
 from simxr_bench.sim.env import HumanoidEnv
 from simxr_bench.teachers.ppo.policy import ActorCritic, Checkpoint, PolicyConfig
+from simxr_bench.teachers.registry import make_teacher
 from simxr_bench.teachers.residual.checkpoint import ResidualCheckpoint
 from simxr_bench.teachers.residual.config import RESIDUAL_PPO, ResidualConfig, ResidualTraining
 from simxr_bench.teachers.residual.imitator import ResidualControllers, ResidualImitator, act_batch
@@ -251,7 +251,7 @@ def test_the_shipped_checkpoint_tracks_two_cmu_clips_at_least_as_well_as_the_con
     """residual:shipped (docs/simulation.md) on two CMU clips of its library's test split, never
     trained on: both succeed under both imitators at bound 0.1, and the shipped one is closer
     (measured: 14.0 against 38.7 mm on 02_02, 39.3 against 54.2 on 08_04)."""
-    from simxr_bench.eval.rollout import rollout
+    from simxr_bench.rollout.imitator import rollout
     from simxr_data.library import MotionLibrary
 
     lib = tmp_path / "cmu"

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
+from simxr_bench.rollout.sampler import SequenceSampler
 from simxr_bench.teachers.residual.checkpoint import ResidualCheckpoint
 from simxr_bench.teachers.residual.config import RESIDUAL_PPO, ResidualConfig, ResidualTraining
 from simxr_bench.teachers.residual.evaluation import TrainingSetEvaluator
 from simxr_bench.teachers.residual.trainer import ResidualTrainer, prepare_references
-from simxr_bench.train.sampler import SequenceSampler
 from simxr_data.builtin.generator import generate_clip
 
 # Without residual force the tracking controller keeps the arm motions up and lets the

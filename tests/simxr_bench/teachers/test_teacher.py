@@ -12,7 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from simxr_bench.eval.imitation import ImitatorSpec, evaluate_imitator
-from simxr_bench.eval.rollout import rollout
+from simxr_bench.rollout.imitator import rollout
 from simxr_bench.sim.env import HumanoidEnv
 from simxr_bench.sim.hinges import flip_rates, nearest_equivalent
 from simxr_bench.teachers.base import Imitator

@@ -39,6 +39,7 @@ from simxr_bench.train.latents import (
 )
 from simxr_bench.train.ppo_student import RLConfig, StudentPPOTrainer
 from simxr_data.errors import InputError
+from tests.cli_checks import one_line_error
 
 REPO = Path(__file__).resolve().parents[3]
 TINY = DistillConfig(epochs=1, num_envs=2, horizon=4, mini_epochs=1, minibatch=8, eval_every=0, workers=0, replay=32)
@@ -64,14 +65,6 @@ def encoder(tmp_path_factory, stream):
 def _student(stream: SensorStream, encoder) -> SimXRConfig:
     v, h, w = stream.image_shape
     return SimXRConfig(views=v, image_size=(h, w), backbone="small", mlp=(64, 32), frozen_encoder=encoder.sha256)
-
-
-def _one_line_error(args: list[str]) -> str:
-    res = CliRunner().invoke(bench_main, args)
-    assert res.exit_code == 2, res.output
-    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
-    assert len(lines) == 1, res.output
-    return lines[0]
 
 
 def _train_args(quest_dir: Path, run: Path, encoder_path: Path) -> list[str]:
@@ -149,24 +142,24 @@ def test_cache_refuses_a_changed_encoder_or_dataset_in_one_line(tmp_path, quest_
     assert "frozen, pose-pretrained" in res.output and (run / CACHE_FILE).exists()
     other = _encoder(stream, tmp_path / "other", seed=1)
     assert other.sha256 != encoder.sha256
-    line = _one_line_error(_train_args(quest_dir, run, other.path))
+    line = one_line_error(_train_args(quest_dir, run, other.path))
     assert CACHE_FILE in line and "another encoder" in line and "--out" in line
     # a cache left by a run on another dataset (its header names that dataset's hash)
     table = load_latent_cache(run / CACHE_FILE, stream.identity()["config_hash"], encoder.sha256, stream.split("train"))
     moved = tmp_path / "moved"
     save_latent_cache(moved / CACHE_FILE, table, "0123456789abcdef", encoder.sha256)
-    line = _one_line_error(_train_args(quest_dir, moved, encoder.path))
+    line = one_line_error(_train_args(quest_dir, moved, encoder.path))
     assert CACHE_FILE in line and "another dataset" in line and "0123456789abcdef" in line
     with pytest.raises(InputError, match="other sequences"):
         load_latent_cache(run / CACHE_FILE, stream.identity()["config_hash"], encoder.sha256, stream.split("all"))
     # damaged: cut short, or latents that do not match the header's checksum
     (moved / CACHE_FILE).write_bytes((run / CACHE_FILE).read_bytes()[:1000])
-    assert "not a readable latent cache" in _one_line_error(_train_args(quest_dir, moved, encoder.path))
+    assert "not a readable latent cache" in one_line_error(_train_args(quest_dir, moved, encoder.path))
     with np.load(run / CACHE_FILE) as data:
         header, offsets, latents = str(data["header"]), data["offsets"], data["latents"]
     with open(moved / CACHE_FILE, "wb") as f:
         np.savez(f, latents=latents + np.float32(1.0), offsets=offsets, header=np.array(header))
-    assert "is damaged" in _one_line_error(_train_args(quest_dir, moved, encoder.path))
+    assert "is damaged" in one_line_error(_train_args(quest_dir, moved, encoder.path))
 
 
 KILLED_WRITE = """

@@ -9,6 +9,7 @@ from scipy.optimize import nnls
 
 from simxr_data.body import Skinner, anny_body, load_body, pose_body, sample_phenotypes
 from simxr_data.body.anny_body import JOINT_BONES, R_OURS_ANNY, anny_model
+from simxr_data.body.skinning import rest_vertices
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.errors import InputError
 from simxr_data.randomness import rng_for
@@ -70,7 +71,7 @@ def test_mesh_regressed_joints_agree_within_1cm(body):
     """Joints regressed from the posed mesh (a fixed convex combination of the skin ring
     around each joint, exact at rest) stay within 1 cm of the label joints."""
     W = body.dense_weights()
-    rest_v, rest_j = body.rest_vertices(), body.skeleton.rest_positions()
+    rest_v, rest_j = rest_vertices(body), body.skeleton.rest_positions()
     names = ["L_Hip", "L_Knee", "L_Ankle", "R_Hip", "R_Knee", "R_Ankle", "Spine", "Neck", "L_Wrist", "R_Wrist"]
     regressors = {}
     for name in names:

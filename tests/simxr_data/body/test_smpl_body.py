@@ -23,6 +23,7 @@ from scipy.optimize import nnls
 smplx = pytest.importorskip("smplx")
 
 from simxr_data.body import load_body, pose_body
+from simxr_data.body.skinning import rest_vertices
 from simxr_data.body.smpl_body import R_OURS_SMPL, SMPL_ORDER, SMPLX_HANDS
 from simxr_data.builtin.generator import generate_clip
 from simxr_data.errors import InputError
@@ -50,7 +51,7 @@ def _smpl_family_model(
     ``weights`` [V, J], a J_regressor that reproduces ``joints`` [J, 3] (rest pose, our axes, m), the kintree of
     ``parents`` [J], zero pose blendshapes and ``shapedirs(v_smpl, j_smpl)`` -> [V, 3, num_shape] (default zero)."""
     anny = load_body("anny", None, None)
-    v_smpl = anny.rest_vertices() @ R_OURS_SMPL  # rows: ours = R smpl  ->  smpl = R^T ours
+    v_smpl = rest_vertices(anny) @ R_OURS_SMPL  # rows: ours = R smpl  ->  smpl = R^T ours
     j_smpl = joints @ R_OURS_SMPL
     V, J = len(v_smpl), len(j_smpl)
     return {
@@ -137,7 +138,7 @@ def write_smplx_like_model(path: Path) -> Path:
     idx, w = model.vertex_bone_indices.numpy(), model.vertex_bone_weights.numpy()
     weights = np.zeros((len(idx), 55))
     np.add.at(weights, (np.arange(len(idx))[:, None], smplx_joint[idx]), w)
-    v = anny.rest_vertices()
+    v = rest_vertices(anny)
     chin = (v[:, 0] > joints[22, 0]) & (v[:, 2] < joints[22, 2])
     weights[chin, 22], weights[chin, 15] = weights[chin, 15], 0.0
     arrays = _smpl_family_model(joints, parents, weights, num_shape=400)
@@ -192,7 +193,7 @@ def test_body_loads_in_our_axes(model):
     anny = load_body("anny", None, None)
     assert body.name == kind
     # Z up, facing +x, left at +y: Anny's rest mesh again (pelvis at the origin) ...
-    assert np.abs(body.bind_vertices - anny.rest_vertices()).max() < 1e-4
+    assert np.abs(body.bind_vertices - rest_vertices(anny)).max() < 1e-4
     # ... with the file's own skeleton: Anny's, except SMPL-X's hands (its middle finger bases)
     rest, expect = body.skeleton.rest_positions(), _file_joints(kind, path)
     assert np.abs((rest - rest[0]) - (expect - expect[0])).max() < 1e-4

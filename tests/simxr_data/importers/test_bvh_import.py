@@ -74,21 +74,7 @@ TREE = [
     ("R_Wrist", "R_Elbow"),
     ("Head", "chest"),
 ]
-COMPARED = [
-    "L_Hip",
-    "R_Hip",
-    "L_Knee",
-    "R_Knee",
-    "L_Ankle",
-    "R_Ankle",
-    "L_Shoulder",
-    "R_Shoulder",
-    "L_Elbow",
-    "R_Elbow",
-    "L_Wrist",
-    "R_Wrist",
-    "Head",
-]
+COMPARED = [f"{s}_{j}" for j in ("Hip", "Knee", "Ankle", "Shoulder", "Elbow", "Wrist") for s in "LR"] + ["Head"]
 
 
 def _bvh_world_positions(path: Path, table: dict) -> dict[str, np.ndarray]:

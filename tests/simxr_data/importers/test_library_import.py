@@ -170,18 +170,8 @@ def _nan_in_frames(text: str) -> str:
 @pytest.mark.parametrize("case", sorted(BAD_BVH))
 def test_bad_bvh_exits_2_and_leaves_library_untouched(tmp_path, cmu_dir, case):
     lib = tmp_path / "lib"
-    spec = [
-        "import",
-        "--out",
-        str(lib),
-        "--activities",
-        "wave",
-        "--clips-per-activity",
-        "1",
-        "--duration",
-        "3",
-        "--quiet",
-    ]
+    spec = ["import", "--out", str(lib), "--quiet"]
+    spec += ["--activities", "wave", "--clips-per-activity", "1", "--duration", "3"]  # one 3 s clip
     assert _run(*spec).exit_code == 0
     before = _snapshot(lib)
     folder = tmp_path / "in"

@@ -23,10 +23,10 @@ from simxr_data.render.camera_sensors import CameraSensors
 from simxr_data.render.fisheye import assemble, camera_range, nearest_map
 from simxr_data.render.frame_inputs import resolve_frame
 from simxr_data.render.frame_renderer import FrameRenderer, head_poses, headset_mount
-from simxr_data.render.scene import Light
 from simxr_data.render.shading import vertex_luma
 from simxr_data.render.tiles import plan_cameras
 from simxr_data.rig import EYES_IN_HEAD_M, invert, load_rig, shipped_rig_names
+from simxr_data.scene.description import Light
 from simxr_data.skeleton import JOINT_INDEX
 from tests.simxr_data.render.lights_by_hand import light_at
 

@@ -16,12 +16,12 @@ from simxr_data.randomize.room import WALL_CLEARANCE_M, lights_inside, resolve_r
 from simxr_data.randomize.sampler import DomainRandomizer
 from simxr_data.randomness import rng_for
 from simxr_data.render.camera_sensors import CameraSensors, radial_falloff
-from simxr_data.render.cubemap import cube_directions
 from simxr_data.render.fisheye import background_luma, sample_background
 from simxr_data.render.room import CEILING, FLOOR, WALL_X, floor_shadow, intersect, shade_room
-from simxr_data.render.scene import Background, Block, Light, Room, Texture
 from simxr_data.render.textures import texture_albedo
 from simxr_data.rig import load_rig
+from simxr_data.scene.cubemap import cube_directions
+from simxr_data.scene.description import Background, Block, Light, Room, Texture
 from tests.simxr_data.render.lights_by_hand import light_at
 
 

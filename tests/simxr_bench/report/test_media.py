@@ -24,7 +24,6 @@ from PIL import Image
 
 from simxr_bench.cli import main as bench_main
 from simxr_bench.eval.method import MethodTable, evaluate_method, score_episodes
-from simxr_bench.eval.policy_rollout import PolicyEpisode
 from simxr_bench.eval.sidecar import encode_episodes, read_episodes, sidecar_path
 from simxr_bench.policies.simxr.config import SimXRConfig
 from simxr_bench.policies.simxr.model import SimXRNet
@@ -33,9 +32,11 @@ from simxr_bench.report.episodes import METHOD_COLOURS, MethodTrack, frame_error
 from simxr_bench.report.error_plot import error_over_time_png
 from simxr_bench.report.sequence import load_truth
 from simxr_bench.report.tables import load_results
+from simxr_bench.rollout.policy import PolicyEpisode
 from simxr_bench.sensors import SensorStream
 from simxr_data.dataset import Dataset
 from simxr_data.skeleton import EVAL_JOINTS
+from tests.simxr_bench.report.fixtures import report_error
 
 SECTIONS = ("table2", "table3", "table4", "table5", "table_a1", "table_a3", "table_a4", "sequence")
 
@@ -243,25 +244,18 @@ def test_report_html_in_headless_chromium(report, tmp_path):
     assert "<table>" in sections["table2"].split("<h3>The paper")[0]  # the measured rows shown
 
 
-def _error(args) -> str:
-    res = CliRunner().invoke(bench_main, args)
-    assert res.exit_code == 2, res.output
-    (line,) = [x for x in res.output.splitlines() if x.startswith("error:")]
-    return line
-
-
 def test_mismatched_sidecar_and_unknown_names_are_one_line_errors(runs, tmp_path):
     run = tmp_path / "copy"
     shutil.copytree(runs["simxr"].parent, run)
     out = ["--out", str(tmp_path / "r"), "--no-video"]
-    assert "--sequence nope" in _error(["report", str(run), "--sequence", "nope", *out])
-    assert "--video-run nope" in _error(["report", str(run), "--video-run", "nope", *out])
-    assert "no simulation" in _error(["report", str(runs["estimate"]), "--video-run", "estimate", *out])
+    assert "--sequence nope" in report_error(["report", str(run), "--sequence", "nope", *out])
+    assert "--video-run nope" in report_error(["report", str(run), "--video-run", "nope", *out])
+    assert "no simulation" in report_error(["report", str(runs["estimate"]), "--video-run", "estimate", *out])
     other = read_episodes(runs["estimate"], json.loads(runs["estimate"].read_text())["episodes_file"])
     (run / "test.episodes.npz").write_bytes(encode_episodes(other))  # another evaluation's sidecar
-    assert "does not belong to test.json" in _error(["report", str(run), *out])
+    assert "does not belong to test.json" in report_error(["report", str(run), *out])
     (run / "test.episodes.npz").unlink()
-    assert "missing" in _error(["report", str(run), *out])
+    assert "missing" in report_error(["report", str(run), *out])
 
 
 def test_without_sidecar_or_dataset_the_report_says_so(runs, tmp_path):

@@ -25,17 +25,18 @@ from simxr_bench.realdata.mps import (
     headset_trajectory,
     read_closed_loop_trajectory,
 )
-from simxr_bench.realdata.protocol import (
+from simxr_bench.sensors import SensorStream
+from simxr_bench.sim.humanoid import humanoid_for
+from simxr_bench.sim.real_protocol import (
     MEAN_SKELETON,
     implied_head,
     standing_head_height,
     standing_pose,
 )
-from simxr_bench.sensors import SensorStream
-from simxr_bench.sim.humanoid import humanoid_for
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_data.render import RenderConfig, render_dataset
 from simxr_data.skeleton import JOINT_INDEX
+from tests.cli_checks import one_line_error
 from tests.conftest import SHARED
 from tests.policy_checks import assert_never_reads_the_reference
 
@@ -107,13 +108,10 @@ def _run(args: list[str]):
     return res
 
 
-def _fails(args: list[str]) -> str:
-    res = CliRunner().invoke(bench_main, args)
-    assert res.exit_code == 2, res.output
-    assert "Traceback" not in res.output
-    lines = [line for line in res.output.splitlines() if line.startswith("error:")]
-    assert len(lines) == 1, res.output
-    return lines[0]
+def _eval_adt(run: Path, adt_dir: Path, out: Path, *more: str):
+    """``eval simxr`` of ``run`` on every ADT sequence, one environment, in this process."""
+    args = ["--checkpoint", str(run), "--dataset", str(adt_dir), "--split", "all", "--envs", "1", "--workers", "0"]
+    return _run(["eval", "simxr", *args, *more, "--out", str(out), "--quiet"])
 
 
 # ------------------------------------------------------------------ source and protocol
@@ -178,25 +176,7 @@ def test_the_real_protocol_keeps_the_reference_from_the_method(aria_dir, vision_
 @needs_adt
 def test_adt_eval_of_an_aria_trained_run(tmp_path, adt_dir, vision_run):
     out = tmp_path / "adt.json"
-    res = _run(
-        [
-            "eval",
-            "simxr",
-            "--checkpoint",
-            str(vision_run),
-            "--dataset",
-            str(adt_dir),
-            "--split",
-            "all",
-            "--envs",
-            "1",
-            "--workers",
-            "0",
-            "--out",
-            str(out),
-            "--quiet",
-        ]
-    )
+    res = _eval_adt(vision_run, adt_dir, out)
     assert "protocol: real data" in res.output
     table = json.loads(out.read_text())
     src = table["source"]
@@ -216,27 +196,7 @@ def test_adt_eval_of_an_aria_trained_run(tmp_path, adt_dir, vision_run):
         for key in ("succ", "g_mpjpe", "mpjpe", "pa_mpjpe", "acc", "vel"):
             assert np.isfinite(row[key]), (row["label"], key)
     # the synthetic protocol on the same shards starts from the fitted body instead
-    res = _run(
-        [
-            "eval",
-            "simxr",
-            "--checkpoint",
-            str(vision_run),
-            "--dataset",
-            str(adt_dir),
-            "--split",
-            "all",
-            "--envs",
-            "1",
-            "--workers",
-            "0",
-            "--protocol",
-            "synthetic",
-            "--out",
-            str(tmp_path / "syn.json"),
-            "--quiet",
-        ]
-    )
+    res = _eval_adt(vision_run, adt_dir, tmp_path / "syn.json", "--protocol", "synthetic")
     assert json.loads((tmp_path / "syn.json").read_text())["source"]["protocol"] == "synthetic"
 
 
@@ -245,10 +205,10 @@ def test_adt_eval_refuses_other_rigs_and_image_sizes(tmp_path, adt_dir, vision_r
     ckpt = load_checkpoint(vision_run)
     base = ["eval", "simxr", "--dataset", str(adt_dir), "--split", "all", "--workers", "0", "--quiet"]
     save_checkpoint(tmp_path / "quest", replace(ckpt, rig="quest2"))
-    line = _fails([*base, "--checkpoint", str(tmp_path / "quest")])
+    line = one_line_error([*base, "--checkpoint", str(tmp_path / "quest")])
     assert "'quest2' rig" in line and "'aria'" in line
     save_checkpoint(tmp_path / "big", replace(ckpt, config={**ckpt.config, "image_size": [320, 240]}))
-    line = _fails([*base, "--checkpoint", str(tmp_path / "big")])
+    line = one_line_error([*base, "--checkpoint", str(tmp_path / "big")])
     assert "240x320" in line and "--output-size 240x320" in line
 
 
@@ -395,22 +355,22 @@ def test_bad_inputs_are_one_line_errors(tmp_path, short_trajectory, blind_run, a
     csv = (short_trajectory / "trajectory" / "closed_loop_trajectory.csv").read_text().splitlines()
     short = tmp_path / "short.csv"
     short.write_text("\n".join([*csv[:5], ",".join(csv[5].split(",")[:10]), *csv[6:20]]) + "\n")
-    assert "line 6" in _fails([*base, "--headset-trajectory", str(short)])
+    assert "line 6" in one_line_error([*base, "--headset-trajectory", str(short)])
     nan = tmp_path / "nan.csv"
     fields = csv[4].split(",")
     fields[5] = "nan"
     nan.write_text("\n".join([*csv[:4], ",".join(fields), *csv[5:20]]) + "\n")
-    assert "NaN" in _fails([*base, "--headset-trajectory", str(nan)])
+    assert "NaN" in one_line_error([*base, "--headset-trajectory", str(nan)])
     text = tmp_path / "text.csv"
     text.write_text("not,a,trajectory\n1,2,3\n")
-    assert "not an MPS closed-loop trajectory" in _fails([*base, "--headset-trajectory", str(text)])
-    assert "not found" in _fails([*base, "--headset-trajectory", str(tmp_path / "missing.csv")])
-    assert "no closed_loop_trajectory.csv" in _fails([*base, "--headset-trajectory", str(tmp_path)])
-    both = _fails([*base, "--headset-trajectory", str(short_trajectory), "--dataset", str(aria_dir)])
+    assert "not an MPS closed-loop trajectory" in one_line_error([*base, "--headset-trajectory", str(text)])
+    assert "not found" in one_line_error([*base, "--headset-trajectory", str(tmp_path / "missing.csv")])
+    assert "no closed_loop_trajectory.csv" in one_line_error([*base, "--headset-trajectory", str(tmp_path)])
+    both = one_line_error([*base, "--headset-trajectory", str(short_trajectory), "--dataset", str(aria_dir)])
     assert "exactly one of --dataset and --headset-trajectory" in both
-    assert "exactly one" in _fails(base)
-    assert "exactly one" in _fails(["eval", "kinpoly-v", "--checkpoint", str(blind_run), "--quiet"])
-    line = _fails(
+    assert "exactly one" in one_line_error(base)
+    assert "exactly one" in one_line_error(["eval", "kinpoly-v", "--checkpoint", str(blind_run), "--quiet"])
+    line = one_line_error(
         ["eval", "unrealego", "--checkpoint", str(blind_run), "--headset-trajectory", str(short_trajectory), "--quiet"]
     )
     assert "images alone" in line

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 
 from simxr_bench.benchmark import benchmark_steps, run_benchmark
 from simxr_bench.benchmark.plan import Step, plan
-from simxr_bench.benchmark.runner import BenchmarkState, Identity, StepFailed, run_steps
+from simxr_bench.benchmark.runner import BenchmarkState, Identity, StepFailed, run_steps, step_threads
 from simxr_bench.benchmark.scales import SCALES, SMOKE
 from simxr_bench.cli import main as bench_main
 from simxr_bench.report.orderings import orderings_table
@@ -45,6 +45,10 @@ def test_plan_has_every_method_and_ablation_and_orders_its_steps(tmp_path):
     # speed options stay out of what is recorded
     assert all("--workers" not in s.args and "--threads" not in s.args for s in steps)
     assert full.command(2, "cuda")[-4:] == ["--threads", "2", "--device", "cuda"]
+    # the render and the report never run beside another step: they get every core
+    threads = step_threads(steps, jobs=2, cores=8)
+    assert threads["render"] == threads["report"] == 8
+    assert {threads[n] for n in names if n not in ("render", "report")} == {4}
 
 
 def test_paper_scale_states_its_cost_and_needs_a_gpu(tmp_path):

@@ -39,9 +39,9 @@ from simxr_data.builtin.dimensions import BodyPlan, standing_controls
 from simxr_data.errors import InputError
 from simxr_data.skeleton import DEFAULT_SKELETON, JOINT_INDEX, Skeleton
 
-from ..sim.humanoid import humanoid_for
-from ..sim.reference import ReferenceMotion
-from ..sim.spec import CONTROL_HZ
+from .humanoid import humanoid_for
+from .reference import ReferenceMotion
+from .spec import CONTROL_HZ
 
 MEAN_SKELETON: Skeleton = DEFAULT_SKELETON
 HEAD = JOINT_INDEX["Head"]

@@ -10,7 +10,7 @@ from click.testing import CliRunner
 from simxr_bench.cli import main as bench_main
 from simxr_data.realism.compare import SideStats, compare_sides
 from simxr_data.realism.stats import GRADIENT_EDGES, PROFILE_EDGES, STATISTICS
-from tests.simxr_bench.test_report import _eval
+from tests.simxr_bench.report.test_report import _eval
 
 
 def _side(name: str, kind: str, n: int, scale: float) -> SideStats:

@@ -11,6 +11,7 @@ from click.testing import CliRunner
 
 from simxr_bench.cli import main as bench_main
 from simxr_bench.report.tables import JOINTS
+from tests.simxr_bench.report.fixtures import report_error
 
 ROW = {
     "label": "all",
@@ -174,28 +175,21 @@ def test_adt_evaluations_fill_table3_only(tmp_path):
     assert len(notes) == 2 and all("no trajectories sidecar" in n for n in notes)  # fixtures of old files
 
 
-def _error(args) -> str:
-    res = CliRunner().invoke(bench_main, args)
-    assert res.exit_code == 2, res.output
-    (line,) = [x for x in res.output.splitlines() if x.startswith("error:")]
-    return line
-
-
 def test_report_bad_inputs(tmp_path, sources):
     out = ["--out", str(tmp_path / "r")]
     newer = tmp_path / "newer.json"
     newer.write_text(json.dumps({**_eval({}), "version": 2}))
-    assert "version 2" in _error(["report", str(newer), *out])
+    assert "version 2" in report_error(["report", str(newer), *out])
     empty = tmp_path / "empty_run"
     empty.mkdir()
     (empty / "checkpoint.pt").write_bytes(b"x")
-    assert "holds no evaluation" in _error(["report", str(empty), *out])
+    assert "holds no evaluation" in report_error(["report", str(empty), *out])
     aria = tmp_path / "aria.json"
     aria.write_text(json.dumps(_eval({}, rig="aria")))
-    assert "mix rigs" in _error(["report", str(sources[0]), str(aria), *out])
+    assert "mix rigs" in report_error(["report", str(sources[0]), str(aria), *out])
     junk = tmp_path / "junk.json"
     junk.write_text("{")
-    assert "cannot read" in _error(["report", str(junk), *out])
-    assert "no evaluation given has a trajectories sidecar" in _error(
+    assert "cannot read" in report_error(["report", str(junk), *out])
+    assert "no evaluation given has a trajectories sidecar" in report_error(
         ["report", str(sources[0]), "--sequence", "s1", *out]
     )

@@ -1,0 +1,1 @@
+"""SimXR: the student network, its configuration, its policy and its spec (:mod:`.spec`)."""
