@@ -8,7 +8,7 @@ from pathlib import Path
 import click
 from tqdm import tqdm
 
-from ..policies.backbones import ResNet18, SmallCNN
+from ..policies.backbones import backbone_features
 from ..policies.encoder.config import EncoderConfig
 from ..policies.options import option
 from ..sensors import SensorStream
@@ -24,8 +24,10 @@ class EncoderOptions:
     """Rendered dataset (simxr-data render); its train split is used (a part of it for validation)."""
     out: Path = option(kind="dir", required=True)  # noqa: RUF009
     """Run folder: checkpoint.pt (the encoder, for --encoder of train simxr / kinpoly-v), config.json, log.jsonl."""
-    backbone: str = option("small", kind="choice", choices=("small", "resnet18"))
-    """The students' backbone: small (a narrow CNN for CPU work) or resnet18 (the paper's)."""
+    backbone: str = option("small", kind="choice", choices=("small", "keypoints", "resnet18"))
+    """The students' backbone: small (a narrow CNN for CPU work), keypoints (the same convolutions
+    ending in a spatial softmax: where each feature lies in the image, not only what it is) or
+    resnet18 (the paper's)."""
     norm: str = option("group", kind="choice", choices=("group", "batch"))
     """Backbone normalisation, as the students' --norm."""
     epochs: int = option(30, kind="int", low=1)
@@ -90,10 +92,21 @@ def _train_encoder(**values) -> None:
     done = "trained" if result.trained else "already trained"
     click.echo(
         f"{result.encoder.path}: {done}; {o.backbone} backbone, {views} views of {w}x{h}, latent "
-        f"{views * (SmallCNN if o.backbone == 'small' else ResNet18).features}; validation MPJPE {result.validation_mpjpe_mm:.1f} mm "
-        f"(the mean pose: {result.mean_pose_mpjpe_mm:.1f} mm) at epoch {result.epoch}, lr {result.lr:g}; "
+        f"{views * backbone_features(o.backbone)}; validation MPJPE {result.validation_mpjpe_mm:.1f} mm "
+        f"(the mean pose: {result.mean_pose_mpjpe_mm:.1f} mm){_wrists(result)} at epoch {result.epoch}, lr {result.lr:g}; "
         f"fitting MPJPE {result.train_mpjpe_mm:.1f} mm; {result.fit_sequences} fitting and "
         f"{result.validation_sequences} validation sequences of the training split; SHA-256 {result.encoder.sha256}"
+    )
+
+
+def _wrists(result) -> str:
+    """ ", wrists L / R a / b mm (the mean pose: c / d)" where the result has per-joint errors."""
+    ours, mean = result.validation_joints_mm, result.mean_pose_joints_mm
+    if "L_Wrist" not in ours or "L_Wrist" not in mean:
+        return ""
+    return (
+        f", wrists L / R {ours['L_Wrist']:.1f} / {ours['R_Wrist']:.1f} mm "
+        f"(the mean pose: {mean['L_Wrist']:.1f} / {mean['R_Wrist']:.1f})"
     )
 
 

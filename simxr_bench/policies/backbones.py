@@ -14,6 +14,14 @@
   three 3x3 stride-2 convolutions (8-16-32-64 channels, GroupNorm(8)), 64
   features per view, about 1.3 M multiply-adds per 120x160 view (ResNet-18:
   about 0.6 G): a CPU-sized stand-in, not the paper's.
+* :class:`KeypointCNN`: the small CNN's convolutions with the last one at stride
+  1 (an 8x10 map from 120x160), then a spatial softmax (Levine et al., "End-to-End
+  Training of Deep Visuomotor Policies", JMLR 2016): per channel the expected
+  image position (x, y in [-1, 1], x right, y down) of its softmax over the map,
+  beside the channel's mean activation: 3 x 64 = 192 features per view. Global
+  average pooling keeps *what* a view shows but not *where*; the keypoints keep
+  where (a wrist's place in the image is most of what the cameras add to the
+  headset's pose).
 
 Inputs are [N, 1, h, w] float in [0, 1] (uint8 / 255); any size that survives
 the strides (120x160 gives a 4x5 map before ResNet's pooling).
@@ -24,7 +32,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
-BACKBONES = ("resnet18", "small")
+BACKBONES = ("resnet18", "small", "keypoints")
 NORMS = ("group", "batch")
 
 
@@ -104,13 +112,61 @@ class SmallCNN(nn.Module):
         return self.body(x)
 
 
+class SpatialSoftmax(nn.Module):
+    """[N, C, H, W] -> [N, 2C]: per channel the expected (x, y) of its softmax over the
+    H x W positions (pixel centres spread over [-1, 1], x right, y down), with a learned
+    temperature."""
+
+    def __init__(self):
+        super().__init__()
+        self.log_temperature = nn.Parameter(torch.zeros(()))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        n, c, h, w = x.shape
+        p = torch.softmax(x.reshape(n, c, h * w) / self.log_temperature.exp(), dim=-1).reshape(n, c, h, w)
+        xs = torch.linspace(-1.0, 1.0, w, device=x.device, dtype=x.dtype)
+        ys = torch.linspace(-1.0, 1.0, h, device=x.device, dtype=x.dtype)
+        return torch.cat(((p.sum(2) * xs).sum(-1), (p.sum(3) * ys).sum(-1)), dim=1)
+
+
+class KeypointCNN(nn.Module):
+    """The small CNN's convolutions, the last at stride 1, then keypoints and mean
+    activations: 192 features per view (module doc)."""
+
+    channels = 64
+    features = 3 * channels
+
+    def __init__(self, norm: str = "group"):
+        super().__init__()
+        layers: list[nn.Module] = [nn.AvgPool2d(2)]
+        cin = 1
+        for i, (cout, k) in enumerate(((8, 5), (16, 3), (32, 3), (self.channels, 3))):
+            last = i == 3
+            layers += [nn.Conv2d(cin, cout, k, 1 if last else 2, k // 2, bias=False), norm_layer(norm, cout, groups=8)]
+            if not last:  # the keypoint map stays signed: a ReLU would flatten its softmax
+                layers.append(nn.ReLU(inplace=True))
+            cin = cout
+        self.body = nn.Sequential(*layers)
+        self.keypoints = SpatialSoftmax()
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        maps = self.body(x)
+        return torch.cat((self.keypoints(maps), maps.mean(dim=(2, 3))), dim=1)
+
+
+BACKBONE_TYPES: dict[str, type[nn.Module]] = {"resnet18": ResNet18, "small": SmallCNN, "keypoints": KeypointCNN}
+
+
+def backbone_features(name: str) -> int:
+    """Features per view of the backbone ``name`` (:data:`BACKBONES`)."""
+    return BACKBONE_TYPES[name].features
+
+
 def make_backbone(name: str, norm: str = "group") -> nn.Module:
     """A backbone by name (:data:`BACKBONES`); its ``features`` attribute is its width."""
-    if name == "resnet18":
-        return ResNet18(norm)
-    if name == "small":
-        return SmallCNN(norm)
-    raise ValueError(f"unknown backbone {name!r}; choose one of {BACKBONES}")
+    if name not in BACKBONE_TYPES:
+        raise ValueError(f"unknown backbone {name!r}; choose one of {BACKBONES}")
+    return BACKBONE_TYPES[name](norm)
 
 
 class SiameseEncoder(nn.Module):

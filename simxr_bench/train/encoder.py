@@ -32,7 +32,7 @@ import copy
 import json
 import time
 from collections.abc import Callable
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +41,7 @@ import torch
 from simxr_data.atomic import atomic_write_bytes
 from simxr_data.errors import InputError
 from simxr_data.randomness import rng_for
+from simxr_data.skeleton import JOINT_NAMES
 
 from ..checkpoint import TrainingCheckpoint, checkpoint_file, save_checkpoint
 from ..policies.encoder.config import EncoderConfig
@@ -95,6 +96,8 @@ class EncoderResult:
     validation_sequences: int
     seconds: float
     trained: bool  # False: the run folder held it already
+    validation_joints_mm: dict[str, float] = field(default_factory=dict)  # per joint, of the weights kept
+    mean_pose_joints_mm: dict[str, float] = field(default_factory=dict)  # the mean pose's, per joint
 
 
 def split_validation(sequences: list[str], share: float, seed: int) -> tuple[list[str], list[str]]:
@@ -113,15 +116,25 @@ def mpjpe(pred: torch.Tensor, joints: torch.Tensor) -> torch.Tensor:
 
 
 @torch.no_grad()
-def evaluate_mpjpe(net: PoseEncoderNet, frames: FrameSet, device: torch.device, batch: int = 64) -> float:
-    """MPJPE (m) of ``net`` on every frame of ``frames``."""
+def joint_errors(net: PoseEncoderNet, frames: FrameSet, device: torch.device, batch: int = 64) -> np.ndarray:
+    """Each joint's mean Euclidean error [J] (m) of ``net`` over every frame of ``frames``."""
     net.eval()
-    total = 0.0
+    total = torch.zeros(frames.joints.shape[1], dtype=torch.float64)
     for start in range(0, len(frames), batch):
         images = torch.from_numpy(frames.images[start : start + batch]).to(device)
         joints = torch.from_numpy(frames.joints[start : start + batch]).to(device)
-        total += float(mpjpe(net(images), joints)) * images.shape[0]
-    return total / len(frames)
+        total += torch.linalg.vector_norm(net(images) - joints, dim=-1).sum(0).double().cpu()
+    return (total / len(frames)).numpy()
+
+
+def evaluate_mpjpe(net: PoseEncoderNet, frames: FrameSet, device: torch.device, batch: int = 64) -> float:
+    """MPJPE (m) of ``net`` on every frame of ``frames``."""
+    return float(joint_errors(net, frames, device, batch).mean())
+
+
+def per_joint_mm(errors: np.ndarray) -> dict[str, float]:
+    """Per-joint errors (m) as {joint name: mm}, rounded to 0.1 mm."""
+    return {name: round(1000 * float(e), 1) for name, e in zip(JOINT_NAMES, errors)}
 
 
 def _epoch(
@@ -178,7 +191,8 @@ def train_encoder(
     fit = load_frames(stream, fit_names, cfg.frame_stride)
     val = load_frames(stream, val_names, cfg.frame_stride)
     mean_pose = torch.from_numpy(fit.joints.mean(0))
-    mean_pose_error = float(torch.linalg.vector_norm(torch.from_numpy(val.joints) - mean_pose, dim=-1).mean())
+    mean_pose_joints = torch.linalg.vector_norm(torch.from_numpy(val.joints) - mean_pose, dim=-1).mean(0).numpy()
+    mean_pose_error = float(mean_pose_joints.mean())
     out.mkdir(parents=True, exist_ok=True)
     history: list[dict] = []
     best: tuple[float, dict, dict] | None = None  # (validation MPJPE, state, entry)
@@ -223,6 +237,9 @@ def train_encoder(
         "fit_sequences": fit_names,
         "validation_sequences": val_names,
         "mean_pose_validation_mpjpe_mm": 1000 * mean_pose_error,
+        # per joint, what the latent holds of each (the wrists: what the cameras add to the headset)
+        "validation_joint_mpjpe_mm": per_joint_mm(joint_errors(net, val, device)),
+        "mean_pose_validation_joint_mpjpe_mm": per_joint_mm(mean_pose_joints),
         "loss": "MPJPE of the 24 headset-frame joints (m)",
     }
     ckpt = TrainingCheckpoint(
@@ -250,6 +267,8 @@ def train_encoder(
         len(val_names),
         time.perf_counter() - began,
         True,
+        train_config["validation_joint_mpjpe_mm"],
+        train_config["mean_pose_validation_joint_mpjpe_mm"],
     )
 
 
@@ -283,4 +302,6 @@ def _finished(
         len(val_names),
         0.0,
         False,
+        dict(encoder.train_config.get("validation_joint_mpjpe_mm", {})),
+        dict(encoder.train_config.get("mean_pose_validation_joint_mpjpe_mm", {})),
     )

@@ -55,8 +55,9 @@ class StudentOptions(RunOptions):
     train imitator --kind ppo / --kind residual (a residual teacher's controller runs at --teacher-residual;
     KinPoly-v's evaluation reads the checkpoint again).
     """
-    backbone: str = option("resnet18", kind="choice", choices=("resnet18", "small"))
-    """resnet18: the paper's (GroupNorm); small: a narrow CNN for CPU work, not the paper's."""
+    backbone: str = option("resnet18", kind="choice", choices=("resnet18", "small", "keypoints"))
+    """resnet18: the paper's (GroupNorm); small: a narrow CNN for CPU work, not the paper's; keypoints: the
+    small CNN ending in a spatial softmax (where each feature lies in the image)."""
     norm: str = option("group", kind="choice", choices=("group", "batch"))
     """Backbone normalisation (batch: the paper's BN ablation)."""
     no_vision: bool = option(kind="flag")

@@ -25,10 +25,8 @@ from torch import nn
 from ...layers import RunningNorm, mlp
 from ...sim.features import PROPRIO_DIM
 from ..action_space import action_dim
-from ..backbones import ResNet18, SiameseEncoder, SmallCNN, make_backbone
+from ..backbones import SiameseEncoder, backbone_features, make_backbone
 from .config import SimXRConfig
-
-_FEATURES = {"resnet18": ResNet18.features, "small": SmallCNN.features}
 
 
 class SimXRNet(nn.Module):
@@ -40,7 +38,7 @@ class SimXRNet(nn.Module):
         self.config = config
         self.proprio_norm = RunningNorm(PROPRIO_DIM)
         self.headset_norm = RunningNorm(config.headset_dim) if config.headset else None
-        self.latent_dim = config.views * _FEATURES[config.backbone]
+        self.latent_dim = config.views * backbone_features(config.backbone)
         self.encoder = (
             SiameseEncoder(make_backbone(config.backbone, config.norm), config.views) if config.vision else None
         )

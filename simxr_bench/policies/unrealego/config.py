@@ -13,7 +13,7 @@ from typing import ClassVar
 
 from simxr_data.skeleton import JOINT_INDEX, NUM_JOINTS
 
-from ..backbones import BACKBONES, NORMS
+from ..backbones import NORMS
 from ..config_io import DictConfig
 
 #: channels of the backbone's feature maps at 1/4, 1/8, 1/16 and 1/32 of the input
@@ -68,8 +68,8 @@ class UnrealEgoConfig(DictConfig):
     pose_hidden: tuple[int, ...] = (32, 32)
 
     def __post_init__(self) -> None:
-        if self.backbone not in BACKBONES:
-            raise ValueError(f"backbone must be one of {BACKBONES}, got {self.backbone!r}")
+        if self.backbone not in PYRAMID_CHANNELS:  # a backbone with a feature pyramid (model.pyramid)
+            raise ValueError(f"backbone must be one of {tuple(PYRAMID_CHANNELS)}, got {self.backbone!r}")
         if self.backbone_norm not in NORMS:
             raise ValueError(f"backbone_norm must be one of {NORMS}, got {self.backbone_norm!r}")
         if self.views < 1 or len(self.image_size) != 2 or min(self.image_size) < 1:

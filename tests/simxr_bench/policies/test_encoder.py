@@ -14,6 +14,7 @@ from click.testing import CliRunner
 
 from simxr_bench.checkpoint import load_checkpoint, save_checkpoint
 from simxr_bench.cli import main as bench_main
+from simxr_bench.policies.backbones import KeypointCNN, SpatialSoftmax
 from simxr_bench.policies.encoder import EncoderConfig, PoseEncoderNet, load_encoder
 from simxr_bench.policies.kinpoly_v.config import KinPolyVConfig
 from simxr_bench.policies.simxr.config import CPU_MLP, PAPER_MLP, SimXRConfig, parse_mlp
@@ -21,6 +22,7 @@ from simxr_bench.policies.simxr.model import SimXRNet
 from simxr_bench.train.distill import DistillConfig, DistillTrainer
 from simxr_bench.train.encoder import EncoderTrainConfig, train_encoder
 from simxr_data.errors import InputError
+from simxr_data.skeleton import JOINT_NAMES
 
 TRAIN = EncoderTrainConfig(epochs=2, patience=1, batch=16, lrs=(1e-3, 3e-3), validation=0.5, frame_stride=2)
 
@@ -48,6 +50,11 @@ def test_encoder_learns_from_the_training_split_only_and_keeps_the_best_validati
     assert trained.validation_mpjpe_mm == pytest.approx(chosen[0]["validation_mpjpe_mm"])
     assert (trained.lr, trained.epoch) == (chosen[0]["lr"], chosen[0]["epoch"])
     assert np.isfinite(trained.mean_pose_mpjpe_mm) and trained.mean_pose_mpjpe_mm > 0
+    # per joint, the kept weights' and the mean pose's: their means are the MPJPEs above (0.1 mm rounding)
+    joints, mean_pose = trained.validation_joints_mm, trained.mean_pose_joints_mm
+    assert list(joints) == list(JOINT_NAMES) == list(mean_pose)
+    assert np.mean(list(joints.values())) == pytest.approx(trained.validation_mpjpe_mm, abs=0.1)
+    assert np.mean(list(mean_pose.values())) == pytest.approx(trained.mean_pose_mpjpe_mm, abs=0.1)
 
 
 def test_encoder_file_loads_with_weights_only_and_fits_a_students_backbone(stream, trained, net_config):
@@ -73,6 +80,7 @@ def test_encoder_cli_reports_validation_and_refuses_other_settings(tmp_path, que
     res = CliRunner().invoke(bench_main, args)
     assert res.exit_code == 0, res.output
     assert "validation MPJPE" in res.output and "mean pose" in res.output and "SHA-256" in res.output
+    assert "wrists L / R" in res.output
     again = CliRunner().invoke(bench_main, args)
     assert again.exit_code == 0 and "already trained" in again.output
     other = CliRunner().invoke(bench_main, [*args, "--lr", "3e-3"])
@@ -130,3 +138,31 @@ def test_a_resnet18_encoder_fits_the_papers_student_backbone():
         {k[len("encoder.") :]: v for k, v in net.state_dict().items() if k.startswith("encoder.")}
     )
     assert net.latent_dim == student.latent_dim == 4 * 512 and net.head.out_features == 72
+
+
+def test_the_spatial_softmax_finds_a_peak_where_it_is():
+    """One channel peaked at column 7 of 10, row 2 of 8: its keypoint is that pixel's centre on
+    the [-1, 1] grid (x right, y down); a flat channel's is the map's centre."""
+    maps = torch.zeros(1, 2, 8, 10)
+    maps[0, 0, 2, 7] = 50.0
+    xy = SpatialSoftmax()(maps)  # [x0, x1, y0, y1]
+    assert xy[0, 0].item() == pytest.approx(-1 + 2 * 7 / 9, abs=1e-4)
+    assert xy[0, 2].item() == pytest.approx(-1 + 2 * 2 / 7, abs=1e-4)
+    assert xy[0, 1].item() == pytest.approx(0.0, abs=1e-6) and xy[0, 3].item() == pytest.approx(0.0, abs=1e-6)
+
+
+def test_a_keypoint_encoder_fits_a_students_backbone(stream):
+    """The keypoint backbone pretrains like the small one and loads into a student whose
+    latent is 192 features per view; it moves with what the image shows."""
+    v, h, w = stream.image_shape
+    net = PoseEncoderNet(EncoderConfig(views=v, image_size=(h, w), backbone="keypoints"))
+    student = SimXRNet(SimXRConfig(views=v, image_size=(h, w), backbone="keypoints", frozen_encoder="0" * 64))
+    assert student.latent_dim == v * KeypointCNN.features == net.latent_dim
+    student.load_frozen_encoder(
+        {k[len("encoder.") :]: t for k, t in net.state_dict().items() if k.startswith("encoder.")}
+    )
+    images = torch.from_numpy(stream.sensors(stream.split("train")[0]).images[:2])
+    with torch.no_grad():
+        latent = student.image_latent(images, 2)
+        assert torch.equal(latent, net.encoder(images)) and latent.shape == (2, v * KeypointCNN.features)
+        assert not torch.equal(latent[0], latent[1])
