@@ -61,19 +61,23 @@ class MethodRun:
 
 def method_runs(scale: Scale, seeds: int | None = None, seed: int = 0) -> list[MethodRun]:
     """The paper's methods and SimXR's ablations (Tables 2, 5, A.4), each with ``seeds``
-    training seeds (the scale's by default) from ``seed`` on."""
-    simxr = [
-        ("simxr", ()),
-        ("simxr_no_vision", ("--no-vision",)),
-        ("simxr_no_headset", ("--no-headset",)),
-        ("simxr_bn", ("--norm", "batch")),
-        ("simxr_ppo", ("--no-distill",)),
+    training seeds (the scale's by default) from ``seed`` on. In the order the runner starts
+    them: every seed of a run together, the runs that the report's orderings compare first
+    (SimXR and its no-vision ablation, KinPoly-v, PPO, BatchNorm), so that a benchmark cut
+    short has its claims' rows complete."""
+    variants = [
+        ("simxr", "simxr", ()),
+        ("simxr_no_vision", "simxr", ("--no-vision",)),
+        ("kinpoly_v", "kinpoly-v", ()),
+        ("simxr_ppo", "simxr", ("--no-distill",)),
+        ("simxr_bn", "simxr", ("--norm", "batch")),
+        ("simxr_no_headset", "simxr", ("--no-headset",)),
     ]
     if scale.gru:
-        simxr.append(("simxr_gru", ("--gru",)))
-    variants = [(n, "simxr", o) for n, o in simxr] + [("kinpoly_v", "kinpoly-v", ()), ("unrealego", "unrealego", ())]
+        variants.append(("simxr_gru", "simxr", ("--gru",)))
+    variants.append(("unrealego", "unrealego", ()))
     count = scale.seeds if seeds is None else seeds
-    return [MethodRun(n, m, o, seed + k) for k in range(count) for n, m, o in variants]
+    return [MethodRun(n, m, o, seed + k) for n, m, o in variants for k in range(count)]
 
 
 # DAgger options that a PPO run (--no-distill) has no use for
@@ -96,8 +100,9 @@ def plan(
     scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None = None, seeds: int | None = None
 ) -> list[Step]:
     """The steps of one benchmark (module doc), in an order that respects ``after``: one
-    dataset (rendered with ``seed``), and every run with ``seeds`` training seeds (the
-    scale's by default): ``seed``, ``seed + 1``, ..."""
+    dataset (rendered with ``seed``), the encoders that most runs wait for, every run with
+    ``seeds`` training seeds (the scale's by default: ``seed``, ``seed + 1``, ...), then the
+    teacher's tables, which only the report reads."""
     data = str(out / "data")
     source = ["--motions", motions] if motions else []
     steps = [
@@ -123,6 +128,39 @@ def plan(
             kind="render",
         )
     ]
+    encoders = {}
+    if scale.encoder is not None:
+        for norm, name in (("group", "encoder"), ("batch", "encoder_bn")):
+            encoders[norm] = str(out / name)
+            enc = ("train", "encoder", "--dataset", data, "--out", encoders[norm], "--backbone", scale.backbone)
+            enc += ("--norm", norm, *scale.encoder, "--seed", str(seed), "--quiet")
+            steps.append(Step(f"train_{name}", "simxr-bench", enc, ("render",), ("--threads", "{threads}"), "train"))
+    evals = []
+    for run in method_runs(scale, seeds, seed):
+        folder = str(out / "runs" / run.folder)
+        inputs = ("--dataset", data, "--out", folder)
+        scored = ("--checkpoint", folder, "--dataset", data, "--split", "test")
+        done = ("--out", f"{folder}/test.json", "--quiet")
+        if run.method == "unrealego":
+            train = ("train", "unrealego", *inputs, "--backbone", scale.unrealego_backbone, *scale.unrealego)
+            train += ("--seed", str(run.seed), "--quiet")
+            speed = ("--threads", "{threads}", "--device", "{device}")
+            ev = ("eval", "unrealego", *scored, *done)
+            ev_speed = ("--threads", "{threads}", "--device", "{device}")
+        else:
+            norm = "batch" if "batch" in run.options else "group"
+            vision = () if "--no-vision" in run.options or not encoders else ("--encoder", encoders[norm])
+            needs = ("render", f"train_{Path(encoders[norm]).name}") if vision else ("render",)
+            train = ("train", run.method, *inputs, "--backbone", scale.backbone, *vision, *scale.student)
+            train += (*_distill_options(scale, run), *run.options)
+            train += ("--samples", str(scale.budget), "--seed", str(run.seed), "--quiet")
+            speed = ("--workers", "1", "--threads", "{threads}", "--device", "{device}")
+            ev = ("eval", run.method, *scored, "--envs", str(scale.eval_envs), *done)
+            ev_speed = ("--workers", "{threads}", "--device", "{device}")
+        needs = ("render",) if run.method == "unrealego" else needs
+        steps.append(Step(f"train_{run.folder}", "simxr-bench", train, needs, speed, "train"))
+        steps.append(Step(f"eval_{run.folder}", "simxr-bench", ev, (f"train_{run.folder}",), ev_speed, "eval"))
+        evals.append(f"{folder}/test.json")
     for split in ("train", "test"):
         steps.append(
             Step(
@@ -148,37 +186,6 @@ def plan(
                 kind="eval",
             )
         )
-    encoders = {}
-    if scale.encoder is not None:
-        for norm, name in (("group", "encoder"), ("batch", "encoder_bn")):
-            encoders[norm] = str(out / name)
-            enc = ("train", "encoder", "--dataset", data, "--out", encoders[norm], "--backbone", scale.backbone)
-            enc += ("--norm", norm, *scale.encoder, "--seed", str(seed), "--quiet")
-            steps.append(Step(f"train_{name}", "simxr-bench", enc, ("render",), ("--threads", "{threads}"), "train"))
-    evals = []
-    for run in method_runs(scale, seeds, seed):
-        folder = str(out / "runs" / run.folder)
-        inputs = ("--dataset", data, "--out", folder, "--backbone", scale.backbone)
-        scored = ("--checkpoint", folder, "--dataset", data, "--split", "test")
-        done = ("--out", f"{folder}/test.json", "--quiet")
-        if run.method == "unrealego":
-            train = ("train", "unrealego", *inputs, *scale.unrealego, "--seed", str(run.seed), "--quiet")
-            speed = ("--threads", "{threads}", "--device", "{device}")
-            ev = ("eval", "unrealego", *scored, *done)
-            ev_speed = ("--threads", "{threads}", "--device", "{device}")
-        else:
-            norm = "batch" if "batch" in run.options else "group"
-            vision = () if "--no-vision" in run.options or not encoders else ("--encoder", encoders[norm])
-            needs = ("render", f"train_{Path(encoders[norm]).name}") if vision else ("render",)
-            train = ("train", run.method, *inputs, *vision, *scale.student, *_distill_options(scale, run), *run.options)
-            train += ("--samples", str(scale.budget), "--seed", str(run.seed), "--quiet")
-            speed = ("--workers", "1", "--threads", "{threads}", "--device", "{device}")
-            ev = ("eval", run.method, *scored, "--envs", str(scale.eval_envs), *done)
-            ev_speed = ("--workers", "{threads}", "--device", "{device}")
-        needs = ("render",) if run.method == "unrealego" else needs
-        steps.append(Step(f"train_{run.folder}", "simxr-bench", train, needs, speed, "train"))
-        steps.append(Step(f"eval_{run.folder}", "simxr-bench", ev, (f"train_{run.folder}",), ev_speed, "eval"))
-        evals.append(f"{folder}/test.json")
     teacher = [str(out / f"teacher_{s}.json") for s in ("train", "test")]
     after = tuple(s.name for s in steps if s.kind == "eval")
     steps.append(

@@ -35,10 +35,11 @@ class Scale:
     name: str
     sequences: int  # rendered (built-in motion unless a library is given), split 8:2
     frames: int  # per sequence
-    backbone: str  # of the students and KinPoly-v ("small" or "resnet18")
+    backbone: str  # of the students, KinPoly-v and the pretrained encoder ("small", "keypoints" or "resnet18")
     distill: tuple[str, ...]  # options shared by the DAgger runs (simxr-bench train simxr / kinpoly-v)
     budget: int  # simulation samples of every distilled run (SimXR, each ablation, KinPoly-v)
     unrealego: tuple[str, ...]  # options of simxr-bench train unrealego
+    unrealego_backbone: str  # its heatmap network's ("small" or "resnet18": one with a feature pyramid)
     seeds: int = 1  # training seeds per run (simxr-bench run --seeds overrides)
     #: options of ``simxr-bench train encoder``: the vision students (and KinPoly-v) train over
     #: its frozen, pose-pretrained encoder (a BatchNorm one for the BN ablation); None: end to end
@@ -73,6 +74,7 @@ SMOKE = Scale(
     ),
     budget=40,  # one epoch of 2 environments x 20 steps
     unrealego=("--heatmap-epochs", "1", "--pose-epochs", "1", "--frame-stride", "4", "--batch", "8"),
+    unrealego_backbone="small",
     encoder=("--epochs", "1", "--frame-stride", "4", "--batch", "8"),
     student=("--mlp", "64,64"),
     eval_envs=2,
@@ -106,8 +108,9 @@ SMALL = Scale(
     ),
     budget=96_000,  # 80 epochs of 8 environments x 150 steps, over cached latents
     unrealego=("--heatmap-epochs", "20", "--pose-epochs", "20", "--frame-stride", "5", "--patience", "2"),
+    unrealego_backbone="small",
     seeds=2,
-    encoder=("--epochs", "30", "--patience", "4", "--lr", "3e-3", "--lr", "1e-3", "--frame-stride", "2"),
+    encoder=("--epochs", "15", "--patience", "3", "--lr", "3e-3", "--frame-stride", "2"),
     student=("--mlp", "cpu"),
     eval_envs=8,
     note="2-core CPU scale: 512 training and 128 test sequences of 2 s, about 1/60 of the paper's training "
@@ -136,6 +139,7 @@ PAPER = Scale(
     ),
     budget=6100 * 512 * 32,
     unrealego=("--heatmap-epochs", "10", "--pose-epochs", "10"),
+    unrealego_backbone="resnet18",
     eval_envs=64,
     note="the paper's scale; needs a GPU",
 )

@@ -452,18 +452,21 @@ class DistillTrainer:
         steps, n = data["label"].shape[:2]
         per_batch = max(1, cfg.minibatch // steps)
         t = {k: torch.from_numpy(v).to(self.device) for k, v in data.items()}
+        frozen = self.latents.frozen  # a frozen encoder's latents never change: look them up once
+        keys = {k: data[k].reshape(-1) for k in ("image_sequence", "image_frame")}
+        all_latents = self._latent(keys).reshape(steps, n, -1) if frozen else None
         losses = []
         for _ in range(cfg.mini_epochs):
             for envs in torch.randperm(n, generator=gen).split(per_batch):
-                hidden, preds = None, []
-                for s in range(steps):
-                    if hidden is not None:
-                        hidden = hidden * (~t["first"][s, envs]).float()[:, None]
-                    keys = {k: data[k][s, envs.numpy()] for k in ("image_sequence", "image_frame")}
-                    latent = self._latent(keys)
-                    pred, hidden = self.model(t["proprio"][s, envs], t["headset"][s, envs], None, hidden, latent)
-                    preds.append(pred)
-                losses.append(self._step(action_loss(torch.stack(preds), t["label"][:, envs])))
+                if frozen:
+                    latent = all_latents[:, envs]
+                else:  # the backbone trains: its latents go through it in this step's graph
+                    sel = {k: data[k][:, envs.numpy()].reshape(-1) for k in keys}
+                    latent = self._latent(sel).reshape(steps, len(envs), -1)
+                preds = self.model.forward_sequence(
+                    t["proprio"][:, envs], t["headset"][:, envs], latent, t["first"][:, envs]
+                )
+                losses.append(self._step(action_loss(preds, t["label"][:, envs])))
         return losses
 
     def _step(self, loss: torch.Tensor) -> float:

@@ -195,6 +195,8 @@ class EndToEndLatents:
     """The paper's training: latents from the images, through the student's own backbone
     (zeros without vision), with gradients (module doc)."""
 
+    frozen = False  # the latents change as the backbone trains: computed in each step's graph
+
     def __init__(self, stream: SensorStream, sequences: list[str], model: SimXRNet, device: torch.device | str):
         self.stream, self.sequences, self.model, self.device = stream, sequences, model, device
         self.needs_images = model.encoder is not None  # the rollout's observations carry images
@@ -215,6 +217,7 @@ class CachedLatents:
     """A frozen encoder's latents from the run's :class:`LatentTable` (module doc)."""
 
     needs_images = False
+    frozen = True  # a frame's latent never changes: a trainer may look it up once per update
 
     def __init__(self, table: LatentTable, device: torch.device | str):
         self.table, self.device = table, device

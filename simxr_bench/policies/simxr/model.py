@@ -103,6 +103,31 @@ class SimXRNet(nn.Module):
         hidden = self.gru(x, hidden)
         return self.head(hidden), hidden
 
+    def forward_sequence(
+        self, proprio: torch.Tensor, headset: torch.Tensor, latent: torch.Tensor, first: torch.Tensor
+    ) -> torch.Tensor:
+        """GRU students: actions [T, B, 69 (+6)] over T steps of B environment histories
+        (``proprio`` [T, B, 358], ``headset`` [T, B, H], ``latent`` [T, B, V x F], ``first``
+        [T, B] bool: an episode starts there, the hidden state zeroed), from a zero hidden
+        state. The same as :meth:`forward` step by step; the MLP and the head run on all T
+        steps at once, only the GRU cell in turn."""
+        if self.gru is None:
+            raise ValueError("forward_sequence is for GRU students (config.gru)")
+        t, b = proprio.shape[:2]
+        parts = [self.proprio_norm(proprio)]
+        if self.headset_norm is not None:
+            parts.append(self.headset_norm(headset))
+        parts.append(latent)
+        x = self.trunk(torch.cat(parts, dim=-1))
+        hidden = torch.zeros(b, self.config.gru_hidden, device=x.device)
+        states = []
+        for s in range(t):
+            if s:
+                hidden = hidden * (~first[s]).to(hidden.dtype)[:, None]
+            hidden = self.gru(x[s], hidden)
+            states.append(hidden)
+        return self.head(torch.stack(states))
+
     def update_normalizers(self, proprio: torch.Tensor, headset: torch.Tensor | None) -> None:
         self.proprio_norm.update(proprio)
         if self.headset_norm is not None and headset is not None:

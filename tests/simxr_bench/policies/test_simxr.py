@@ -102,6 +102,31 @@ def test_no_vision_runs_no_backbone_and_gru_keeps_state():
     assert out.shape == (2, 75) and h.shape == (2, 16)
 
 
+def test_a_gru_sequence_at_once_is_the_gru_step_by_step():
+    """forward_sequence (the MLP on every step at once, the GRU cell in turn, the state zeroed
+    where an episode starts) gives what forward gives step by step."""
+    torch.manual_seed(0)
+    net = SimXRNet(SimXRConfig(vision=False, mlp=(32,), gru=True, gru_hidden=16))
+    net.update_normalizers(torch.randn(50, 358), torch.randn(50, 24))
+    t, b = 7, 3
+    proprio, headset = torch.randn(t, b, 358), torch.randn(t, b, 24)
+    latent = torch.zeros(t, b, net.latent_dim)
+    first = torch.zeros(t, b, dtype=torch.bool)
+    first[4, 1] = True
+    with torch.no_grad():
+        whole = net.forward_sequence(proprio, headset, latent, first)
+        hidden, steps = None, []
+        for s in range(t):
+            if hidden is not None:
+                hidden = hidden * (~first[s]).float()[:, None]
+            out, hidden = net(proprio[s], headset[s], None, hidden, latent[s])
+            steps.append(out)
+    assert whole.shape == (t, b, 75)
+    assert torch.allclose(whole, torch.stack(steps), atol=1e-5)
+    with pytest.raises(ValueError, match="GRU students"):
+        SimXRNet(SimXRConfig(vision=False, mlp=(32,))).forward_sequence(proprio, headset, latent, first)
+
+
 def test_registry_names_teachers_and_methods():
     assert sorted(teachers()) == ["ppo", "residual", "tracking"]
     assert sorted(methods()) == ["kinpoly_v", "simxr", "unrealego"]
