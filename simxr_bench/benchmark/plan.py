@@ -100,9 +100,9 @@ def plan(
     scale: Scale, rig: str, out: Path, seed: int = 0, motions: str | None = None, seeds: int | None = None
 ) -> list[Step]:
     """The steps of one benchmark (module doc), in an order that respects ``after``: one
-    dataset (rendered with ``seed``), the encoders that most runs wait for, every run with
-    ``seeds`` training seeds (the scale's by default: ``seed``, ``seed + 1``, ...), then the
-    teacher's tables, which only the report reads."""
+    dataset (rendered with ``seed``), the encoders that most runs wait for, the teacher on the
+    test split, every run with ``seeds`` training seeds (the scale's by default: ``seed``,
+    ``seed + 1``, ...), then the teacher on the training split, which only the report reads."""
     data = str(out / "data")
     source = ["--motions", motions] if motions else []
     steps = [
@@ -135,6 +135,7 @@ def plan(
             enc = ("train", "encoder", "--dataset", data, "--out", encoders[norm], "--backbone", scale.backbone)
             enc += ("--norm", norm, *scale.encoder, "--seed", str(seed), "--quiet")
             steps.append(Step(f"train_{name}", "simxr-bench", enc, ("render",), ("--threads", "{threads}"), "train"))
+    steps.append(_teacher_step(data, rig, out, "test"))  # cheap, and its Succ heads the tables
     evals = []
     for run in method_runs(scale, seeds, seed):
         folder = str(out / "runs" / run.folder)
@@ -161,34 +162,17 @@ def plan(
         steps.append(Step(f"train_{run.folder}", "simxr-bench", train, needs, speed, "train"))
         steps.append(Step(f"eval_{run.folder}", "simxr-bench", ev, (f"train_{run.folder}",), ev_speed, "eval"))
         evals.append(f"{folder}/test.json")
-    for split in ("train", "test"):
-        steps.append(
-            Step(
-                f"teacher_{split}",
-                "simxr-bench",
-                (
-                    "eval",
-                    "imitator",
-                    "--dataset",
-                    data,
-                    "--split",
-                    split,
-                    "--residual",
-                    "0.3",
-                    "--rig",
-                    rig,
-                    "--out",
-                    str(out / f"teacher_{split}.json"),
-                    "--quiet",
-                ),
-                after=("render",),
-                speed_args=("--workers", "{threads}"),
-                kind="eval",
-            )
-        )
+    steps.append(_teacher_step(data, rig, out, "train"))
     teacher = [str(out / f"teacher_{s}.json") for s in ("train", "test")]
     after = tuple(s.name for s in steps if s.kind == "eval")
     steps.append(
         Step("report", "simxr-bench", ("report", *evals, *teacher, "--out", str(out / "report")), after, kind="report")
     )
     return steps
+
+
+def _teacher_step(data: str, rig: str, out: Path, split: str) -> Step:
+    """The teacher's imitation table on one split (Table A.3): ``BENCH/teacher_<split>.json``."""
+    args = ("eval", "imitator", "--dataset", data, "--split", split, "--residual", "0.3", "--rig", rig)
+    args += ("--out", str(out / f"teacher_{split}.json"), "--quiet")
+    return Step(f"teacher_{split}", "simxr-bench", args, ("render",), ("--workers", "{threads}"), "eval")
