@@ -120,7 +120,8 @@ def run(
                 render_size=render,
                 output_size=output,
                 sequences_per_shard=1,
-                scene="room" if scene.startswith("mesh") else scene,
+                scene="room" if scene.startswith(("mesh", "room")) else scene,
+                room_block=2 if scene == "room-block2" else 1,
                 scene_mesh=scene_mesh if scene.startswith("mesh") else None,
                 scene_max_triangles=0 if scene == "mesh-full" else scene_max_triangles,
                 progress=False,
@@ -204,8 +205,9 @@ def main() -> None:
         "--scenes",
         nargs="+",
         default=["room"],
-        choices=["room", "sphere", "mesh", "mesh-full"],
-        help="--scene of each run (mesh: --scene-mesh at the level of detail; mesh-full: every triangle)",
+        choices=["room", "room-block2", "sphere", "mesh", "mesh-full"],
+        help="--scene of each run (room-block2: the room with --room-block 2; mesh: --scene-mesh at the level "
+        "of detail; mesh-full: every triangle)",
     )
     ap.add_argument("--scene-triangles", type=int, default=100_000, help="triangles of the mesh scene")
     ap.add_argument(
@@ -235,7 +237,7 @@ def main() -> None:
                 r = run(name, *SETTINGS[name], w, args.frames, args.rig, scene, scene_mesh, args.scene_max_triangles)
                 rows.append(r)
                 print(
-                    f"{name:28s} {scene:6s} workers {w}: {r['fps']:6.2f} frames/s ({r['images_per_s']:6.1f} images/s), "
+                    f"{name:28s} {scene:11s} workers {w}: {r['fps']:6.2f} frames/s ({r['images_per_s']:6.1f} images/s), "
                     f"non-raster {100 * r['non_raster']:4.1f} %  [load {r['load']:.1f}]",
                     flush=True,
                 )

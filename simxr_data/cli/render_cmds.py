@@ -113,6 +113,14 @@ from .base import size_option as _size
     "The camera sensor's randomisation: generic (wide, noise at the stored size) or aria-slam (calibrated on "
     "real Aria SLAM frames, noise at the 640x480 sensor size; docs/rendering.md).",
 )
+@option(
+    "--room-block",
+    1,
+    click.IntRange(1, 2),
+    "The procedural room is ray cast once per N x N stored pixels: 1, every pixel (the fine detail real "
+    "frames show, docs/realism.md); 2, a quarter of them, upsampled (about 20 % faster at 160x120, 45 % at "
+    "640x480, the room's detail halved).",
+)
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def render_command(quiet: bool, **values) -> None:
     """Render what a worn headset's cameras see into MCAP shards + index.parquet.

@@ -35,7 +35,7 @@ BLOCK_CLEARANCE_M = 0.75
 TEXTURE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp", ".tif", ".tiff")
 TEXTURE_SIZE = 256  # user textures are shrunk to at most this many pixels a side
 FLOOR_KINDS, FLOOR_P = ("planks", "tiles", "carpet", "concrete"), (0.3, 0.25, 0.2, 0.25)
-WALL_KINDS, WALL_P = ("paint", "concrete", "tiles", "planks"), (0.6, 0.2, 0.1, 0.1)
+WALL_KINDS, WALL_P = ("paint", "concrete", "tiles", "planks", "clutter"), (0.4, 0.15, 0.1, 0.1, 0.25)
 BLOCK_KINDS, BLOCK_P = ("table", "shelf", "cabinet"), (0.4, 0.3, 0.3)
 #: (albedo, contrast, scale) ranges per texture kind (scale in m; see Texture)
 TEXTURE_RANGES = {
@@ -44,6 +44,7 @@ TEXTURE_RANGES = {
     "carpet": ((0.1, 0.6), (0.1, 0.3), (0.01, 0.03)),
     "concrete": ((0.2, 0.6), (0.1, 0.3), (0.3, 1.0)),
     "paint": ((0.25, 0.7), (0.02, 0.1), (0.5, 2.0)),
+    "clutter": ((0.2, 0.6), (0.4, 0.9), (0.4, 1.5)),
     "image": ((0.25, 0.7), (0.6, 1.0), (0.5, 2.0)),
 }
 #: (width, depth, height) ranges (m) per block kind
@@ -140,7 +141,9 @@ def sample_room(rng: np.random.Generator, textures: tuple[str, ...] = ()) -> Roo
         else:
             x, y = (float(v) for v in rng.uniform(-1.0, 1.0, size=2) * np.array(distances[::2]))
             turn = float(rng.uniform(0.0, math.pi))
-        texture = _texture(rng, "planks" if rng.uniform() < 0.5 else "paint", 0.0, ())
+        u = rng.uniform()  # shelves hold things; tables and cabinets are wood or painted
+        surface = "planks" if u < 0.4 else "clutter" if u < 0.7 and kind == "shelf" else "paint"
+        texture = _texture(rng, surface, 0.0, ())
         blocks.append(BlockDraw(kind, float(x), float(y), float(turn), size, texture))
     return RoomDraw(yaw, distances, height, walls, ceiling, floor, wall, ceiling_texture, tuple(blocks))
 

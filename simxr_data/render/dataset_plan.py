@@ -31,6 +31,10 @@ from ..shards.dataset_writer import config_hash
 from .scene_plan import ScenePlan, plan_scenes
 
 FORMAT_VERSION = 1
+#: the procedural room's look (its textures, how finely it is ray cast): part of a room dataset's
+#: hash, so that a render resumed with another revision is refused instead of mixed
+ROOM_REVISION = 2
+ROOM_BLOCKS = (1, 2)
 DEFAULT_SEQUENCES = 8  # builtin motions
 DEFAULT_BUILTIN_FRAMES = 90  # 3 s per builtin sequence
 
@@ -68,6 +72,7 @@ class RenderConfig:
     scene_floor: float | None = None  # the floor's height in the files' coordinates (None: found)
     scene_max_triangles: int = 40_000  # a scene above it is drawn simplified to it (scene_mesh/simplify.py); 0: all
     sensor_model: str = "generic"  # simxr_data.randomize.sensor.SENSOR_MODELS
+    room_block: int = 1  # the room ray cast once per room_block x room_block output pixels (render/room.py)
 
 
 @dataclass(frozen=True)
@@ -217,6 +222,8 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         raise InputError(None, "--sequences must be at least 1")
     if cfg.frames_per_sequence is not None and cfg.frames_per_sequence < 1:
         raise InputError(None, "--frames-per-sequence must be at least 1")
+    if cfg.room_block not in ROOM_BLOCKS:
+        raise InputError(None, f"--room-block must be one of {', '.join(map(str, ROOM_BLOCKS))}")
     if cfg.sensor_model not in SENSOR_MODELS:
         raise InputError(None, f"--sensor-model must be one of {', '.join(SENSOR_MODELS)}")
     if cfg.body != "anny" and cfg.body_model is None:
@@ -273,6 +280,8 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
     if scenes is not None:  # only then: the hashes of other runs stay what they were
         hashed.update(scenes.hashed)
         hashed["scene"] = "mesh"
+    elif cfg.scene == "room":
+        hashed["room"] = {"revision": ROOM_REVISION, "block": cfg.room_block}
     return DatasetPlan(
         cfg, rig, render_size, output_size, shards, config_hash(hashed), tuple(photos), tuple(textures), scenes
     )

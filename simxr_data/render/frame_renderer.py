@@ -122,6 +122,8 @@ class FrameRenderer:
             :class:`~.backend.PyrenderBackend`).
         scene_meshes: whether scene meshes will be drawn (:meth:`set_scene`; the tiles then
             carry a third channel, the scene's coverage).
+        room_block: the procedural room is ray cast once per ``room_block`` x ``room_block``
+            output pixels (:class:`~.room.RoomCameras`): 1 every pixel, 2 a quarter of them.
     """
 
     def __init__(
@@ -134,6 +136,7 @@ class FrameRenderer:
         plans: list[TilePlan] | None = None,
         resolve_in_gl: bool | None = None,
         scene_meshes: bool = False,
+        room_block: int = 1,
     ):
         self.rig = rig
         channels = 3 if scene_meshes else 2
@@ -164,7 +167,7 @@ class FrameRenderer:
         self._rect_shrink = align if align > 1 and (ws * align, hs * align) == self.backend.colour_size else 0
         self._small = np.zeros((max(len(p.tiles) for p in self.plans) * hs, ws, channels), dtype=np.uint8)
         self._near: list[np.ndarray | None] = [None] * len(self.plans)
-        self.room_cameras = RoomCameras(self.rig_out)
+        self.room_cameras = RoomCameras(self.rig_out, room_block)
         self._out_valid = [image_rays(c.camera)[1] for c in self.rig_out.cameras]
 
     @property

@@ -19,11 +19,11 @@ lies the floor gets no light from it. Walls and blocks cast no shadows, and
 lights are not blocked by walls (the sampler keeps point and spot lights
 inside the room).
 
-Costs are per hit point: :class:`RoomCameras` casts one ray per 2x2 block of
-output pixels, all cameras of a frame in one call, and upsamples the shaded
-room (premultiplied by where the rays met it) bilinearly to the stored size,
-which also smooths the edges of walls and blocks; the body is drawn over it
-at the full size.
+Costs are per hit point: :class:`RoomCameras` casts one ray per output pixel
+(or, with ``scale`` 2, per 2x2 block of them, upsampled bilinearly to the stored
+size: a quarter of the rays, but half the room's detail, which real frames do
+show; docs/realism.md), all cameras of a frame in one call; the body is drawn
+over the room at the full size.
 """
 
 from __future__ import annotations
@@ -211,7 +211,7 @@ class RoomCameras:
     a side does not divide), camera frame, cached; :meth:`render` casts them for a frame.
     """
 
-    def __init__(self, rig_out, scale: int = 2):
+    def __init__(self, rig_out, scale: int = 1):
         warm_up()
         self.labels = rig_out.labels
         self._sizes, self._rays, self._angles, self._shapes = [], [], [], []

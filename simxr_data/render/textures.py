@@ -75,6 +75,31 @@ def _paint(tex: Texture, a: np.ndarray, b: np.ndarray, fp: np.ndarray) -> np.nda
     return (value_noise_2d(a, b, tex.seed) - f32(0.5)) * f32(0.5)
 
 
+CLUTTER_OCTAVES = 5  # rectangle sizes from one cell down to 1/16 of it
+CLUTTER_COVER = 0.55  # the chance that a cell of an octave holds a rectangle
+
+
+def _clutter(tex: Texture, a: np.ndarray, b: np.ndarray, fp: np.ndarray) -> np.ndarray:
+    """Things on a wall or a shelf (frames, books, boxes): flat-toned rectangles with sharp
+    edges at every size from one cell down to 1/16 of it, the smaller in front, as in the
+    dead-leaves model of natural images (Lee, Mumford and Huang, IJCV 2001), which gives
+    their power-law spectrum and heavy-tailed gradients. Per octave k, each cell of side
+    2^-k holds with probability :data:`CLUTTER_COVER` a rectangle of its own tone spanning
+    a random part of it; a rectangle fades to what lies behind it below two pixels."""
+    out = np.zeros(a.shape, f32)
+    for k in range(CLUTTER_OCTAVES):
+        n = f32(2.0**k)
+        ia, ib = np.floor(a * n).astype(np.int64), np.floor(b * n).astype(np.int64)
+        fa, fb = a * n - ia, b * n - ib
+        seed = tex.seed + 101 * k
+        h = [lattice_hash(seed + j, ia, ib) for j in range(6)]
+        inside = (h[0] < CLUTTER_COVER) & (fa > f32(0.05) + f32(0.35) * h[1]) & (fa < f32(0.6) + f32(0.35) * h[2])
+        inside &= (fb > f32(0.05) + f32(0.35) * h[3]) & (fb < f32(0.6) + f32(0.35) * h[4])
+        weight = inside * _fade(fp, 1.0 / float(n))
+        out += weight * ((h[5] - f32(0.5)) * f32(2.0) - out)
+    return out
+
+
 def _image(tex: Texture, a: np.ndarray, b: np.ndarray, fp: np.ndarray) -> np.ndarray:
     """A user image (mean 1) repeated every cell, looked up bilinearly on a mip level whose
     pixels are about the footprint's size."""
@@ -96,5 +121,6 @@ _PATTERNS = {
     "carpet": _carpet,
     "concrete": _concrete,
     "paint": _paint,
+    "clutter": _clutter,
     "image": _image,
 }

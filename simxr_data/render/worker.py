@@ -65,6 +65,7 @@ class Worker:
             self.timer,
             tile_plans,
             scene_meshes=plan.scenes is not None,
+            room_block=cfg.room_block,
         )
         self.sensors = CameraSensors(self.renderer.rig_out, sensor_scale(cfg.sensor_model, plan.rig, plan.output_size))
         scenes = plan.scenes

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 LIGHT_KINDS = ("directional", "point", "spot")
-TEXTURE_KINDS = ("planks", "tiles", "carpet", "concrete", "paint", "image")
+TEXTURE_KINDS = ("planks", "tiles", "carpet", "concrete", "paint", "clutter", "image")
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,8 @@ class Texture:
         kind: one of :data:`TEXTURE_KINDS`: procedural wood ``planks`` (boards
             ``scale`` wide), ``tiles`` (``scale`` square, with grout), ``carpet`` (fine
             noise of ``scale`` cells), ``concrete`` (blotches of ``scale``), ``paint``
-            (nearly flat), or a user ``image`` repeated every ``scale`` metres.
+            (nearly flat), ``clutter`` (things on a wall or shelf: rectangles from
+            ``scale`` down to 1/16 of it), or a user ``image`` repeated every ``scale`` metres.
         albedo: mean luma albedo in [0, 1].
         contrast: the pattern's relative amplitude around the albedo.
         scale: the pattern's size (m; see ``kind``).

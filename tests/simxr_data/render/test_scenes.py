@@ -265,17 +265,41 @@ def test_textures_vary_and_fade_with_distance():
     rng = np.random.default_rng(1)
     u, v = rng.uniform(-3, 3, 5000).astype(np.float32), rng.uniform(-3, 3, 5000).astype(np.float32)
     image = (np.indices((32, 32)).sum(0) % 2 * 1.0 + 0.5).astype(np.float32)
-    for kind in ("planks", "tiles", "carpet", "concrete", "paint", "image"):
+    for kind in ("planks", "tiles", "carpet", "concrete", "paint", "clutter", "image"):
         scale = 0.02 if kind == "carpet" else 0.3
         tex = Texture(kind, 0.5, 0.5, scale, 0.3, 7, image if kind == "image" else None)
         near = texture_albedo(tex, u, v, np.full(u.shape, 0.001, np.float32))
         assert near.dtype == np.float32 and 0.0 <= near.min() and near.max() <= 1.0
         assert near.std() > 0.01, kind
-        if kind in ("carpet", "tiles"):  # detail far below a pixel fades
+        if kind in ("carpet", "tiles", "clutter"):  # detail far below a pixel fades
             far = texture_albedo(tex, u, v, np.full(u.shape, 10.0, np.float32))
             assert far.std() < near.std(), kind
     with pytest.raises(ValueError, match="unknown texture kind"):
         Texture("marble", 0.5, 0.1, 1.0)
+
+
+def test_clutter_is_flat_rectangles_with_sharp_edges_at_every_size():
+    """Along a line the clutter pattern is piecewise flat (most steps zero) with jumps; its
+    edges come at every size from one cell (1 m here) down to 1/16 of it."""
+    tex = Texture("clutter", 0.5, 0.8, 1.0, 0.0, 11)
+    u = np.linspace(0.0, 8.0, 40_000, dtype=np.float32)
+    line = texture_albedo(tex, u, np.full(u.shape, 0.37, np.float32), np.full(u.shape, 1e-4, np.float32))
+    steps = np.abs(np.diff(line))
+    jumps = np.flatnonzero(steps > 0.02)
+    assert (steps == 0).mean() > 0.98 and len(jumps) > 30
+    runs = np.diff(jumps) * float(u[1] - u[0])  # m between edges
+    assert runs.min() < 1 / 16 and runs.max() > 0.5
+    assert line.min() < 0.3 and line.max() > 0.7  # tones spread around the albedo
+
+
+def test_the_room_is_cast_per_pixel_or_per_block():
+    """RoomCameras casts a ray per stored pixel by default, one per 2x2 block with scale 2."""
+    from simxr_data.render.room import RoomCameras
+    from simxr_data.rig import load_rig
+
+    rig = load_rig("quest2").rescaled((160, 120))
+    fine, coarse = RoomCameras(rig), RoomCameras(rig, 2)
+    assert fine.block_rays[0].shape == (3, 120, 160) and coarse.block_rays[0].shape == (3, 60, 80)
 
 
 def test_rooms_keep_clear_of_the_wearer_and_lights_stay_inside():
