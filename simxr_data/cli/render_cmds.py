@@ -118,8 +118,8 @@ from .base import size_option as _size
     1,
     click.IntRange(1, 2),
     "The procedural room is ray cast once per N x N stored pixels: 1, every pixel (the fine detail real "
-    "frames show, docs/realism.md); 2, a quarter of them, upsampled (about 20 % faster at 160x120, 45 % at "
-    "640x480, the room's detail halved).",
+    "frames show, docs/realism.md); 2, a quarter of them, upsampled (about 15 % more frames/s at 160x120 and "
+    "75 % more at 640x480 on a 2-core CPU; the room's detail halved).",
 )
 @click.option("--quiet", is_flag=True, help="No progress bar.")
 def render_command(quiet: bool, **values) -> None:

@@ -4,6 +4,7 @@ calibrated Aria sensor model against it, the report section, and bad sources ref
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import cv2
@@ -15,6 +16,7 @@ from simxr_bench.report.realism import realism_section
 from simxr_data.adt.shards import AdtShardConfig, write_adt_shards
 from simxr_data.cli import main
 from simxr_data.dataset import Dataset
+from simxr_data.realism.run import measure
 from simxr_data.realism.sources import real_source, stored_cameras, vrs_source
 from simxr_data.realism.stats import frame_stats
 from simxr_data.render import RenderConfig, render_dataset
@@ -139,3 +141,24 @@ def test_adt_shards_are_the_vrs_frames(tmp_path):
             sx, sy = frame_stats(x, a.geometry).values, frame_stats(y, b.geometry).values
             assert sx["mean"] == pytest.approx(sy["mean"], abs=0.5)
             assert sx["noise"] == pytest.approx(sy["noise"], rel=0.05)
+
+
+@needs_adt
+def test_the_per_pixel_room_has_the_fine_detail_of_real_frames(tmp_path):
+    """The room ray cast at every stored pixel (the default) against once per 2x2 block, the
+    same seed, so the same draws: at 160x120 its spectrum falls less steeply and its strongest
+    gradients are larger (the detail the 2x2 upsampling loses), and the real ADT frames'
+    median spectrum slope lies inside its range."""
+    stats = {}
+    for block in (1, 2):
+        out = tmp_path / f"block{block}"
+        cfg = RenderConfig(out=out, rig="aria", sequences=4, frames_per_sequence=4, room_block=block)
+        render_dataset(replace(cfg, sensor_model="aria-slam", progress=False))
+        report = measure(out, [ADT_VRS], max_frames=16)
+        (comparison,) = report.comparisons
+        stats[block] = report.synthetic.values, {r.key: r for r in comparison.rows}
+    fine, coarse = stats[1][0], stats[2][0]
+    assert np.nanmedian(fine["spectrum_slope"]) < np.nanmedian(coarse["spectrum_slope"]) - 0.2
+    assert np.nanpercentile(fine["gradient_p90"], 90) > np.nanpercentile(coarse["gradient_p90"], 90)
+    real_beta = stats[1][1]["spectrum_slope"].real[1]
+    assert np.nanpercentile(fine["spectrum_slope"], 5) < real_beta < np.nanpercentile(fine["spectrum_slope"], 95)
