@@ -79,7 +79,7 @@ GENERIC = SensorRanges((0.6, 1.8), (1.0, 4.0), (4000.0, 12000.0), (0.5, 3.0), (0
 #: randomised at least as widely; blur up to 1 sensor pixel;
 #: vignetting strength about the shipped measured profile's light loss at the valid radius
 #: (0.41, :mod:`simxr_data.rig.vignetting`), +-20 %.
-ARIA_SLAM = SensorRanges((0.55, 2.0), (0.04, 1.6), (8000.0, 12000.0), (0.1, 0.5), (0.2, 1.0), 0.5, (0.33, 0.5))
+ARIA_SLAM = SensorRanges((0.55, 2.2), (0.04, 1.6), (8000.0, 12000.0), (0.1, 0.5), (0.2, 1.0), 0.5, (0.33, 0.5))
 SENSOR_MODELS: dict[str, SensorRanges] = {"generic": GENERIC, "aria-slam": ARIA_SLAM}
 #: models whose noise is drawn at the sensor size (the rig's native image size)
 AT_SENSOR_SIZE = ("aria-slam",)

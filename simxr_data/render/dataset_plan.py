@@ -276,7 +276,8 @@ def make_plan(cfg: RenderConfig) -> DatasetPlan:
         "sequences_per_shard": k,
     }
     if cfg.sensor_model != "generic":  # the generic model's hash stays what it was before models were named
-        hashed["sensor_model"] = cfg.sensor_model
+        # with its ranges: a recalibrated model is another dataset (a resumed render is refused, not mixed)
+        hashed["sensor_model"] = {"name": cfg.sensor_model, "ranges": asdict(SENSOR_MODELS[cfg.sensor_model])}
     if scenes is not None:  # only then: the hashes of other runs stay what they were
         hashed.update(scenes.hashed)
         hashed["scene"] = "mesh"
