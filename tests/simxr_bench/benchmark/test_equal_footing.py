@@ -71,3 +71,26 @@ def test_run_seeds_option_adds_runs(tmp_path):
     )
     assert res.exit_code == 0, res.output
     assert "--seed 1" in res.output and "runs/simxr_seed1" in res.output
+
+
+def test_the_plan_runs_the_orderings_rows_first_with_all_their_seeds(tmp_path):
+    """A benchmark cut short has its claims' rows complete: the encoders and the teacher's
+    test table come before every run, each run's seeds follow one another, the runs the
+    report's orderings compare precede the others, and the training split's teacher table
+    comes last before the report."""
+    names = [s.name for s in benchmark_steps("small", "quest2", tmp_path)]
+    trains = [n for n in names if n.startswith("train_") and not n.startswith("train_encoder")]
+    assert names[:4] == ["render", "train_encoder", "train_encoder_bn", "teacher_test"]
+    assert names[-2:] == ["teacher_train", "report"]
+    assert trains[:10] == [
+        f"train_{run}{seed}"
+        for run in ("simxr", "simxr_no_vision", "kinpoly_v", "simxr_ppo", "simxr_bn")
+        for seed in ("", "_seed1")
+    ]
+    assert {t.removesuffix("_seed1") for t in trains[10:]} == {
+        "train_simxr_no_headset",
+        "train_simxr_gru",
+        "train_unrealego",
+    }
+    for train in trains:  # each evaluation right after its training
+        assert names[names.index(train) + 1] == "eval_" + train.removeprefix("train_")
