@@ -34,7 +34,13 @@ TINY = {
 }
 # long enough shards (2 x 40 frames) to kill a worker in the middle of one
 SLOW_CLI = SLOW_RENDER_ARGS
-PY = [sys.executable, "-c", "from simxr_data.cli import main; main()"]
+# Ctrl-C raises KeyboardInterrupt in the command, as in a terminal's command, even where this test
+# run was started in the background (which leaves SIGINT ignored, and children inherit that)
+PY = [
+    sys.executable,
+    "-c",
+    "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); from simxr_data.cli import main; main()",
+]
 
 
 @pytest.fixture(scope="module")
