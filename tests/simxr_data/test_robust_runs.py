@@ -34,12 +34,15 @@ TINY = {
 }
 # long enough shards (2 x 40 frames) to kill a worker in the middle of one
 SLOW_CLI = SLOW_RENDER_ARGS
-# Ctrl-C raises KeyboardInterrupt in the command, as in a terminal's command, even where this test
-# run was started in the background (which leaves SIGINT ignored, and children inherit that)
+# Ctrl-C reaches the command and raises KeyboardInterrupt there, as in a terminal's command, even
+# where this test process has SIGINT ignored or blocked (children inherit both)
 PY = [
     sys.executable,
     "-c",
-    "import signal; signal.signal(signal.SIGINT, signal.default_int_handler); from simxr_data.cli import main; main()",
+    (
+        "import signal; signal.pthread_sigmask(signal.SIG_UNBLOCK, [signal.SIGINT]); "
+        "signal.signal(signal.SIGINT, signal.default_int_handler); from simxr_data.cli import main; main()"
+    ),
 ]
 
 
