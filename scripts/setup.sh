@@ -16,7 +16,7 @@ if command -v apt-get >/dev/null 2>&1; then
   apt-get update -qq
   # OSMesa/EGL for headless rendering (Mesa's EGL also runs on the CPU), ffmpeg for previews.
   apt-get install -y -qq --no-install-recommends libosmesa6 libgl1 libegl1 libegl-mesa0 libglu1-mesa ffmpeg >/dev/null
-  # headless Chromium opens the report's page in tests/simxr_bench/test_report_media.py (Debian's package; Ubuntu's is a snap stub)
+  # headless Chromium opens the report's page in tests/simxr_bench/report/test_media.py (Debian's package; Ubuntu's is a snap stub)
   if [[ "${1:-}" == "--dev" ]]; then
     apt-get install -y -qq --no-install-recommends chromium >/dev/null
   fi
