@@ -20,6 +20,20 @@ from ..sim.state import SimState
 from .base import Observation
 
 
+def input_fields(shared: Any, views: int, image_size: tuple[int, int], vision: dict) -> dict:
+    """The input fields above of a network configuration, from ``train``'s shared options
+    (``no_vision``, ``no_headset``, ``headset_feature``), the dataset's views and image size
+    (h, w), and the vision options' network fields (backbone, norm, head, frozen encoder)."""
+    return {
+        "views": views,
+        "image_size": image_size,
+        **vision,
+        "vision": not shared.no_vision,
+        "headset": not shared.no_headset,
+        "headset_feature": shared.headset_feature,
+    }
+
+
 @dataclass(frozen=True)
 class StudentInputs:
     """The network's inputs for a batch [B]: float32 arrays and uint8 images (or None);

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..inputs import input_fields
 from ..options import option
 from ..registry import MethodSpec, register
 from ..simxr.model import parameter_count
@@ -31,12 +32,7 @@ class KinPolyVTrainOptions:
 
 def _network(shared, own: KinPolyVTrainOptions, views: int, image_size: tuple[int, int], vision: dict):
     return KinPolyVConfig(
-        views=views,
-        image_size=image_size,
-        **vision,
-        vision=not shared.no_vision,
-        headset=not shared.no_headset,
-        headset_feature=shared.headset_feature,
+        **input_fields(shared, views, image_size, vision),
         teacher=shared.teacher,
         teacher_residual=own.teacher_residual,
     )

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from ..inputs import input_fields
 from ..options import OptionConflict, option
 from ..registry import MethodSpec, register
 from .config import SimXRConfig
@@ -46,12 +47,7 @@ def _check(shared, own: SimXRTrainOptions, given: frozenset[str]) -> None:
 
 def _network(shared, own: SimXRTrainOptions, views: int, image_size: tuple[int, int], vision: dict) -> SimXRConfig:
     return SimXRConfig(
-        views=views,
-        image_size=image_size,
-        **vision,
-        vision=not shared.no_vision,
-        headset=not shared.no_headset,
-        headset_feature=shared.headset_feature,
+        **input_fields(shared, views, image_size, vision),
         gru=own.gru,
         residual=own.teacher_residual > 0,
         residual_bound=own.teacher_residual,
