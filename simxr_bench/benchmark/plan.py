@@ -151,6 +151,9 @@ def plan(
         else:
             norm = "batch" if "batch" in run.options else "group"
             vision = () if "--no-vision" in run.options or not encoders else ("--encoder", encoders[norm])
+            vision += (
+                ("--encoder-latent", scale.encoder_latent) if vision and scale.encoder_latent != "features" else ()
+            )
             needs = ("render", f"train_{Path(encoders[norm]).name}") if vision else ("render",)
             train = ("train", run.method, *inputs, "--backbone", scale.backbone, *vision, *scale.student)
             train += (*_distill_options(scale, run), *run.options)

@@ -8,9 +8,10 @@ the distilled students, and each run's length. Three are defined:
   mean nothing.
 * ``small``: the 2-core CPU scale: 640 sequences x 60 frames (128 test
   sequences), the narrow CNN pretrained on the training split's poses and
-  frozen (its latents cached per frame, so a student distils at simulator
-  speed), a CPU-sized head, DAgger with replay and a teacher mixture, two
-  seeds per run.
+  frozen (its joint estimates cached per frame, so a student distils at
+  simulator speed), a CPU-sized head, DAgger with replay and a teacher
+  mixture, each training evaluation on 128 drawn training sequences, two seeds
+  per run.
 * ``paper``: the SimXR paper's scale (Luo et al., CVPR 2024, Tables 1 and
   A.2): about 2.2 M rendered frames, the ResNet-18 student distilled from
   about 1e8 samples with 512 environments x 32 steps per epoch; for a GPU
@@ -44,6 +45,9 @@ class Scale:
     #: options of ``simxr-bench train encoder``: the vision students (and KinPoly-v) train over
     #: its frozen, pose-pretrained encoder (a BatchNorm one for the BN ablation); None: end to end
     encoder: tuple[str, ...] | None = None
+    #: what the vision runs take from that encoder: "features" (its pooled features, as SimXR's
+    #: backbone gives them) or "joints" (its joint estimates; simxr-bench train --encoder-latent)
+    encoder_latent: str = "features"
     student: tuple[str, ...] = ()  # network options of every distilled run (e.g. the head's widths)
     eval_envs: int = 8
     gru: bool = True  # train the GRU variant (Table A.4)
@@ -76,6 +80,7 @@ SMOKE = Scale(
     unrealego=("--heatmap-epochs", "1", "--pose-epochs", "1", "--frame-stride", "4", "--batch", "8"),
     unrealego_backbone="small",
     encoder=("--epochs", "1", "--frame-stride", "4", "--batch", "8"),
+    encoder_latent="joints",
     student=("--mlp", "64,64"),
     eval_envs=2,
     note="checks the chain end to end; its numbers mean nothing",
@@ -101,6 +106,10 @@ SMALL = Scale(
         "30000",
         "--eval-every",
         "20",
+        "--eval-sequences",
+        "128",
+        "--checkpoint-every",
+        "10",
         "--teacher-mix",
         "0.9",
         "--teacher-mix-samples",
@@ -111,6 +120,7 @@ SMALL = Scale(
     unrealego_backbone="small",
     seeds=2,
     encoder=("--epochs", "15", "--patience", "3", "--lr", "3e-3", "--frame-stride", "2"),
+    encoder_latent="joints",
     student=("--mlp", "cpu"),
     eval_envs=8,
     note="2-core CPU scale: 512 training and 128 test sequences of 2 s, about 1/60 of the paper's training "

@@ -25,6 +25,10 @@
 
 Inputs are [N, 1, h, w] float in [0, 1] (uint8 / 255); any size that survives
 the strides (120x160 gives a 4x5 map before ResNet's pooling).
+
+:class:`SiameseEncoder` runs one backbone on every view of a frame;
+:class:`JointReadout` puts a linear head after it that reads 3-D joints out of the
+features (the pose-pretrained encoder's, :mod:`simxr_bench.policies.encoder`).
 """
 
 from __future__ import annotations
@@ -185,3 +189,19 @@ class SiameseEncoder(nn.Module):
         x = images.reshape(b * v, 1, h, w)
         x = x.float() / 255.0 if x.dtype == torch.uint8 else x.float()
         return self.backbone(x).reshape(b, v * self.backbone.features)
+
+
+class JointReadout(nn.Module):
+    """A siamese encoder (``encoder``) and a linear head (``head``) reading ``joints`` 3-D
+    joints out of its features: images [B, V, h, w] -> [B, 3 x joints], (x, y, z) per joint
+    in the head's frame and unit (the pose-pretrained encoder's: the headset frame, m).
+    Parameter names are the pose-pretrained encoder's, so its state dict loads as it is."""
+
+    def __init__(self, encoder: SiameseEncoder, joints: int):
+        super().__init__()
+        self.encoder = encoder
+        self.head = nn.Linear(encoder.features, 3 * joints)
+        self.features = 3 * joints
+
+    def forward(self, images: torch.Tensor) -> torch.Tensor:
+        return self.head(self.encoder(images))

@@ -152,6 +152,8 @@ class Result:
     def encoder(self) -> str:
         if self.kind != "method" or not self.config.get("vision", True) or "backbone" not in self.config:
             return "none"
+        if self.config.get("encoder_kind"):
+            return self.config["encoder_kind"]
         return "frozen, pose-pretrained" if self.config.get("frozen_encoder") else "end-to-end"
 
     @property

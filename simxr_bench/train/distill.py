@@ -30,8 +30,9 @@ whole epochs of ``num_envs`` x ``horizon``), or ``epochs`` epochs where it is 0.
 Wall time never decides the result: ``train(max_seconds=...)`` only stops early
 with a checkpoint, and such a run is incomplete until it is resumed.
 
-Every ``eval_every`` epochs every training sequence is run from its first
-frame with SimXR's 0.5 m rule; its failures feed the hard-negative sampler
+Every ``eval_every`` epochs every training sequence (or, with
+``eval_sequences``, a seeded draw of that many, new at each evaluation) is run
+from its first frame with SimXR's 0.5 m rule; its failures feed the hard-negative sampler
 and the log (Succ, G-MPJPE). Checkpoints are written every
 ``checkpoint_every`` epochs and after each evaluation.
 
@@ -103,6 +104,7 @@ class DistillConfig:
     episode_length: int = 300
     termination_distance: float = 0.25  # m, headset
     eval_every: int = 10  # epochs (0: never)
+    eval_sequences: int = 0  # training sequences run at each evaluation, drawn anew each time (0: all)
     checkpoint_every: int = 5  # epochs
     hard_negatives: bool = True
     teacher_mix: float = 0.0  # β of the first epoch: the chance a step is driven by the teacher
@@ -247,6 +249,7 @@ class DistillTrainer:
             "feasible_only",
             "samples",
             "teacher_mix_samples",
+            "eval_sequences",
         ):  # runs saved before these fields
             theirs.setdefault(key, mine[key] if key == "objective" else getattr(DistillConfig, key))
         for key in FREE_ON_RESUME:
@@ -477,9 +480,21 @@ class DistillTrainer:
         self.opt.step()
         return float(loss.detach())
 
+    def evaluation_sequences(self) -> list[str]:
+        """The training sequences of this epoch's evaluation: all, or a seeded draw of
+        ``eval_sequences`` of them (in training order)."""
+        count = self.config.eval_sequences
+        if count <= 0 or count >= len(self.train_seqs):
+            return self.train_seqs
+        chosen = rng_for(self.config.seed, "dagger", self.epoch, "evaluation").choice(
+            len(self.train_seqs), count, replace=False
+        )
+        return [self.train_seqs[i] for i in sorted(chosen)]
+
     def evaluate(self, env: BatchedEnv) -> dict:
-        """Every training sequence from frame 0 (SimXR's 0.5 m rule, stop at the fall)."""
-        episodes, _ = run_policy(env, self.stream, self.policy, self.train_seqs, continue_after_fall=False)
+        """The evaluation's training sequences (:meth:`evaluation_sequences`) from frame 0
+        (SimXR's 0.5 m rule, stop at the fall)."""
+        episodes, _ = run_policy(env, self.stream, self.policy, self.evaluation_sequences(), continue_after_fall=False)
         errors = [
             sequence_errors(e.until_fall(), self.stream.reference(e.name).body_pos[: e.until_fall().shape[0]])
             for e in episodes

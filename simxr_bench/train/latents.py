@@ -279,6 +279,13 @@ def latent_provider(
             f"the student freezes the encoder {model.config.frozen_encoder[:12]}...: give its file (--encoder)"
         )
     check_encoder_fits(encoder, model, stream)
-    model.load_frozen_encoder(encoder.backbone_state())
+    model.load_frozen_encoder(encoder.backbone_state(), encoder.head_state())
     table = open_latent_cache(run_dir, stream, sequences, model.encoder, encoder.sha256, encoder.path, device)
+    if table.dim != model.latent_dim:
+        raise InputError(
+            Path(run_dir) / CACHE_FILE,
+            f"holds latents of {table.dim} numbers; this student takes {model.latent_dim} "
+            f"(latent {model.config.latent!r}): train into another --out",
+        )
+    model.set_latent_statistics(torch.from_numpy(table.latents))
     return CachedLatents(table, device)

@@ -25,7 +25,7 @@ from ..discovery import resolve
 from ..policies.encoder.file import PretrainedEncoder, load_encoder
 from ..policies.options import OptionConflict, option, ray_field
 from ..policies.registry import MethodSpec
-from ..policies.simxr.config import parse_mlp
+from ..policies.simxr.config import LATENTS, parse_mlp
 from ..sensors import SensorStream
 from ..teachers.registry import resolve_teacher
 from .run import RunOptions, TrainJob
@@ -44,6 +44,11 @@ class StudentOptions(RunOptions):
     and norm are the student's, and the latent of every training frame is computed once into RUN/latents.npz
     (checked against the dataset and the encoder on every start). Default: the backbone trains end to end (the
     paper's).
+    """
+    encoder_latent: str = option("features", kind="choice", choices=LATENTS)
+    """With --encoder, what the student takes from the images: features (the backbone's pooled features, as SimXR
+    takes them) or joints (the encoder's 24 joint estimates in the headset frame, from its linear head, standardised
+    over the training frames).
     """
     mlp: tuple[int, ...] = option("paper", parse=parse_mlp, metavar="paper|cpu|W1,W2,...")
     """The trunk's hidden widths: paper (2048,1536,1024,1024,512,512), cpu (512,256: sized for the 2-core CPU scale
@@ -93,7 +98,11 @@ class StudentOptions(RunOptions):
     few 10,000 learn far faster.
     """
     eval_every: int = option(10, kind="int", low=0)
-    """Epochs between evaluations of every training sequence (hard negatives; 0: never)."""
+    """Epochs between evaluations on the training sequences (hard negatives; 0: never)."""
+    eval_sequences: int = option(0, kind="int", low=0)
+    """Training sequences run at each evaluation: a seeded draw of this many, new at each evaluation (0: every
+    one). Hard-negative mining counts the failures of those run; runs compared in one table should share it.
+    """
     checkpoint_every: int = option(5, kind="int", low=1)
     """Epochs between checkpoints."""
     workers: int = option(2, kind="int", low=0)
@@ -114,16 +123,27 @@ class Vision:
     mlp: tuple[int, ...]
     frozen_encoder: str
     encoder: PretrainedEncoder | None
+    latent: str = "features"
 
     def fields(self) -> dict:
-        return {"backbone": self.backbone, "norm": self.norm, "mlp": self.mlp, "frozen_encoder": self.frozen_encoder}
+        return {
+            "backbone": self.backbone,
+            "norm": self.norm,
+            "mlp": self.mlp,
+            "frozen_encoder": self.frozen_encoder,
+            "latent": self.latent,
+        }
 
     def describe(self, no_vision: bool) -> str:
         if no_vision:
             return "no backbone (--no-vision)"
         if self.encoder is None:
             return f"backbone {self.backbone}, end to end"
-        return f"backbone {self.backbone}, frozen, pose-pretrained ({self.encoder.path}, {self.frozen_encoder[:12]}...)"
+        takes = ", its joint estimates" if self.latent == "joints" else ""
+        return (
+            f"backbone {self.backbone}, frozen, pose-pretrained{takes} ({self.encoder.path}, "
+            f"{self.frozen_encoder[:12]}...)"
+        )
 
 
 def student_vision(options: StudentOptions, given: frozenset[str]) -> Vision:
@@ -131,6 +151,8 @@ def student_vision(options: StudentOptions, given: frozenset[str]) -> Vision:
     ``--backbone`` or ``--norm`` given too is an :class:`OptionConflict`, as is ``--no-vision``)."""
     o = options
     if o.encoder is None:
+        if "encoder_latent" in given and o.encoder_latent != "features":
+            raise OptionConflict(f"--encoder-latent {o.encoder_latent} reads a frozen encoder: give --encoder")
         return Vision(o.backbone, o.norm, o.mlp, "", None)
     if o.no_vision:
         raise OptionConflict("--encoder freezes the student's backbone; the --no-vision ablation runs none: drop one")
@@ -141,7 +163,9 @@ def student_vision(options: StudentOptions, given: frozenset[str]) -> Vision:
     ):
         if name in given and value != theirs:
             raise OptionConflict(f"--{name} {value}: the encoder {o.encoder} has {theirs}; drop --{name}")
-    return Vision(pretrained.config.backbone, pretrained.config.norm, o.mlp, pretrained.sha256, pretrained)
+    return Vision(
+        pretrained.config.backbone, pretrained.config.norm, o.mlp, pretrained.sha256, pretrained, o.encoder_latent
+    )
 
 
 def loop_config(config_type: type, shared: StudentOptions, own) -> object:
@@ -155,6 +179,7 @@ def loop_config(config_type: type, shared: StudentOptions, own) -> object:
         "minibatch": s.minibatch,
         "replay": s.replay,
         "eval_every": s.eval_every,
+        "eval_sequences": s.eval_sequences,
         "checkpoint_every": s.checkpoint_every,
         "hard_negatives": not s.no_hard_negatives,
         "teacher_mix_epochs": s.teacher_mix_epochs,

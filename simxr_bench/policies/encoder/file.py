@@ -26,6 +26,7 @@ from .config import EncoderConfig
 
 METHOD = "encoder"
 PREFIX = "encoder."  # the backbone's keys in the model's state dict
+HEAD_PREFIX = "head."  # the joint head's
 
 
 @dataclass(frozen=True, eq=False)
@@ -44,6 +45,10 @@ class PretrainedEncoder:
         """The :class:`~simxr_bench.policies.backbones.SiameseEncoder`'s state dict (a student's
         ``encoder``)."""
         return {k[len(PREFIX) :]: v for k, v in self.state.items() if k.startswith(PREFIX)}
+
+    def head_state(self) -> dict[str, torch.Tensor]:
+        """The linear joint head's state dict (a joint-latent student's ``encoder.head``)."""
+        return {k[len(HEAD_PREFIX) :]: v for k, v in self.state.items() if k.startswith(HEAD_PREFIX)}
 
     def selected(self) -> dict:
         """The history entry of the weights kept (the lowest validation MPJPE)."""

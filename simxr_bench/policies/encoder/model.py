@@ -15,20 +15,18 @@ linearly (a linear probe). Its bias starts at the training frames' mean pose.
 from __future__ import annotations
 
 import torch
-from torch import nn
 
-from ..backbones import SiameseEncoder, make_backbone
+from ..backbones import JointReadout, SiameseEncoder, make_backbone
 from .config import EncoderConfig
 
 
-class PoseEncoderNet(nn.Module):
-    """Backbone (``encoder``) and linear head (``head``) (module doc)."""
+class PoseEncoderNet(JointReadout):
+    """Backbone (``encoder``) and linear head (``head``) (module doc); the students' joint
+    latent (:class:`~simxr_bench.policies.backbones.JointReadout`) is the same network."""
 
     def __init__(self, config: EncoderConfig):
-        super().__init__()
+        super().__init__(SiameseEncoder(make_backbone(config.backbone, config.norm), config.views), config.joints)
         self.config = config
-        self.encoder = SiameseEncoder(make_backbone(config.backbone, config.norm), config.views)
-        self.head = nn.Linear(self.encoder.features, 3 * config.joints)
 
     @property
     def latent_dim(self) -> int:
@@ -42,4 +40,4 @@ class PoseEncoderNet(nn.Module):
 
     def forward(self, images: torch.Tensor) -> torch.Tensor:
         """Joints [B, J, 3] in the headset frame (m) of images [B, V, h, w]."""
-        return self.head(self.encoder(images)).reshape(images.shape[0], self.config.joints, 3)
+        return super().forward(images).reshape(images.shape[0], self.config.joints, 3)

@@ -18,8 +18,8 @@ class KinPolyVConfig(DictConfig):
     (:class:`~simxr_bench.policies.simxr.config.SimXRConfig`): ``views`` and
     ``image_size`` (h, w) from the dataset, ``backbone`` (``resnet18``, the paper's,
     or ``small``, a CPU stand-in), ``norm``, ``vision`` (False: image latent zeros),
-    ``headset`` and ``headset_feature``, ``mlp``, ``frozen_encoder`` and ``encoder_kind``
-    (a pose-pretrained backbone, frozen; "": end to end). The output is the next frame's
+    ``headset`` and ``headset_feature``, ``mlp``, ``frozen_encoder``, ``latent`` and
+    ``encoder_kind`` (a pose-pretrained backbone, frozen; "": end to end). The output is the next frame's
     kinematic pose and velocity (:mod:`.pose`), not an action.
 
     ``teacher`` and ``teacher_residual`` (x body weight) name the imitator that
@@ -43,6 +43,7 @@ class KinPolyVConfig(DictConfig):
     teacher: str = "tracking"
     teacher_residual: float = 0.3
     frozen_encoder: str = ""
+    latent: str = "features"
     encoder_kind: str = ""  # derived (SimXRConfig)
 
     def __post_init__(self) -> None:
@@ -65,5 +66,6 @@ class KinPolyVConfig(DictConfig):
             gru=False,
             residual=False,
             frozen_encoder=self.frozen_encoder,
+            latent=self.latent,
             encoder_kind=self.encoder_kind,
         )

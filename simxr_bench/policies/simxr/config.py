@@ -14,8 +14,12 @@ CPU_MLP = (512, 256)  # a head sized for the 2-core CPU scale over a frozen enco
 MLP_PRESETS = {"paper": PAPER_MLP, "cpu": CPU_MLP}
 END_TO_END = "end-to-end"
 FROZEN_POSE_PRETRAINED = "frozen, pose-pretrained"
+FROZEN_JOINT_ESTIMATES = "frozen, pose-pretrained, joint estimates"
 NO_ENCODER = "none"  # the no-vision ablation runs no backbone
-ENCODER_KINDS = (END_TO_END, FROZEN_POSE_PRETRAINED, NO_ENCODER)
+ENCODER_KINDS = (END_TO_END, FROZEN_POSE_PRETRAINED, FROZEN_JOINT_ESTIMATES, NO_ENCODER)
+#: what a student takes from its images: the backbone's features (SimXR's), or a frozen
+#: pose-pretrained encoder's joint estimates (its linear head's output)
+LATENTS = ("features", "joints")
 
 
 def parse_mlp(text: str) -> tuple[int, ...]:
@@ -52,9 +56,13 @@ class SimXRConfig(DictConfig):
     ``frozen_encoder``: the SHA-256 of a pose-pretrained encoder's file
     (:mod:`simxr_bench.policies.encoder`) whose weights the backbone holds, frozen
     (never trained, always in eval mode); "" (the default, the paper's): the backbone is
-    trained end to end. ``encoder_kind`` says which in words (:data:`ENCODER_KINDS`),
-    as reports label the rows: it is derived from ``frozen_encoder`` and ``vision`` (any
-    value given is replaced).
+    trained end to end. ``latent`` (:data:`LATENTS`): ``features``, the backbone's
+    pooled features per view (SimXR's, not normalised); ``joints`` (a frozen encoder
+    only), the encoder's 24 joint estimates in the headset frame (its linear head's 72
+    outputs, m), normalised by their mean and spread over the training frames.
+    ``encoder_kind`` says which in words (:data:`ENCODER_KINDS`), as reports label the
+    rows: it is derived from ``frozen_encoder``, ``latent`` and ``vision`` (any value given
+    is replaced).
     """
 
     tuple_fields: ClassVar[tuple[str, ...]] = ("image_size", "mlp")
@@ -72,7 +80,8 @@ class SimXRConfig(DictConfig):
     residual: bool = True
     residual_bound: float = 0.3
     frozen_encoder: str = ""
-    encoder_kind: str = ""  # derived from frozen_encoder and vision (__post_init__)
+    latent: str = "features"
+    encoder_kind: str = ""  # derived from frozen_encoder, latent and vision (__post_init__)
 
     def __post_init__(self) -> None:
         if self.backbone not in BACKBONES:
@@ -85,7 +94,14 @@ class SimXRConfig(DictConfig):
             raise ValueError("views >= 1, image_size (h, w) and a non-empty mlp are needed")
         if self.frozen_encoder and not self.vision:
             raise ValueError("a frozen encoder needs vision (the no-vision ablation runs no backbone)")
-        kind = FROZEN_POSE_PRETRAINED if self.frozen_encoder else END_TO_END if self.vision else NO_ENCODER
+        if self.latent not in LATENTS:
+            raise ValueError(f"latent must be one of {LATENTS}, got {self.latent!r}")
+        if self.latent == "joints" and not self.frozen_encoder:
+            raise ValueError("a joint latent is a frozen pose-pretrained encoder's estimates: give frozen_encoder")
+        if self.frozen_encoder:
+            kind = FROZEN_JOINT_ESTIMATES if self.latent == "joints" else FROZEN_POSE_PRETRAINED
+        else:
+            kind = END_TO_END if self.vision else NO_ENCODER
         object.__setattr__(self, "encoder_kind", kind)  # derived (kept in the dict for reports)
 
     @property

@@ -8,7 +8,10 @@ Per control step::
     image latent [B, V x F] ────────────────────┘
 
 The image latent is not normalised (SimXR leaves images out of its running
-mean). The last layer starts near zero, so an untrained student holds the
+mean), except a frozen encoder's joint estimates (``config.latent == "joints"``: the
+encoder's linear joint head stays on the backbone, [B, 72] in the headset frame, m),
+which are standardised by their mean and spread over the training frames
+(:meth:`SimXRNet.set_latent_statistics`), as the proprioception is. The last layer starts near zero, so an untrained student holds the
 current pose (:mod:`simxr_bench.policies.action_space`).
 
 With ``config.frozen_encoder`` the backbone holds a pose-pretrained encoder's
@@ -22,10 +25,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from simxr_data.skeleton import NUM_JOINTS
+
 from ...layers import RunningNorm, mlp
 from ...sim.features import PROPRIO_DIM
 from ..action_space import action_dim
-from ..backbones import SiameseEncoder, backbone_features, make_backbone
+from ..backbones import JointReadout, SiameseEncoder, backbone_features, make_backbone
 from .config import SimXRConfig
 
 
@@ -38,10 +43,14 @@ class SimXRNet(nn.Module):
         self.config = config
         self.proprio_norm = RunningNorm(PROPRIO_DIM)
         self.headset_norm = RunningNorm(config.headset_dim) if config.headset else None
-        self.latent_dim = config.views * backbone_features(config.backbone)
-        self.encoder = (
-            SiameseEncoder(make_backbone(config.backbone, config.norm), config.views) if config.vision else None
-        )
+        self.joint_latent = config.latent == "joints"
+        self.latent_dim = 3 * NUM_JOINTS if self.joint_latent else config.views * backbone_features(config.backbone)
+        self.encoder = None
+        if config.vision:
+            self.encoder = SiameseEncoder(make_backbone(config.backbone, config.norm), config.views)
+            if self.joint_latent:
+                self.encoder = JointReadout(self.encoder, NUM_JOINTS)
+        self.latent_norm = RunningNorm(self.latent_dim) if self.joint_latent else None
         if self.encoder is not None and config.frozen_encoder:
             self.encoder.requires_grad_(False)
         width = PROPRIO_DIM + config.headset_dim + self.latent_dim
@@ -63,18 +72,36 @@ class SimXRNet(nn.Module):
         """Whether the backbone is a frozen pretrained encoder (module doc)."""
         return self.encoder is not None and bool(self.config.frozen_encoder)
 
-    def load_frozen_encoder(self, backbone_state: dict[str, torch.Tensor]) -> None:
-        """The frozen backbone's weights (a pretrained encoder's
-        :meth:`~simxr_bench.policies.encoder.PretrainedEncoder.backbone_state`)."""
+    def load_frozen_encoder(
+        self, backbone_state: dict[str, torch.Tensor], head_state: dict[str, torch.Tensor] | None = None
+    ) -> None:
+        """The frozen backbone's weights and, for a joint latent, its joint head's (a pretrained
+        encoder's :meth:`~simxr_bench.policies.encoder.PretrainedEncoder.backbone_state` and
+        ``head_state``)."""
         if not self.frozen:
             raise ValueError("this student trains its backbone end to end (config.frozen_encoder is empty)")
-        self.encoder.load_state_dict(backbone_state)
+        if self.joint_latent:
+            if head_state is None:
+                raise ValueError("a joint latent reads the encoder's joint head: give its head_state")
+            self.encoder.encoder.load_state_dict(backbone_state)
+            self.encoder.head.load_state_dict(head_state)
+        else:
+            self.encoder.load_state_dict(backbone_state)
+
+    def set_latent_statistics(self, latents: torch.Tensor) -> None:
+        """A joint latent's normaliser from the latents [N, 72] of the training frames (module
+        doc); nothing for a feature latent."""
+        if self.latent_norm is not None:
+            self.latent_norm.update(latents)
 
     def train(self, mode: bool = True) -> SimXRNet:
         super().train(mode)
         if self.frozen:
             self.encoder.eval()  # frozen: batch statistics (BatchNorm ablation) stay the pretrained ones
         return self
+
+    def _normalised(self, latent: torch.Tensor) -> torch.Tensor:
+        return latent if self.latent_norm is None else self.latent_norm(latent)
 
     def image_latent(self, images: torch.Tensor | None, batch: int) -> torch.Tensor:
         if self.encoder is None or images is None:
@@ -94,7 +121,7 @@ class SimXRNet(nn.Module):
         parts = [self.proprio_norm(proprio)]
         if self.headset_norm is not None:
             parts.append(self.headset_norm(headset))
-        parts.append(latent if latent is not None else self.image_latent(images, proprio.shape[0]))
+        parts.append(self._normalised(latent if latent is not None else self.image_latent(images, proprio.shape[0])))
         x = self.trunk(torch.cat(parts, dim=-1))
         if self.gru is None:
             return x, None
@@ -117,7 +144,7 @@ class SimXRNet(nn.Module):
         parts = [self.proprio_norm(proprio)]
         if self.headset_norm is not None:
             parts.append(self.headset_norm(headset))
-        parts.append(latent)
+        parts.append(self._normalised(latent))
         x = self.trunk(torch.cat(parts, dim=-1))
         hidden = torch.zeros(b, self.config.gru_hidden, device=x.device)
         states = []

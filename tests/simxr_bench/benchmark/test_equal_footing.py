@@ -38,13 +38,15 @@ def test_every_distilled_run_has_the_same_budget_and_settings(tmp_path, scale):
         kept = {
             k: v
             for k, v in opts.items()
-            if k not in VARIANT_FLAGS | {"--out", "--seed", "--norm", "--encoder"} and not (k in DAGGER_ONLY)
+            if k not in VARIANT_FLAGS | {"--out", "--seed", "--norm", "--encoder", "--encoder-latent"}
+            and not (k in DAGGER_ONLY)
         }
         shared = shared or kept
         assert kept == shared, step.name
         if SCALES[scale].encoder is not None and "--no-vision" not in opts:  # one frozen encoder per norm
             norm = opts.get("--norm", "group")
             assert opts["--encoder"] == str(tmp_path / ("encoder_bn" if norm == "batch" else "encoder")), step.name
+            assert opts.get("--encoder-latent", "features") == SCALES[scale].encoder_latent, step.name
         if "--no-distill" in opts:  # the PPO ablation: the same residual bound, no DAgger-only options
             assert not set(opts) & set(DAGGER_ONLY)
         else:

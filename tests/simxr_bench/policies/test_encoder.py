@@ -64,13 +64,43 @@ def test_encoder_file_loads_with_weights_only_and_fits_a_students_backbone(strea
     net.load_state_dict(trained.encoder.state)
     v, h, w = stream.image_shape
     student = SimXRNet(SimXRConfig(views=v, image_size=(h, w), backbone="small", frozen_encoder="0" * 64))
-    student.load_frozen_encoder(trained.encoder.backbone_state())
+    student.load_frozen_encoder(trained.encoder.backbone_state(), trained.encoder.head_state())
     images = torch.from_numpy(stream.sensors(stream.split("train")[0]).images[:3])
     with torch.no_grad():
         assert torch.equal(student.image_latent(images, 3), net.encoder(images))
     assert not any(p.requires_grad for p in student.encoder.parameters())
     student.train()
     assert not student.encoder.training and student.trunk.training
+
+
+def test_a_joint_latent_student_reads_the_encoders_joint_estimates_standardised(stream, trained, net_config):
+    net = PoseEncoderNet(net_config)
+    net.load_state_dict(trained.encoder.state)
+    v, h, w = stream.image_shape
+    config = SimXRConfig(views=v, image_size=(h, w), backbone="small", frozen_encoder="0" * 64, latent="joints")
+    assert config.encoder_kind == "frozen, pose-pretrained, joint estimates"
+    student = SimXRNet(config)
+    student.load_frozen_encoder(trained.encoder.backbone_state(), trained.encoder.head_state())
+    images = torch.from_numpy(stream.sensors(stream.split("train")[0]).images[:5])
+    with torch.no_grad():
+        joints = net(images)  # [5, 24, 3], headset frame (m)
+        latent = student.image_latent(images, 5)
+    assert student.latent_dim == 72 and torch.equal(latent, joints.reshape(5, 72))
+    student.set_latent_statistics(latent)
+    with torch.no_grad():
+        standardised = student._normalised(latent)
+    assert torch.allclose(standardised.mean(0), torch.zeros(72), atol=1e-2)  # the running norm's prior: 1e-4 frames
+    # the trunk reads the standardised estimates: a shift of one joint's estimate moves the action
+    proprio = torch.zeros(5, student.proprio_norm.mean.shape[0])
+    headset = torch.zeros(5, config.headset_dim)
+    with torch.no_grad():
+        a, _ = student(proprio, headset, None, latent=latent)
+        b, _ = student(proprio, headset, None, latent=latent + 0.1)
+    assert not torch.equal(a, b)
+    with pytest.raises(ValueError, match="frozen pose-pretrained encoder"):
+        SimXRConfig(latent="joints")
+    with pytest.raises(ValueError, match="latent must be one of"):
+        SimXRConfig(frozen_encoder="0" * 64, latent="pixels")
 
 
 def test_encoder_cli_reports_validation_and_refuses_other_settings(tmp_path, quest_dir):

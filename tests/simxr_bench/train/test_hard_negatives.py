@@ -48,3 +48,34 @@ def test_failed_sequences_get_a_higher_sampling_weight(tmp_path, mixed_stream):
     draws = Counter(trainer._draw((99, "start", i))[0] for i in range(400))
     assert sum(draws[s] for s in failed) > sum(draws[s] for s in passed)
     assert sum(draws[s] for s in passed) == 0  # PHC's rule: only failures are drawn while any exists
+
+
+def test_a_sampled_evaluation_runs_a_seeded_draw_and_mines_only_what_it_ran(tmp_path, mixed_stream):
+    v, h, w = mixed_stream.image_shape
+    student = SimXRConfig(backbone="small", mlp=(32,), vision=False, views=v, image_size=(h, w))
+    cfg = DistillConfig(
+        epochs=1,
+        num_envs=2,
+        horizon=4,
+        mini_epochs=1,
+        minibatch=8,
+        eval_every=1,
+        eval_sequences=5,
+        checkpoint_every=1,
+        workers=0,
+    )
+    trainer = DistillTrainer(mixed_stream, student, cfg, tmp_path / "run")
+    draws = {}
+    for epoch in range(1, 6):
+        trainer.epoch = epoch
+        draws[epoch] = trainer.evaluation_sequences()
+        assert len(draws[epoch]) == 5 and draws[epoch] == trainer.evaluation_sequences()  # seeded
+        assert draws[epoch] == [s for s in trainer.train_seqs if s in draws[epoch]]  # in training order
+    assert len({tuple(d) for d in draws.values()}) > 1  # drawn anew at each evaluation
+    trainer.epoch = 0
+    trainer.train()
+    sampler = trainer.sampler
+    ran = draws[1]  # the evaluation after the first epoch
+    assert all(n == 0 for s, n in zip(sampler.sequences, sampler.failures) if s not in ran)
+    assert trainer.history[0]["failed"] == sum(n for s, n in zip(sampler.sequences, sampler.failures) if s in ran)
+    assert trainer.history[0]["failed"] > 0  # an untrained student loses some of them

@@ -62,9 +62,11 @@ def encoder(tmp_path_factory, stream):
     return _encoder(stream, tmp_path_factory.mktemp("enc") / "enc")
 
 
-def _student(stream: SensorStream, encoder) -> SimXRConfig:
+def _student(stream: SensorStream, encoder, latent: str = "features") -> SimXRConfig:
     v, h, w = stream.image_shape
-    return SimXRConfig(views=v, image_size=(h, w), backbone="small", mlp=(64, 32), frozen_encoder=encoder.sha256)
+    return SimXRConfig(
+        views=v, image_size=(h, w), backbone="small", mlp=(64, 32), frozen_encoder=encoder.sha256, latent=latent
+    )
 
 
 def _train_args(quest_dir: Path, run: Path, encoder_path: Path) -> list[str]:
@@ -97,9 +99,13 @@ def _train_args(quest_dir: Path, run: Path, encoder_path: Path) -> list[str]:
     ]
 
 
-def test_frozen_student_trains_over_the_cache_and_acts_alike_from_images(tmp_path, stream, encoder):
+@pytest.mark.parametrize(
+    ("latent", "kind"),
+    [("features", "frozen, pose-pretrained"), ("joints", "frozen, pose-pretrained, joint estimates")],
+)
+def test_frozen_student_trains_over_the_cache_and_acts_alike_from_images(tmp_path, stream, encoder, latent, kind):
     run = tmp_path / "run"
-    trainer = DistillTrainer(stream, _student(stream, encoder), TINY, run, encoder)
+    trainer = DistillTrainer(stream, _student(stream, encoder, latent), TINY, run, encoder)
     assert isinstance(trainer.latents, CachedLatents) and not trainer.latents.needs_images
     table = load_latent_cache(run / CACHE_FILE, stream.identity()["config_hash"], encoder.sha256, trainer.train_seqs)
     direct = compute_latents(stream, trainer.train_seqs, trainer.model.encoder)
@@ -111,7 +117,10 @@ def test_frozen_student_trains_over_the_cache_and_acts_alike_from_images(tmp_pat
     ckpt = load_checkpoint(run)
     for k, v in before.items():
         assert torch.equal(ckpt.model[f"encoder.{k}"], v), k  # frozen: the pretrained weights, untouched
-    assert ckpt.config["frozen_encoder"] == encoder.sha256 and ckpt.config["encoder_kind"] == "frozen, pose-pretrained"
+    assert ckpt.config["frozen_encoder"] == encoder.sha256 and ckpt.config["encoder_kind"] == kind
+    assert table.dim == (72 if latent == "joints" else trainer.model.encoder.features)
+    if latent == "joints":  # standardised by the cached training frames' statistics, kept in the checkpoint
+        assert torch.allclose(ckpt.model["latent_norm.mean"], torch.from_numpy(table.latents).double().mean(0))
     # the evaluated policy computes the latent from the images it sees, through the same frozen encoder
     policy, _ = load_policy(run)
     name = trainer.train_seqs[0]
