@@ -159,6 +159,13 @@ def test_cache_refuses_a_changed_encoder_or_dataset_in_one_line(tmp_path, quest_
     save_latent_cache(moved / CACHE_FILE, table, "0123456789abcdef", encoder.sha256)
     line = one_line_error(_train_args(quest_dir, moved, encoder.path))
     assert CACHE_FILE in line and "another dataset" in line and "0123456789abcdef" in line
+    # a cache of the other latent (pooled features) for a student of joint estimates
+    line = one_line_error([*_train_args(quest_dir, run, encoder.path), "--encoder-latent", "joints"])
+    assert CACHE_FILE in line and "this student takes 72" in line and "--out" in line
+    no_encoder = [a for a in _train_args(quest_dir, tmp_path / "e2e", encoder.path) if a != str(encoder.path)]
+    no_encoder.remove("--encoder")
+    res = CliRunner().invoke(bench_main, [*no_encoder, "--encoder-latent", "joints"])
+    assert res.exit_code == 2 and "--encoder-latent joints reads a frozen encoder: give --encoder" in res.output
     with pytest.raises(InputError, match="other sequences"):
         load_latent_cache(run / CACHE_FILE, stream.identity()["config_hash"], encoder.sha256, stream.split("all"))
     # damaged: cut short, or latents that do not match the header's checksum
