@@ -1,6 +1,6 @@
 """What the images add to the headset: linear probes of the headset-frame joints on the validation frames.
 
-    python benchmarks/probe_latent.py --dataset DIR --encoder ENC [--stride 2] [--ridge 1e-2]
+    python benchmarks/probe_latent.py --dataset DIR --encoder ENC [--latent features|joints] [--stride 2] [--ridge 1e-2]
 
 A frozen, pose-pretrained encoder (``simxr-bench train encoder``) holds pose in its
 latent; a student also has the headset. This measures, on the validation part of the
@@ -16,7 +16,11 @@ sequences) predicts the 24 joints in the headset frame (m) from:
 * the image latent alone (the encoder's; its own linear head is such a probe);
 * both.
 
-It prints each probe's MPJPE and the wrists' error (mm). Where "both" is not closer
+It prints each probe's MPJPE and the wrists' error (mm), and the wrists' PA-MPJPE as the
+report scores a student (root subtracted, a similarity Procrustes fit per frame over the 11
+evaluated joints), which sets the probes beside the students' wrists. With ``--latent joints``
+the latent is the encoder's own joint estimates (what ``--encoder-latent joints`` gives a
+student), so "the latent alone" probe is a linear map of them. Where "both" is not closer
 than "the headset alone" at the wrists, the images carry no pose that a linear
 readout of the headset lacks, and a student cannot be expected to use them. The
 probes are linear on both sides; a student's MLP may get more from either.
@@ -31,11 +35,12 @@ import numpy as np
 import torch
 from scipy.spatial.transform import Rotation
 
+from simxr_bench.metrics import per_joint_pa_mpjpe
 from simxr_bench.policies.encoder import PoseEncoderNet, load_encoder
 from simxr_bench.policies.unrealego.data import load_frames
 from simxr_bench.sensors import SensorStream
 from simxr_bench.train.encoder import split_validation
-from simxr_data.skeleton import JOINT_INDEX
+from simxr_data.skeleton import EVAL_JOINTS, JOINT_INDEX
 
 LAGS = (1, 5, 10, 30)  # frames back for the displacement
 TURN_LAGS = (5, 30)  # frames back for the rotation
@@ -73,20 +78,27 @@ def predict(model, x: np.ndarray) -> np.ndarray:
     return np.hstack([(x - mu) / sd, np.ones((len(x), 1))]) @ w
 
 
-def errors_mm(pred: np.ndarray, joints: np.ndarray) -> tuple[float, float, float]:
-    """(MPJPE, left wrist, right wrist) in mm of predictions [N, 72] against joints [N, 24, 3]."""
-    e = np.linalg.norm(pred.reshape(joints.shape) - joints, axis=-1) * 1000
-    return float(e.mean()), float(e[:, JOINT_INDEX["L_Wrist"]].mean()), float(e[:, JOINT_INDEX["R_Wrist"]].mean())
+WRISTS = (JOINT_INDEX["L_Wrist"], JOINT_INDEX["R_Wrist"])
+
+
+def errors_mm(pred: np.ndarray, joints: np.ndarray) -> tuple[float, ...]:
+    """(MPJPE, left wrist, right wrist, left wrist PA, right wrist PA) in mm of predictions
+    [N, 72] against joints [N, 24, 3]; PA as the report's (module doc)."""
+    pred = pred.reshape(joints.shape)
+    e = np.linalg.norm(pred - joints, axis=-1) * 1000
+    pa = per_joint_pa_mpjpe(pred, joints, EVAL_JOINTS, drop_first=False)  # frames are independent here
+    pa_wrists = [float(pa[:, EVAL_JOINTS.index(j)].mean()) for j in WRISTS]
+    return (float(e.mean()), *(float(e[:, j].mean()) for j in WRISTS), *pa_wrists)
 
 
 @torch.no_grad()
-def latents(net: PoseEncoderNet, images: np.ndarray, batch: int = 128) -> np.ndarray:
-    return np.concatenate(
-        [net.encoder(torch.from_numpy(images[i : i + batch])).numpy() for i in range(0, len(images), batch)]
-    )
+def latents(net: PoseEncoderNet, images: np.ndarray, kind: str, batch: int = 128) -> np.ndarray:
+    """The encoder's latents of ``images``: its pooled features or its joint estimates (``kind``)."""
+    run = net.encoder if kind == "features" else lambda x: net(x).flatten(1)
+    return np.concatenate([run(torch.from_numpy(images[i : i + batch])).numpy() for i in range(0, len(images), batch)])
 
 
-def side(stream: SensorStream, names: list[str], stride: int, net: PoseEncoderNet) -> dict[str, np.ndarray]:
+def side(stream: SensorStream, names: list[str], stride: int, net: PoseEncoderNet, kind: str) -> dict[str, np.ndarray]:
     frames = load_frames(stream, names, stride)
     head = np.concatenate(
         [
@@ -94,7 +106,7 @@ def side(stream: SensorStream, names: list[str], stride: int, net: PoseEncoderNe
             for i, n in enumerate(names)
         ]
     )
-    return {"joints": frames.joints, "headset": head, "latent": latents(net, frames.images)}
+    return {"joints": frames.joints, "headset": head, "latent": latents(net, frames.images, kind)}
 
 
 def main() -> None:
@@ -103,6 +115,7 @@ def main() -> None:
     ap.add_argument("--encoder", required=True, help="an encoder's run folder or checkpoint (train encoder --out)")
     ap.add_argument("--stride", type=int, default=2, help="every k-th frame")
     ap.add_argument("--ridge", type=float, default=1e-2, help="ridge strength (per sample, on standardised inputs)")
+    ap.add_argument("--latent", choices=("features", "joints"), default="features", help="what the latent is")
     ap.add_argument("--threads", type=int, default=1)
     args = ap.parse_args()
     torch.set_num_threads(args.threads)
@@ -114,7 +127,8 @@ def main() -> None:
     stream = SensorStream(args.dataset)
     cfg = enc.train_config
     fit_names, val_names = split_validation(stream.require_split("train"), cfg["validation"], cfg["seed"])
-    fit, val = side(stream, fit_names, args.stride, net), side(stream, val_names, args.stride, net)
+    fit = side(stream, fit_names, args.stride, net, args.latent)
+    val = side(stream, val_names, args.stride, net, args.latent)
     y = fit["joints"].reshape(len(fit["joints"]), -1)
     rows = [("mean pose", errors_mm(np.broadcast_to(y.mean(0), (len(val["joints"]), y.shape[1])), val["joints"]))]
     for name, keys in (("headset alone", ("headset",)), ("latent alone", ("latent",)), ("both", ("headset", "latent"))):
@@ -123,11 +137,12 @@ def main() -> None:
     print(
         f"{args.dataset}: {len(fit_names)} fitting / {len(val_names)} validation sequences, "
         f"{len(y)} / {len(val['joints'])} frames; headset {fit['headset'].shape[1]} features, "
-        f"latent {fit['latent'].shape[1]}; ridge {args.ridge:g}"
+        f"latent ({args.latent}) {fit['latent'].shape[1]}; ridge {args.ridge:g}"
     )
-    print("| probe (linear) | MPJPE (mm) | L_Wrist (mm) | R_Wrist (mm) |\n|---|---:|---:|---:|")
-    for name, (m, lw, rw) in rows:
-        print(f"| {name} | {m:.1f} | {lw:.1f} | {rw:.1f} |")
+    print("| probe (linear) | MPJPE (mm) | L_Wrist (mm) | R_Wrist (mm) | L_Wrist PA (mm) | R_Wrist PA (mm) |")
+    print("|---|---:|---:|---:|---:|---:|")
+    for name, figures in rows:
+        print(f"| {name} | " + " | ".join(f"{x:.1f}" for x in figures) + " |")
     print(f"[{time.perf_counter() - began:.0f} s]")
 
 
