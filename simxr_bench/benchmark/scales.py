@@ -116,7 +116,8 @@ SMALL = Scale(
         "57600",
     ),
     budget=96_000,  # 80 epochs of 8 environments x 150 steps, over cached latents
-    unrealego=("--heatmap-epochs", "20", "--pose-epochs", "20", "--frame-stride", "5", "--patience", "2"),
+    # each heatmap epoch over every 10th training frame (about 2,800) takes about 3 min on one core
+    unrealego=("--heatmap-epochs", "6", "--pose-epochs", "6", "--frame-stride", "10", "--patience", "2"),
     unrealego_backbone="small",
     seeds=2,
     encoder=("--epochs", "15", "--patience", "3", "--lr", "3e-3", "--frame-stride", "2"),
