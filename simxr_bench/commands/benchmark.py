@@ -21,7 +21,7 @@ from ..benchmark.scales import PAPER_COST, SCALES
     type=click.Choice(list(SCALES)),
     default="smoke",
     show_default=True,
-    help="smoke: the whole chain on tiny data (minutes); small: the 2-core CPU scale (about an hour "
+    help="smoke: the whole chain on tiny data (minutes); small: the 2-core CPU scale (under two hours "
     "with --jobs 2); paper: the paper's scale (a GPU machine).",
 )
 @click.option("--rig", default="quest2", show_default=True, help="quest2, aria or a rig YAML file.")
