@@ -44,11 +44,15 @@ class PretrainedEncoder:
     def backbone_state(self) -> dict[str, torch.Tensor]:
         """The :class:`~simxr_bench.policies.backbones.SiameseEncoder`'s state dict (a student's
         ``encoder``)."""
-        return {k[len(PREFIX) :]: v for k, v in self.state.items() if k.startswith(PREFIX)}
+        return self._under(PREFIX)
 
     def head_state(self) -> dict[str, torch.Tensor]:
         """The linear joint head's state dict (a joint-latent student's ``encoder.head``)."""
-        return {k[len(HEAD_PREFIX) :]: v for k, v in self.state.items() if k.startswith(HEAD_PREFIX)}
+        return self._under(HEAD_PREFIX)
+
+    def _under(self, prefix: str) -> dict[str, torch.Tensor]:
+        """The entries of the state dict under ``prefix``, named without it."""
+        return {k[len(prefix) :]: v for k, v in self.state.items() if k.startswith(prefix)}
 
     def selected(self) -> dict:
         """The history entry of the weights kept (the lowest validation MPJPE)."""
